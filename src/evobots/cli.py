@@ -1,0 +1,49 @@
+"""The ``evobots`` command line. Each command group lives in ``evobots.commands.<name>``.
+
+A command module defines ``register(subparsers)``, adding parsers whose ``func`` default is
+the handler ``(args) -> int``. Handlers import heavy libraries (MuJoCo, matplotlib) inside
+the function so that ``evobots presets`` stays instant. A :class:`UserError` anywhere
+becomes one line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from importlib import import_module
+
+from . import __version__
+from .errors import UserError
+
+#: Command modules under evobots.commands, in help order.
+COMMAND_MODULES = ("core",)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="evobots",
+        description="Breed robot behaviours, controllers and bodies with genetic algorithms.",
+    )
+    parser.add_argument("--version", action="version", version=f"evobots {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for name in COMMAND_MODULES:
+        import_module(f"evobots.commands.{name}").register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except UserError as e:
+        print(f"evobots: error: {e}", file=sys.stderr)
+        return e.exit_code
+    except KeyboardInterrupt:
+        print("evobots: interrupted; `evobots resume RUN_DIR` continues a run", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

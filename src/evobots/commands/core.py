@@ -1,0 +1,223 @@
+"""Core commands: run, resume, presets, show, plot, export."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from ..errors import UserError
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser("run", help="evolve: a preset name or a config .toml")
+    p.add_argument("spec", metavar="PRESET|CONFIG.toml")
+    p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a config key, e.g. --set ga.population=50 (repeatable)")
+    p.add_argument("--seed", type=int, help="run seed (overrides the config's)")
+    p.add_argument("--workers", type=_positive, help="evaluation processes (default 1)")
+    p.add_argument("--out", type=Path, help="run directory (default runs/<preset>-<time>)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing run in --out")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("resume", help="continue a killed or stopped run exactly")
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
+    p.add_argument("--workers", type=_positive)
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_resume)
+
+    p = sub.add_parser("presets", help="list the presets")
+    p.set_defaults(func=cmd_presets)
+
+    p = sub.add_parser("show", help="summary of a run: best, generations, evaluations, time")
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
+    p.set_defaults(func=cmd_show)
+
+    p = sub.add_parser("plot", help="(re)draw fitness.png of a run")
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
+    p.add_argument("--out", type=Path, help="image file (default RUN_DIR/fitness.png)")
+    p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("export", help="write a run's champion in an external format")
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
+    p.add_argument("--format", required=True, dest="fmt")
+    p.add_argument("--out", type=Path)
+    p.set_defaults(func=cmd_export)
+
+
+def _positive(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{v}: must be >= 1")
+    return v
+
+
+# ------------------------------------------------------------------------- run / resume
+def cmd_run(args: argparse.Namespace) -> int:
+    from ..config import build_config
+    from ..runs import Runner, default_run_dir
+
+    config, name = build_config(args.spec, args.sets, args.seed, args.workers)
+    out = args.out or default_run_dir(name)
+    runner = Runner.create(config, out, preset=name, force=args.force)
+    return _execute(runner, args.quiet)
+
+
+def cmd_resume(args: argparse.Namespace) -> int:
+    from ..runs import Runner
+
+    runner = Runner.open(args.run_dir, workers=args.workers)
+    if runner.ga.done:
+        print(f"{args.run_dir}: the run had already finished; rewriting its outputs")
+    return _execute(runner, args.quiet)
+
+
+def _execute(runner: Any, quiet: bool) -> int:
+    total = runner.config.ga.generations
+    start = time.perf_counter()
+    done0 = runner.ga.generation + 1
+    evals0 = runner.ga.evaluations
+    if quiet or not sys.stderr.isatty() and not _force_progress():
+        progress = None if quiet else _plain_progress(total)
+        result = runner.run(progress)
+    else:
+        result = _run_with_bar(runner, total, done0, evals0, start)
+    print(f"run: {result.run_dir}")
+    print(f"best fitness {_num(result.best_fitness)} after {result.generations} generations, "
+          f"{result.evaluations} evaluations ({result.stop_reason})")
+    print("outputs:")
+    for path in result.outputs:
+        print(f"  {path}")
+    print(f"  {runner.store.history}")
+    print(f"  {runner.store.config}")
+    return 0
+
+
+def _force_progress() -> bool:
+    import os
+
+    return os.environ.get("EVOBOTS_PROGRESS") == "1"
+
+
+def _plain_progress(total: int) -> Any:
+    """Without a terminal, one short line every ~10% of the run."""
+    step = max(1, total // 10)
+
+    def report(row: dict[str, Any]) -> None:
+        g = int(row["generation"])
+        if g % step == 0 or g + 1 == total:
+            print(f"gen {g + 1}/{total}  best {_num(row['best'])}  mean {_num(row['mean'])}",
+                  file=sys.stderr, flush=True)
+
+    return report
+
+
+def _run_with_bar(runner: Any, total: int, done0: int, evals0: int, start: float) -> Any:
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
+
+    with Progress(
+        TextColumn("[bold]gen"),
+        MofNCompleteColumn(),
+        BarColumn(),
+        TextColumn("best {task.fields[best]}  mean {task.fields[mean]}  {task.fields[rate]}"),
+        TimeRemainingColumn(),
+        transient=False,
+    ) as bar:
+        tid = bar.add_task("run", total=total, completed=done0, best="-", mean="-", rate="")
+
+        def report(row: dict[str, Any]) -> None:
+            el = max(time.perf_counter() - start, 1e-9)
+            rate = (row["evaluations"] - evals0) / el
+            bar.update(tid, completed=int(row["generation"]) + 1, best=_num(row["best"]),
+                       mean=_num(row["mean"]), rate=f"{rate:,.0f} evals/s")
+
+        return runner.run(report)
+
+
+def _num(x: float) -> str:
+    return f"{x:.6g}"
+
+
+# ------------------------------------------------------------------------- inspect
+def cmd_presets(args: argparse.Namespace) -> int:
+    from ..config import load_source, preset_names
+
+    names = preset_names()
+    width = max(len(n) for n in names)
+    for name in names:
+        data, _ = load_source(name)
+        print(f"{name:<{width}}  {data.get('description', '')}")
+    return 0
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    from ..runs import RunStore
+
+    store = RunStore(args.run_dir)
+    rows = store.read_history()
+    if not rows:
+        raise UserError(f"{args.run_dir}: the run has not finished a generation yet")
+    finished = store.best.exists()
+    best = store.read_best() if finished else None
+    last = rows[-1]
+    print(f"run:          {args.run_dir}")
+    if best:
+        print(f"preset:       {best.get('preset')} (task {best.get('task')}, seed {best.get('seed')})")
+    print(f"status:       {'finished (' + str(best.get('stop_reason')) + ')' if best else 'unfinished: evobots resume ' + str(args.run_dir)}")
+    print(f"generations:  {len(rows)}")
+    print(f"evaluations:  {int(last['evaluations'])}")
+    print(f"best:         {_num(max(r['best'] for r in rows))}")
+    print(f"final mean:   {_num(last['mean'])}")
+    print(f"wall time:    {sum(r['wall_s'] for r in rows):.2f} s")
+    if best:
+        print(f"champion:     generation {best['generation']}, {best.get('phenotype')}")
+        labels = (best.get("info") or {}).get("labels")
+        if labels is not None:
+            print(f"labels:       {', '.join(labels) if labels else 'none'}")
+    return 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from ..report.plots import plot_fitness
+    from ..runs import RunStore
+
+    store = RunStore(args.run_dir)
+    rows = store.read_history()
+    if not rows:
+        raise UserError(f"{args.run_dir}: nothing to plot yet")
+    import numpy as np
+
+    log = np.fromfile(store.fitness_log, dtype="<f8") if store.fitness_log.exists() else None
+    per = len(log) // len(rows) if log is not None and len(rows) else 0
+    individuals = [log[i * per : (i + 1) * per] for i in range(len(rows))] if per else []
+    out = plot_fitness(rows, individuals, args.out or store.fitness_png, title=str(args.run_dir))
+    print(out)
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from ..runs import Runner
+
+    runner = Runner.open(args.run_dir)
+    task = runner.task
+    if args.fmt not in task.export_formats:
+        allowed = ", ".join(task.export_formats) or "none"
+        raise UserError(f"--format {args.fmt}: task {runner.config.task} exports {allowed}")
+    if runner.ga.best_genome is None:
+        raise UserError(f"{args.run_dir}: the run has no champion yet")
+    out = args.out or (args.run_dir / f"best.{args.fmt}")
+    path = task.export(runner.champion(), args.fmt, out)
+    print(path)
+    return 0

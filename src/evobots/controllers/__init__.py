@@ -1,0 +1,1 @@
+"""Controllers map (time, sensors) to joint targets: behaviour blocks, CGP, sine gaits."""

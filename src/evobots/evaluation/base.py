@@ -1,0 +1,46 @@
+"""The evaluator interface: score a batch of genomes for a task, in any order, anywhere.
+
+Evaluators know nothing of GAs. Each row's randomness comes from its key (see
+:func:`evobots.problem.rng_for`), so every evaluator gives the same results.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from ..problem import EvalResult, Task
+
+
+@runtime_checkable
+class Evaluator(Protocol):
+    """Scores batches for one task. ``close`` releases workers."""
+
+    workers: int
+
+    def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult: ...
+
+    def close(self) -> None: ...
+
+
+def split(n: int, parts: int) -> list[slice]:
+    """Contiguous, nearly equal slices covering range(n)."""
+    parts = max(1, min(parts, n))
+    bounds = np.linspace(0, n, parts + 1).round().astype(int)
+    return [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a]
+
+
+class Serial:
+    """Evaluate in this process, the whole batch at once (tasks vectorise over it)."""
+
+    workers = 1
+
+    def __init__(self, task: Task) -> None:
+        self.task = task
+
+    def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
+        return self.task.evaluate(genomes, keys)
+
+    def close(self) -> None:
+        pass

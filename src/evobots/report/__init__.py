@@ -1,0 +1,1 @@
+"""Outputs for people: plots, diagrams, videos, reports and controller code export."""

@@ -1,0 +1,223 @@
+"""The run loop: ask, evaluate, tell, record, checkpoint; and exact resume.
+
+The GA's randomness comes from ``SeedSequence([seed, GA_STREAM])`` and every evaluation's
+from its key, so a run is a pure function of its config: the worker count and any number of
+kill/resume cycles leave the history unchanged (wall time aside).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..algorithms import GA
+from ..config import BaseConfig, load_run_config, to_toml
+from ..errors import UserError
+from ..evaluation import make_evaluator
+from ..problem import Champion, Task, eval_keys
+from ..tasks import get_task_class
+from .store import RunStore, atomic_write_text
+
+GA_STREAM = 0x6A  # separates the GA's random stream from anything else seeded by the run
+
+
+def default_run_dir(name: str) -> Path:
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    base = Path("runs") / f"{name}-{stamp}"
+    out, i = base, 1
+    while out.exists():
+        out = base.with_name(f"{base.name}-{i}")
+        i += 1
+    return out
+
+
+def build_task(config: BaseConfig) -> Task:
+    return get_task_class(config.task)(config, config.seed)
+
+
+def make_ga(config: BaseConfig, task: Task) -> GA:
+    rng = np.random.default_rng(np.random.SeedSequence([config.seed, GA_STREAM]))
+    initial = task.initial_population(
+        np.random.default_rng(np.random.SeedSequence([config.seed, GA_STREAM, 0])),
+        config.ga.population,
+    )
+    return GA(task.space, config.ga, rng, reevaluate=task.dynamic, initial=initial)
+
+
+@dataclass
+class RunResult:
+    run_dir: Path
+    best_fitness: float
+    generations: int
+    evaluations: int
+    stop_reason: str
+    outputs: list[Path]
+
+
+Progress = Callable[[dict[str, Any]], None]
+
+
+class Runner:
+    """Runs (or resumes) one evolution in one run directory."""
+
+    def __init__(self, config: BaseConfig, run_dir: Path, workers: int | None = None,
+                 preset: str | None = None) -> None:
+        self.config = config
+        self.store = RunStore(run_dir)
+        self.workers = workers or config.run.workers
+        self.preset = preset or config.task
+        self.task = build_task(config)
+        self.ga = make_ga(config, self.task)
+        self.rows: list[dict[str, Any]] = []
+        self.stop_reason: str | None = None
+
+    # ---------------------------------------------------------------- lifecycle
+    @classmethod
+    def create(cls, config: BaseConfig, run_dir: Path, *, preset: str, force: bool = False,
+               workers: int | None = None) -> Runner:
+        store = RunStore(run_dir)
+        if store.exists() and not force:
+            raise UserError(
+                f"{run_dir}: already holds a run; resume it with `evobots resume {run_dir}`, "
+                "or pass --force to start over"
+            )
+        run_dir.mkdir(parents=True, exist_ok=True)
+        runner = cls(config, run_dir, workers, preset)
+        if store.checkpoint.exists():
+            store.checkpoint.unlink()
+        header = f"# evobots run config (fully resolved); preset: {preset}\n"
+        atomic_write_text(store.config, header + to_toml(config))
+        store.start_files()
+        return runner
+
+    @classmethod
+    def open(cls, run_dir: Path, workers: int | None = None) -> Runner:
+        store = RunStore(run_dir)
+        if not run_dir.is_dir():
+            raise UserError(f"{run_dir}: no such run directory")
+        config = load_run_config(store.config)
+        preset = _preset_from_header(store.config)
+        runner = cls(config, run_dir, workers, preset)
+        state = store.load_checkpoint()
+        if state is None:
+            store.start_files()  # killed before the first generation finished
+        else:
+            runner.ga.load_state(state["ga"])
+            runner.rows = state["rows"]
+            runner.stop_reason = state.get("stop_reason")
+            store.restore_appends(runner.rows, int(state["n_values"]))
+        return runner
+
+    # ---------------------------------------------------------------- loop
+    def run(self, progress: Progress | None = None) -> RunResult:
+        evaluator = make_evaluator(self.task, self.workers)
+        try:
+            while not self.ga.done:
+                self.step(evaluator.evaluate)
+                if progress:
+                    progress(self.rows[-1])
+        finally:
+            evaluator.close()
+        self.stop_reason = self.ga.stop_reason() or "generations"
+        outputs = self.finish()
+        return RunResult(self.store.root, self.ga.best_fitness, self.ga.generation + 1,
+                         self.ga.evaluations, self.stop_reason, outputs)
+
+    def step(self, evaluate: Callable[..., Any]) -> None:
+        t0 = time.perf_counter()
+        genomes = self.ga.ask()
+        keys = eval_keys(self.config.seed, self.ga.generation + 1, len(genomes))
+        result = evaluate(genomes, keys)
+        self.ga.tell(result.fitness)
+        wall = time.perf_counter() - t0
+        fit = self.ga.fitness
+        assert fit is not None and self.ga.population is not None
+        row = {
+            "generation": self.ga.generation,
+            "evaluations": self.ga.evaluations,
+            "best": float(fit.max()),
+            "mean": float(fit.mean()),
+            "min": float(fit.min()),
+            "std": float(fit.std()),
+            "diversity": round(self.ga.space.diversity(self.ga.population), 12),
+            "best_ever": float(self.ga.best_fitness),
+            "wall_s": round(wall, 6),
+        }
+        self.rows.append(row)
+        self.store.append_generation(row, fit)
+        n_values = sum(self.config.ga.population for _ in self.rows)
+        self.store.save_checkpoint({
+            "ga": self.ga.state(),
+            "rows": self.rows,
+            "n_values": n_values,
+            "stop_reason": self.ga.stop_reason(),
+        })
+
+    # ---------------------------------------------------------------- outputs
+    def champion(self) -> Champion:
+        assert self.ga.best_genome is not None
+        gen, idx = self.ga.best_origin
+        key = np.array([self.config.seed, gen, idx], dtype=np.int64)
+        # Re-score the champion with its own key for its details (distance, labels...).
+        res = self.task.evaluate(self.ga.best_genome[None], key[None])
+        info = res.info[0] if res.info else {}
+        return Champion(self.ga.best_genome, float(self.ga.best_fitness), gen, idx, key, info)
+
+    def finish(self, quiet: bool = True) -> list[Path]:
+        from ..report.plots import plot_fitness
+
+        champ = self.champion()
+        space = self.ga.space
+        best = {
+            "task": self.config.task,
+            "preset": self.preset,
+            "seed": self.config.seed,
+            "fitness": _jsonable(champ.fitness),
+            "generation": champ.generation,
+            "index": champ.index,
+            "genome": space.to_json(champ.genome),
+            "phenotype": self.task.decode(champ.genome),
+            "info": _jsonable(champ.info),
+            "generations": self.ga.generation + 1,
+            "evaluations": self.ga.evaluations,
+            "stop_reason": self.stop_reason,
+            "wall_s": round(sum(r["wall_s"] for r in self.rows), 3),
+        }
+        self.store.write_best(best)
+        outputs = [self.store.best]
+        sizes = [self.config.ga.population] * len(self.rows)
+        plot_fitness(self.rows, self.store.read_fitness_log(sizes), self.store.fitness_png,
+                     title=f"{self.preset} (seed {self.config.seed})")
+        outputs.append(self.store.fitness_png)
+        outputs += self.task.write_outputs(self.store.root, champ, quiet=quiet)
+        return outputs
+
+
+def _preset_from_header(path: Path) -> str | None:
+    first = path.read_text().splitlines()[:1]
+    if first and "preset:" in first[0]:
+        return first[0].split("preset:", 1)[1].strip()
+    return None
+
+
+def _jsonable(v: Any) -> Any:
+    if isinstance(v, dict):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return _jsonable(v.tolist())
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, float | np.floating):
+        f = float(v)
+        if f.is_integer() and abs(f) < 2**53:
+            return int(f)
+        return f if np.isfinite(f) else str(f)
+    return v

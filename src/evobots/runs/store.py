@@ -1,0 +1,158 @@
+"""The run directory on disk: config, history, per-individual fitness log, checkpoint, best.
+
+Crash safety: each generation first appends to ``history.csv`` and ``fitness.f64``, then
+atomically replaces ``checkpoint`` (temp file + ``os.replace``). The checkpoint records how
+many rows and values the appended files should hold, so resuming after a kill at any moment
+truncates them back to the last checkpoint and goes on from there.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import pickle
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import UserError
+
+HISTORY_COLUMNS = [
+    "generation",
+    "evaluations",
+    "best",
+    "mean",
+    "min",
+    "std",
+    "diversity",
+    "best_ever",
+    "wall_s",
+]
+#: Columns that measure time and so differ between otherwise identical runs.
+WALL_COLUMNS = {"wall_s"}
+CHECKPOINT_FORMAT = 1
+
+
+def atomic_write(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` so that readers see the old or the new file, never half."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    atomic_write(path, text.encode())
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float | np.floating):
+        return repr(float(v))
+    return str(v)
+
+
+@dataclass
+class RunStore:
+    """Paths and file operations of one run directory."""
+
+    root: Path
+
+    @property
+    def config(self) -> Path:
+        return self.root / "config.toml"
+
+    @property
+    def history(self) -> Path:
+        return self.root / "history.csv"
+
+    @property
+    def fitness_log(self) -> Path:
+        return self.root / "fitness.f64"
+
+    @property
+    def checkpoint(self) -> Path:
+        return self.root / "checkpoint"
+
+    @property
+    def best(self) -> Path:
+        return self.root / "best.json"
+
+    @property
+    def fitness_png(self) -> Path:
+        return self.root / "fitness.png"
+
+    def exists(self) -> bool:
+        return self.checkpoint.exists() or self.config.exists()
+
+    # ---------------------------------------------------------------- appends
+    def start_files(self) -> None:
+        self.root.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(self.history, ",".join(HISTORY_COLUMNS) + "\n")
+        atomic_write(self.fitness_log, b"")
+
+    def append_generation(self, row: dict[str, Any], fitness: np.ndarray) -> None:
+        with open(self.fitness_log, "ab") as f:
+            f.write(np.asarray(fitness, dtype="<f8").tobytes())
+        with open(self.history, "a") as f:
+            f.write(",".join(_fmt(row[c]) for c in HISTORY_COLUMNS) + "\n")
+
+    def restore_appends(self, rows: list[dict[str, Any]], n_values: int) -> None:
+        """Make history.csv and fitness.f64 match the checkpoint exactly."""
+        buf = io.StringIO()
+        buf.write(",".join(HISTORY_COLUMNS) + "\n")
+        for row in rows:
+            buf.write(",".join(_fmt(row[c]) for c in HISTORY_COLUMNS) + "\n")
+        atomic_write_text(self.history, buf.getvalue())
+        size = n_values * 8
+        if not self.fitness_log.exists():
+            raise UserError(f"{self.fitness_log}: missing; the run directory is damaged")
+        with open(self.fitness_log, "r+b") as f:
+            f.truncate(size)
+
+    # ---------------------------------------------------------------- checkpoint
+    def save_checkpoint(self, state: dict[str, Any]) -> None:
+        atomic_write(self.checkpoint, pickle.dumps({"format": CHECKPOINT_FORMAT, **state},
+                                                   protocol=pickle.HIGHEST_PROTOCOL))
+
+    def load_checkpoint(self) -> dict[str, Any] | None:
+        if not self.checkpoint.exists():
+            return None
+        try:
+            state = pickle.loads(self.checkpoint.read_bytes())
+        except Exception as e:  # a checkpoint is always written whole; this is corruption
+            raise UserError(f"{self.checkpoint}: unreadable checkpoint ({e})") from None
+        if state.get("format") != CHECKPOINT_FORMAT:
+            raise UserError(f"{self.checkpoint}: checkpoint format {state.get('format')} "
+                            f"is not {CHECKPOINT_FORMAT}")
+        return state  # type: ignore[no-any-return]
+
+    # ---------------------------------------------------------------- reading
+    def read_history(self) -> list[dict[str, float]]:
+        if not self.history.exists():
+            raise UserError(f"{self.root}: no history.csv (is this a run directory?)")
+        with open(self.history) as f:
+            return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+    def read_fitness_log(self, sizes: list[int]) -> list[np.ndarray]:
+        data = np.fromfile(self.fitness_log, dtype="<f8") if self.fitness_log.exists() else None
+        if data is None:
+            return []
+        out, pos = [], 0
+        for n in sizes:
+            out.append(data[pos : pos + n])
+            pos += n
+        return out
+
+    def read_best(self) -> dict[str, Any]:
+        if not self.best.exists():
+            raise UserError(f"{self.root}: no best.json yet (has the run finished a generation?)")
+        return json.loads(self.best.read_text())  # type: ignore[no-any-return]
+
+    def write_best(self, data: dict[str, Any]) -> None:
+        atomic_write_text(self.best, json.dumps(data, indent=2) + "\n")

@@ -1,0 +1,1 @@
+"""Engine-neutral body plans, terrains and sensors; engine backends live below."""

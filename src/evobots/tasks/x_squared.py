@@ -1,0 +1,66 @@
+"""Seed 000's opening example: maximise x² for an 8-bit x (the answer is 255, fitness 65025).
+
+``x_squared.initial`` seeds generation 0 with given numbers, repeated to fill the
+population; ``[200, 86]`` with crossover only and a population of 4 replays the seed's
+inbreeding story (the ones of 11001000 and 01010110 never make 255; at best 222).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from pydantic import Field, field_validator
+
+from ..genomes import BitSpace, bits_to_int, int_to_bits
+from ..problem import EvalResult, Task
+from ..settings import Section
+
+
+class XSquaredSection(Section):
+    bits: int = Field(8, ge=1, le=62)
+    #: Numbers that make up generation 0 (cycled to fill the population); empty = random.
+    initial: list[int] = Field(default_factory=list)
+
+    @field_validator("initial")
+    @classmethod
+    def _non_negative(cls, v: list[int]) -> list[int]:
+        for i, x in enumerate(v):
+            if x < 0:
+                raise ValueError(f"x_squared.initial[{i}] = {x}: must be >= 0")
+        return v
+
+
+class XSquaredSettings(Section):
+    x_squared: XSquaredSection = Field(default_factory=XSquaredSection)  # type: ignore[arg-type]
+
+
+class XSquared(Task):
+    name = "x-squared"
+    Settings = XSquaredSettings
+
+    @property
+    def space(self) -> BitSpace:
+        return BitSpace(self.settings.x_squared.bits)
+
+    def initial_population(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        s = self.settings.x_squared
+        if not s.initial:
+            return self.space.sample(rng, n)
+        limit = (1 << s.bits) - 1
+        for i, x in enumerate(s.initial):
+            if x > limit:
+                from ..errors import UserError
+
+                raise UserError(f"x_squared.initial[{i}] = {x}: must fit in {s.bits} bits "
+                                f"(<= {limit})")
+        values = [s.initial[i % len(s.initial)] for i in range(n)]
+        return int_to_bits(values, s.bits)
+
+    def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
+        x = bits_to_int(genomes).astype(np.float64)
+        return EvalResult(x * x)
+
+    def decode(self, genome: np.ndarray) -> dict[str, Any]:
+        x = int(bits_to_int(genome[None])[0])
+        return {"x": x, "bits": "".join(map(str, genome.tolist())), "x_squared": x * x}
