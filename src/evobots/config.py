@@ -38,6 +38,11 @@ class BaseConfig(Section):
 
 
 _MODELS: dict[str, type[BaseConfig]] = {}
+_PREFIX = "Config__"
+
+
+def _model_name(task: str) -> str:
+    return _PREFIX + task.replace("-", "_")
 
 
 def config_model(task: str) -> type[BaseConfig]:
@@ -47,10 +52,21 @@ def config_model(task: str) -> type[BaseConfig]:
         fields: dict[str, Any] = {
             name: (f.annotation, f) for name, f in settings.model_fields.items()
         }
-        _MODELS[task] = create_model(  # type: ignore[call-overload]
-            f"{settings.__name__}Config", __base__=BaseConfig, **fields
+        model = create_model(
+            _model_name(task), __base__=BaseConfig, __module__=__name__, **fields
         )
+        _MODELS[task] = model
+        globals()[_model_name(task)] = model
     return _MODELS[task]
+
+
+def __getattr__(name: str) -> Any:
+    """Let pickle find config models (made per task at run time) in a fresh process."""
+    if name.startswith(_PREFIX):
+        for task in task_names():
+            if _model_name(task) == name:
+                return config_model(task)
+    raise AttributeError(name)
 
 
 # ---------------------------------------------------------------------------- presets
@@ -130,7 +146,8 @@ def _allowed(model: type[BaseModel], loc: tuple[Any, ...]) -> str | None:
     info = _field_info(model, loc)
     if info is None:
         return None
-    lo = hi = None
+    lo: Any = None
+    hi: Any = None
     lo_open = hi_open = False
     for m in info.metadata:
         if isinstance(m, Ge):
@@ -142,7 +159,8 @@ def _allowed(model: type[BaseModel], loc: tuple[Any, ...]) -> str | None:
         elif isinstance(m, Lt):
             hi, hi_open = m.lt, True
     if lo is not None and hi is not None:
-        return f"must be in {'(' if lo_open else '['}{_num(lo)}, {_num(hi)}{')' if hi_open else ']'}"
+        left, right = "(" if lo_open else "[", ")" if hi_open else "]"
+        return f"must be in {left}{_num(lo)}, {_num(hi)}{right}"
     if lo is not None:
         return f"must be {'>' if lo_open else '>='} {_num(lo)}"
     if hi is not None:
@@ -232,7 +250,8 @@ def build_config(
 def validate(data: dict[str, Any], source: str, set_keys: set[str] | None = None) -> BaseConfig:
     task = data.get("task")
     if task is None:
-        raise UserError(f"{source}: task: required key is missing (one of {', '.join(task_names())})")
+        names = ", ".join(task_names())
+        raise UserError(f"{source}: task: required key is missing (one of {names})")
     if not isinstance(task, str) or task not in task_names():
         raise UserError(f"{source}: task = {task!r}: must be one of {', '.join(task_names())}")
     model = config_model(task)

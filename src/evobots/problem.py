@@ -84,8 +84,9 @@ class Task(ABC):
     #: GA then re-evaluates survivors instead of trusting their old fitness.
     dynamic: ClassVar[bool] = False
 
-    def __init__(self, settings: BaseModel, seed: int) -> None:
-        self.settings = settings
+    def __init__(self, settings: Any, seed: int) -> None:
+        # The whole validated run config: the task reads its own sections from it.
+        self.settings: Any = settings
         self.seed = seed
 
     @property
@@ -121,5 +122,5 @@ class Task(ABC):
         """Write the champion in an external format (a robot program, a model file)."""
         raise NotImplementedError(fmt)
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 - optional hook, most tasks hold nothing
         """Release engine resources (thread pools, renderers)."""

@@ -238,7 +238,7 @@ class GA:
         self.origin = st["origin"]
         self.best_genome = st["best_genome"]
         self.best_fitness = float(st["best_fitness"])
-        self.best_origin = tuple(st["best_origin"])  # type: ignore[assignment]
+        self.best_origin = (int(st["best_origin"][0]), int(st["best_origin"][1]))
         self.last_improvement = int(st["last_improvement"])
         self.rng.bit_generator.state = st["rng"]
         self._pending = st.get("pending")

@@ -174,8 +174,12 @@ def cmd_show(args: argparse.Namespace) -> int:
     last = rows[-1]
     print(f"run:          {args.run_dir}")
     if best:
-        print(f"preset:       {best.get('preset')} (task {best.get('task')}, seed {best.get('seed')})")
-    print(f"status:       {'finished (' + str(best.get('stop_reason')) + ')' if best else 'unfinished: evobots resume ' + str(args.run_dir)}")
+        print(f"preset:       {best.get('preset')} (task {best.get('task')}, "
+              f"seed {best.get('seed')})")
+        status = f"finished ({best.get('stop_reason')})"
+    else:
+        status = f"unfinished: evobots resume {args.run_dir}"
+    print(f"status:       {status}")
     print(f"generations:  {len(rows)}")
     print(f"evaluations:  {int(last['evaluations'])}")
     print(f"best:         {_num(max(r['best'] for r in rows))}")
@@ -200,7 +204,9 @@ def cmd_plot(args: argparse.Namespace) -> int:
     import numpy as np
 
     log = np.fromfile(store.fitness_log, dtype="<f8") if store.fitness_log.exists() else None
-    per = len(log) // len(rows) if log is not None and len(rows) else 0
+    if log is None:
+        log = np.zeros(0)
+    per = len(log) // len(rows)
     individuals = [log[i * per : (i + 1) * per] for i in range(len(rows))] if per else []
     out = plot_fitness(rows, individuals, args.out or store.fitness_png, title=str(args.run_dir))
     print(out)

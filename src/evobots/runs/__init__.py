@@ -1,6 +1,6 @@
 """Run directories: checkpoints, exact resume, history and results."""
 
-from .runner import RunResult, Runner, default_run_dir
+from .runner import Runner, RunResult, default_run_dir
 from .store import HISTORY_COLUMNS, WALL_COLUMNS, RunStore
 
 __all__ = ["HISTORY_COLUMNS", "WALL_COLUMNS", "RunResult", "RunStore", "Runner", "default_run_dir"]

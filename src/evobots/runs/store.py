@@ -130,7 +130,7 @@ class RunStore:
         if state.get("format") != CHECKPOINT_FORMAT:
             raise UserError(f"{self.checkpoint}: checkpoint format {state.get('format')} "
                             f"is not {CHECKPOINT_FORMAT}")
-        return state  # type: ignore[no-any-return]
+        return state
 
     # ---------------------------------------------------------------- reading
     def read_history(self) -> list[dict[str, float]]:
@@ -152,7 +152,7 @@ class RunStore:
     def read_best(self) -> dict[str, Any]:
         if not self.best.exists():
             raise UserError(f"{self.root}: no best.json yet (has the run finished a generation?)")
-        return json.loads(self.best.read_text())  # type: ignore[no-any-return]
+        return json.loads(self.best.read_text())
 
     def write_best(self, data: dict[str, Any]) -> None:
         atomic_write_text(self.best, json.dumps(data, indent=2) + "\n")

@@ -30,4 +30,4 @@ def get_task_class(name: str) -> type[Task]:
     except KeyError:
         raise UserError(f"task = {name!r}: must be one of {', '.join(task_names())}") from None
     module, cls = target.split(":")
-    return getattr(import_module(module), cls)  # type: ignore[no-any-return]
+    return getattr(import_module(module), cls)

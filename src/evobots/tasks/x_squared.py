@@ -1,8 +1,9 @@
 """Seed 000's opening example: maximise x² for an 8-bit x (the answer is 255, fitness 65025).
 
-``x_squared.initial`` seeds generation 0 with given numbers, repeated to fill the
-population; ``[200, 86]`` with crossover only and a population of 4 replays the seed's
-inbreeding story (the ones of 11001000 and 01010110 never make 255; at best 222).
+``x_squared.initial`` seeds generation 0 with given parents; the rest of generation 0 are
+their children by one-point crossover, as in the seed's table (200 and 86 give 72 and 214).
+``[200, 86]`` with crossover only and a population of 4 replays the seed's inbreeding story:
+the ones of 11001000 and 01010110 can never make 255 (at best 11011110 = 222).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import numpy as np
 from pydantic import Field, field_validator
 
 from ..genomes import BitSpace, bits_to_int, int_to_bits
+from ..genomes.operators import crossover
 from ..problem import EvalResult, Task
 from ..settings import Section
 
@@ -54,8 +56,19 @@ class XSquared(Task):
 
                 raise UserError(f"x_squared.initial[{i}] = {x}: must fit in {s.bits} bits "
                                 f"(<= {limit})")
-        values = [s.initial[i % len(s.initial)] for i in range(n)]
-        return int_to_bits(values, s.bits)
+        parents = int_to_bits(s.initial[:n], s.bits)
+        rows = [parents]
+        have = len(parents)
+        i = 0
+        while have < n:
+            a = parents[i % len(parents)][None]
+            b = parents[(i + 1) % len(parents)][None]
+            c1, c2 = one_point_children(rng, a, b)
+            kids = np.concatenate([c1, c2])[: n - have]
+            rows.append(kids)
+            have += len(kids)
+            i += 1
+        return np.concatenate(rows)
 
     def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
         x = bits_to_int(genomes).astype(np.float64)
@@ -64,3 +77,9 @@ class XSquared(Task):
     def decode(self, genome: np.ndarray) -> dict[str, Any]:
         x = int(bits_to_int(genome[None])[0])
         return {"x": x, "bits": "".join(map(str, genome.tolist())), "x_squared": x * x}
+
+
+def one_point_children(rng: np.random.Generator, a: np.ndarray, b: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Two children of parents a and b by one certain one-point crossover."""
+    return crossover(rng, a, b, "one_point", 1.0)

@@ -1,0 +1,87 @@
+"""Config validation: bad values and unknown keys give one line and exit status 2."""
+
+from __future__ import annotations
+
+import pytest
+
+from evobots.config import build_config, parse_set
+from evobots.errors import UserError
+
+from .conftest import cli
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--set", "ga.crossover_rate=1.7"], "ga.crossover_rate = 1.7: must be in [0, 1]"),
+        (["--set", "ga.mutation_rate=-0.1"], "ga.mutation_rate = -0.1: must be in [0, 1]"),
+        (["--set", "ga.population=1"], "ga.population = 1: must be in [2,"),
+        (["--set", "ga.selection=best"], "must be one of roulette, tournament, truncation, rank"),
+        (["--set", "ga.crossover=three_point"], "ga.crossover = 'three_point'"),
+        (["--set", "ga.generation_gap=0"], "ga.generation_gap = 0: must be in (0, 1]"),
+        (["--set", "ga.colour=red"], "ga.colour: unknown key"),
+        (["--set", "nonsense=1"], "nonsense: unknown key"),
+        (["--set", "onemax.bits=many"], "onemax.bits = 'many'"),
+        (["--set", "ga.elitism=500"], "ga.elitism = 500: must be smaller than ga.population"),
+        (["--set", "ga.population"], "expected key=value"),
+        (["--seed", "-3"], "seed = -3: must be in [0,"),
+    ],
+)
+def test_bad_values_give_one_line_and_status_2(args, needle, tmp_path):
+    r = cli("run", "onemax", "--out", str(tmp_path / "r"), "--quiet", *args)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert needle in lines[0]
+    assert "Traceback" not in r.stderr and r.stdout == ""
+    assert not (tmp_path / "r").exists()  # nothing half-made
+
+
+def test_acceptance_crossover_rate_line():
+    r = cli("run", "onemax", "--set", "ga.crossover_rate=1.7")
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and "crossover_rate" in r.stderr
+
+
+def test_config_file_errors_name_the_file(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('task = "onemax"\n[ga]\npopulation = 10\nmutation_rate = 3\n')
+    r = cli("run", str(bad), "--out", str(tmp_path / "r"))
+    assert r.returncode == 2
+    assert r.stderr.strip() == (f"evobots: error: {bad}: ga.mutation_rate = 3: must be in [0, 1]")
+    broken = tmp_path / "broken.toml"
+    broken.write_text("task = \n")
+    r = cli("run", str(broken))
+    assert r.returncode == 2 and "invalid TOML" in r.stderr and len(r.stderr.splitlines()) == 1
+    r = cli("run", str(tmp_path / "missing.toml"))
+    assert r.returncode == 2 and "no such config file" in r.stderr
+    r = cli("run", "no-such-preset")
+    assert r.returncode == 2 and "unknown preset" in r.stderr
+    notask = tmp_path / "notask.toml"
+    notask.write_text("[ga]\npopulation = 10\n")
+    r = cli("run", str(notask))
+    assert r.returncode == 2 and "task: required" in r.stderr
+
+
+def test_set_values_are_parsed_as_toml():
+    assert parse_set("ga.population=50") == (["ga", "population"], 50)
+    assert parse_set("ga.crossover_rate=0.5") == (["ga", "crossover_rate"], 0.5)
+    assert parse_set("x_squared.initial=[200, 86]") == (["x_squared", "initial"], [200, 86])
+    assert parse_set("light.mode=fixed") == (["light", "mode"], "fixed")
+    assert parse_set('a.b="quoted"') == (["a", "b"], "quoted")
+
+
+def test_overrides_and_seed_apply():
+    cfg, name = build_config("onemax", ["ga.population=12", "onemax.bits=30"], seed=9, workers=2)
+    assert (cfg.ga.population, cfg.onemax.bits, cfg.seed, cfg.run.workers) == (12, 30, 9, 2)
+    assert name == "onemax"
+    with pytest.raises(UserError):
+        build_config("onemax", ["ga.population=12", "ga.elitism=12"])
+
+
+def test_every_preset_validates():
+    from evobots.config import preset_names
+
+    for name in preset_names():
+        cfg, _ = build_config(name)
+        assert cfg.task
