@@ -72,7 +72,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_resume(args: argparse.Namespace) -> int:
     from ..runs import Runner
 
-    runner = Runner.open(args.run_dir, workers=args.workers)
+    runner = Runner.open(args.run_dir, workers=args.workers, resume=True)
     if runner.ga.done:
         print(f"{args.run_dir}: the run had already finished; rewriting its outputs")
     return _execute(runner, args.quiet)

@@ -97,7 +97,9 @@ class Runner:
         return runner
 
     @classmethod
-    def open(cls, run_dir: Path, workers: int | None = None) -> Runner:
+    def open(cls, run_dir: Path, workers: int | None = None, *, resume: bool = False) -> Runner:
+        """Load a run from its directory. ``resume=True`` also repairs the append-only files
+        to match the checkpoint (needed before continuing; read-only commands skip it)."""
         store = RunStore(run_dir)
         if not run_dir.is_dir():
             raise UserError(f"{run_dir}: no such run directory")
@@ -106,12 +108,14 @@ class Runner:
         runner = cls(config, run_dir, workers, preset)
         state = store.load_checkpoint()
         if state is None:
-            store.start_files()  # killed before the first generation finished
+            if resume:
+                store.start_files()  # killed before the first generation finished
         else:
             runner.ga.load_state(state["ga"])
             runner.rows = state["rows"]
             runner.stop_reason = state.get("stop_reason")
-            store.restore_appends(runner.rows, int(state["n_values"]))
+            if resume:
+                store.restore_appends(runner.rows, int(state["n_values"]))
         return runner
 
     # ---------------------------------------------------------------- loop
