@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml
 # The flagship evolution. Issue 4 moves it to the MuJoCo quadruped.
 DEMO ?= x-squared
 demo: $(STAMP)
-	$(BIN)/evobots run $(DEMO) --out runs/demo
+	$(BIN)/evobots run $(DEMO) $(DEMO_ARGS) --out runs/demo --force
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
