@@ -178,6 +178,8 @@ class GA:
         """Indices of the parents kept: the elite first, then uniformly drawn others."""
         assert self.fitness is not None
         n_keep = self.n_survivors()
+        if n_keep == 0:  # the classic generational GA: nothing to rank or draw
+            return np.zeros(0, dtype=np.intp)
         order = np.argsort(-self.fitness, kind="stable")
         elite = order[: self.s.elitism]
         rest = order[self.s.elitism :]

@@ -7,6 +7,7 @@ individuals in Python, except the cut-and-splice crossover of variable-length st
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 import numpy as np
@@ -22,17 +23,18 @@ def crossover_mask(
     Cut points lie strictly inside the string (1..length-1), so a one-point cut always mixes
     both parents when length > 1, as in the seed's x² example.
     """
-    cols = np.arange(length)
     if length < 2:
         return np.ones((n_pairs, length), dtype=bool)
+    # Compared as int32 (cut points are drawn as int64, then cast): numpy's broadcast
+    # comparisons run about twice as fast on 32-bit operands, and this is the hot spot.
+    cols = np.arange(length, dtype=np.int32)[None, :]
     if kind == "one_point":
         cut = rng.integers(1, length, size=n_pairs)
-        return cols[None, :] < cut[:, None]
+        return cols < cut.astype(np.int32)[:, None]
     if kind == "two_point":
         # Two distinct cut points in 1..length; the segment between them comes from parent b.
-        p = _two_cuts(rng, n_pairs, length)
-        lo, hi = p[:, 0], p[:, 1]
-        return ~((cols[None, :] >= lo[:, None]) & (cols[None, :] < hi[:, None]))
+        p = _two_cuts(rng, n_pairs, length).astype(np.int32)
+        return (cols < p[:, 0, None]) | (cols >= p[:, 1, None])
     if kind == "uniform":
         return rng.random((n_pairs, length)) < 0.5
     raise ValueError(f"unknown crossover kind {kind!r}")
@@ -62,8 +64,10 @@ def crossover(
     mask = crossover_mask(rng, n, length, kind)
     crossed = rng.random(n) < rate
     mask[~crossed] = True
-    c1 = np.where(mask, a, b)
-    c2 = np.where(mask, b, a)
+    # copyto(where=) is the same choice as np.where(mask, a, b) at a fraction of the cost.
+    c1, c2 = b.copy(), a.copy()
+    np.copyto(c1, a, where=mask)
+    np.copyto(c2, b, where=mask)
     return c1, c2
 
 
@@ -73,7 +77,7 @@ def sparse_mask(rng: np.random.Generator, shape: tuple[int, ...], rate: float) -
     Drawn as a binomial count plus positions without replacement, which has exactly the same
     distribution as one Bernoulli draw per entry but costs O(count) instead of O(size).
     """
-    size = int(np.prod(shape))
+    size = math.prod(shape)
     mask = np.zeros(size, dtype=bool)
     if rate <= 0 or size == 0:
         return mask.reshape(shape)
@@ -96,8 +100,8 @@ def row_mask(rng: np.random.Generator, n_rows: int, probability: float) -> np.nd
 
 
 def flip_bits(pop: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """Bit-flip mutation at the masked positions."""
-    return np.where(mask, 1 - pop, pop).astype(pop.dtype, copy=False)
+    """Bit-flip mutation at the masked positions (genes are 0/1, so XOR flips them)."""
+    return pop ^ mask
 
 
 def random_reset(
