@@ -16,7 +16,7 @@ from . import __version__
 from .errors import UserError
 
 #: Command modules under evobots.commands, in help order.
-COMMAND_MODULES = ("core",)
+COMMAND_MODULES = ("core", "viewing", "physics")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,128 @@
+"""Seeing a run's champion: ``evobots replay`` (a video file) and ``evobots view`` (a window).
+
+Both re-simulate the champion with the task's ``replay(champion, seconds, fps)``, which
+physics tasks provide. Exit status: 0 done; 2 bad input, a task that cannot replay, or
+``view`` without a display (nothing was shown, so it is not a success); 1 when ``replay``
+found no OpenGL to render with (its one line says what to install).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+from ..errors import UserError
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser("replay", help="re-simulate a run's champion and write a video")
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
+    p.add_argument("--video", type=Path, metavar="FILE",
+                   help="video file, .mp4 or .gif (default RUN_DIR/replay.mp4)")
+    p.add_argument("--seconds", type=_seconds, metavar="S",
+                   help="simulated seconds (default: the task's evaluation time)")
+    p.add_argument("--width", type=_pixels, default=640)
+    p.add_argument("--height", type=_pixels, default=480)
+    p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("view", help="play a run's champion in MuJoCo's viewer (needs a display)")
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
+    p.add_argument("--seconds", type=_seconds, metavar="S",
+                   help="simulated seconds (default: the task's evaluation time)")
+    p.set_defaults(func=cmd_view)
+
+
+def _seconds(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0 < v <= 3600:
+        raise argparse.ArgumentTypeError(f"{text}: must be in (0, 3600]")
+    return v
+
+
+def _pixels(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if not 16 <= v <= 4096:
+        raise argparse.ArgumentTypeError(f"{v}: must be in [16, 4096]")
+    return v
+
+
+def load_replay(run_dir: Path, seconds: float | None) -> Any:
+    """The champion's :class:`~evobots.sim.replay.Replay` for a finished (or running) run."""
+    from ..runs import Runner
+
+    runner = Runner.open(run_dir)
+    task = runner.task
+    replay = getattr(task, "replay", None)
+    if not callable(replay):
+        raise UserError(f"{run_dir}: task {runner.config.task} is not a physics simulation; "
+                        "it has nothing to replay")
+    if runner.ga.best_genome is None:
+        raise UserError(f"{run_dir}: the run has no champion yet")
+    try:
+        return replay(runner.champion(), seconds=seconds)
+    finally:
+        task.close()
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from ..report.video import render_video, video_path
+
+    out = args.video or (args.run_dir / "replay.mp4")
+    video_path(out)  # a bad suffix fails before the simulation runs
+    replay = load_replay(args.run_dir, args.seconds)
+    written = render_video(replay, out, width=args.width, height=args.height)
+    if written is None:
+        return 1
+    print(written)
+    return 0
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from .._gl import has_display
+
+    if not has_display(os.environ):
+        raise UserError(f"no display: `evobots view` opens a window; write a video instead "
+                        f"with `evobots replay {args.run_dir}`")
+    replay = load_replay(args.run_dir, args.seconds)
+    play(replay)
+    return 0
+
+
+def play(replay: Any) -> None:
+    """Loop the replay in MuJoCo's passive viewer, in real time, until the window closes."""
+    import mujoco
+    import mujoco.viewer
+    import numpy as np
+
+    model = replay.model
+    data = mujoco.MjData(model)
+    qpos = np.asarray(replay.qpos, dtype=np.float64)
+    try:
+        viewer = mujoco.viewer.launch_passive(model, data)
+    except Exception as e:  # no GL on the display, or macOS without mjpython
+        raise UserError(f"cannot open MuJoCo's viewer: {e}".splitlines()[0]) from None
+    with viewer:
+        if replay.track_body is not None:
+            body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, replay.track_body)
+            if body >= 0:
+                with viewer.lock():
+                    viewer.cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+                    viewer.cam.trackbodyid = body
+        start = time.perf_counter()
+        while viewer.is_running():
+            frame = int((time.perf_counter() - start) * replay.fps) % len(qpos)
+            with viewer.lock():
+                data.qpos[:] = qpos[frame]
+                data.time = frame / replay.fps
+                mujoco.mj_forward(model, data)
+            viewer.sync()
+            time.sleep(1.0 / replay.fps)

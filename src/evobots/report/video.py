@@ -1,0 +1,361 @@
+"""Stills and videos of a recorded simulation (:class:`~evobots.sim.replay.Replay`).
+
+Frames come from ``mujoco.Renderer`` offscreen, so this runs headless: ``import evobots``
+has already pointed ``MUJOCO_GL`` at EGL or OSMesa (see :mod:`evobots._gl`). Videos are
+H.264 mp4 through imageio-ffmpeg's bundled ffmpeg, or a GIF when no ffmpeg can be found.
+When no OpenGL context can be made at all, each entry point prints one line saying what
+to install and returns nothing instead of raising, so a run still finishes without media.
+
+The camera follows ``replay.track_body`` (MuJoCo's tracking camera, which keeps the body's
+subtree centre of mass in the middle of the picture) at a distance fitted to the size of
+that body's subtree; without a tracked body it frames the whole model.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import sys
+import tempfile
+import warnings
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import _gl
+from ..errors import UserError
+from ..sim.replay import Replay
+
+#: Output video formats; ``.mp4`` turns into ``.gif`` when no ffmpeg is found.
+VIDEO_SUFFIXES = (".mp4", ".gif")
+#: GIFs are a fallback: smaller frames and at most this frame rate keep them a few MB.
+GIF_MAX_FPS = 15
+GIF_MAX_WIDTH = 320
+#: Caps on software GL, where MuJoCo's defaults (4x multisampling, a 4096² shadow map
+#: redrawn every frame) are most of the cost of a frame; these caps about halve the time
+#: per frame of the quadruped at 640x480 and look the same at that size.
+SOFTWARE_SAMPLES = 2
+SOFTWARE_SHADOW = 2048
+
+
+class NoGL(RuntimeError):
+    """No OpenGL context could be made for offscreen rendering; ``str()`` says what to do."""
+
+
+#: Set after the first failed context: MuJoCo can abort the process if asked again after
+#: a failed ``mjr_makeContext``, so one failure holds for the rest of the process.
+_gl_failed: str | None = None
+
+
+@dataclass(frozen=True)
+class View:
+    """Tracking-camera angles (degrees) and distance as a multiple of the body's size."""
+
+    azimuth: float = 120.0
+    elevation: float = -22.0
+    size_factor: float = 4.0
+    min_distance: float = 0.6
+
+
+DEFAULT_VIEW = View()
+
+
+# ------------------------------------------------------------------------- GL context
+@contextlib.contextmanager
+def _native_stderr_captured() -> Iterator[list[str]]:
+    """Collect what C libraries (Mesa, GLFW) write to fd 2, so failures stay one line."""
+    out: list[str] = []
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):  # no real fd 2 (embedded interpreters)
+        yield out
+        return
+    with tempfile.TemporaryFile() as buf:
+        os.dup2(buf.fileno(), 2)
+        try:
+            yield out
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            buf.seek(0)
+            out.append(buf.read().decode(errors="replace"))
+
+
+def open_renderer(model: Any, width: int, height: int) -> Any:
+    """A ``mujoco.Renderer`` of ``width`` x ``height``; raises :class:`NoGL` without GL.
+
+    Render-only settings of the model change in place: the offscreen framebuffer grows to
+    the asked size, a model without lights gets a brighter headlight, and on software GL
+    (Mesa's llvmpipe, the headless case) antialiasing and the shadow map are capped at
+    :data:`SOFTWARE_SAMPLES` and :data:`SOFTWARE_SHADOW`.
+    """
+    global _gl_failed
+    if _gl_failed is None and _gl.CHOICE is not None and _gl.CHOICE.how == "none":
+        # Nothing to try: GLFW without a display only prints noise before failing.
+        _gl_failed = _gl.install_hint()
+    if _gl_failed is not None:
+        raise NoGL(_gl_failed)
+    import mujoco
+
+    glob = model.vis.global_
+    glob.offwidth = max(int(glob.offwidth), width)
+    glob.offheight = max(int(glob.offheight), height)
+    if model.nlight == 0:
+        # Only MuJoCo's dim default headlight would light the scene: brighten it.
+        head = model.vis.headlight
+        head.ambient[:] = np.maximum(head.ambient, 0.35)
+        head.diffuse[:] = np.maximum(head.diffuse, 0.6)
+    renderer = None
+    with _native_stderr_captured() as native, warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            renderer = mujoco.Renderer(model, height=height, width=width)
+            quality = model.vis.quality
+            if _software_gl() and (quality.offsamples > SOFTWARE_SAMPLES
+                                   or quality.shadowsize > SOFTWARE_SHADOW):
+                # The context is sized from these settings when it is made: make it again.
+                renderer.close()
+                quality.offsamples = min(int(quality.offsamples), SOFTWARE_SAMPLES)
+                quality.shadowsize = min(int(quality.shadowsize), SOFTWARE_SHADOW)
+                renderer = mujoco.Renderer(model, height=height, width=width)
+        except Exception:  # ImportError, RuntimeError, mujoco.FatalError, GLFW errors...
+            renderer = None
+    if renderer is None:
+        _gl_failed = _gl.install_hint()
+        raise NoGL(_gl_failed)
+    if native and native[0].strip():
+        sys.stderr.write(native[0])  # it worked: pass on whatever the driver said
+    return renderer
+
+
+def _software_gl() -> bool:
+    """Whether the current OpenGL context is a CPU rasteriser (llvmpipe, softpipe...)."""
+    try:
+        from OpenGL import GL
+
+        name = GL.glGetString(GL.GL_RENDERER) or b""
+    except Exception:  # PyOpenGL missing or no current context: assume a GPU
+        return False
+    text = name.decode(errors="replace").lower() if isinstance(name, bytes) else str(name)
+    return any(k in text for k in ("llvmpipe", "softpipe", "swrast", "software"))
+
+
+def _no_gl(err: NoGL) -> None:
+    print(f"evobots: no video: {err}", file=sys.stderr, flush=True)
+
+
+# ------------------------------------------------------------------------- frames
+def _check(replay: Replay) -> None:
+    qpos = np.asarray(replay.qpos)
+    if qpos.ndim != 2 or qpos.shape[1] != replay.model.nq or len(qpos) == 0:
+        raise ValueError(f"replay.qpos has shape {qpos.shape}; expected (frames > 0, "
+                         f"nq = {replay.model.nq})")
+    if replay.fps <= 0:
+        raise ValueError(f"replay.fps = {replay.fps}: must be > 0")
+
+
+def _subtree(model: Any, root: int) -> np.ndarray:
+    """Mask of the bodies in ``root``'s subtree (parents always precede children)."""
+    inside = np.zeros(model.nbody, dtype=bool)
+    inside[root] = True
+    parent = np.asarray(model.body_parentid)
+    for b in range(root + 1, model.nbody):
+        inside[b] = inside[parent[b]]
+    return inside
+
+
+def make_camera(replay: Replay, data: Any, view: View = DEFAULT_VIEW) -> Any:
+    """The camera for ``replay``, sized on the pose already in ``data`` (after mj_forward)."""
+    import mujoco
+
+    model = replay.model
+    cam = mujoco.MjvCamera()
+    if replay.track_body is None:
+        mujoco.mjv_defaultFreeCamera(model, cam)
+        return cam
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, replay.track_body)
+    if body < 0:
+        raise ValueError(f"replay.track_body = {replay.track_body!r}: no such body in the model")
+    mask = _subtree(model, body)[np.asarray(model.geom_bodyid)]
+    mask &= np.asarray(model.geom_type) != mujoco.mjtGeom.mjGEOM_PLANE
+    com = data.subtree_com[body]
+    if mask.any():
+        reach = np.linalg.norm(data.geom_xpos[mask] - com, axis=1) + model.geom_rbound[mask]
+        size = float(reach.max())
+    else:
+        size = 0.0
+    cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    cam.trackbodyid = body
+    cam.distance = max(view.size_factor * size, view.min_distance)
+    cam.azimuth = view.azimuth
+    cam.elevation = view.elevation
+    cam.lookat[:] = com
+    return cam
+
+
+def iter_frames(replay: Replay, renderer: Any, frames: Any = None,
+                view: View = DEFAULT_VIEW) -> Iterator[np.ndarray]:
+    """Render the given frame indices (default all) as (height, width, 3) uint8 images."""
+    import mujoco
+
+    _check(replay)
+    model = replay.model
+    qpos = np.asarray(replay.qpos, dtype=np.float64)
+    data = mujoco.MjData(model)
+    data.qpos[:] = qpos[0]
+    mujoco.mj_forward(model, data)
+    cam = make_camera(replay, data, view)
+    order = range(len(qpos)) if frames is None else frames
+    for t in order:
+        data.qpos[:] = qpos[t]
+        mujoco.mj_forward(model, data)
+        renderer.update_scene(data, camera=cam)
+        yield renderer.render()
+
+
+# ------------------------------------------------------------------------- writers
+def ffmpeg_exe() -> str | None:
+    """The ffmpeg binary imageio-ffmpeg would use (its bundled one, or $IMAGEIO_FFMPEG_EXE)."""
+    try:
+        import imageio_ffmpeg
+
+        exe = str(imageio_ffmpeg.get_ffmpeg_exe())
+    except (ImportError, RuntimeError):
+        return None
+    return exe if Path(exe).is_file() or shutil.which(exe) else None
+
+
+def video_path(path: Path) -> Path:
+    """The file :func:`render_video` will write for ``path`` (``.mp4`` -> ``.gif`` sans ffmpeg)."""
+    path = Path(path)
+    if path.suffix.lower() not in VIDEO_SUFFIXES:
+        raise UserError(f"{path}: a video must end in {' or '.join(VIDEO_SUFFIXES)}")
+    if path.suffix.lower() == ".mp4" and ffmpeg_exe() is None:
+        return path.with_suffix(".gif")
+    return path
+
+
+def _write_mp4(frames: Iterator[np.ndarray], path: Path, fps: int, size: tuple[int, int]) -> None:
+    import imageio_ffmpeg
+
+    writer = imageio_ffmpeg.write_frames(
+        str(path), size, fps=fps, codec="libx264", pix_fmt_out="yuv420p", quality=7,
+        macro_block_size=2, ffmpeg_log_level="error",
+    )
+    writer.send(None)
+    try:
+        for frame in frames:
+            writer.send(np.ascontiguousarray(frame))
+    finally:
+        writer.close()
+
+
+def _write_gif(frames: Iterator[np.ndarray], path: Path, fps: float) -> None:
+    import imageio.v3 as iio
+
+    iio.imwrite(path, np.stack(list(frames)), extension=".gif", duration=1000.0 / fps, loop=0)
+
+
+def _even(n: int) -> int:
+    return max(2, n - n % 2)  # yuv420p needs even sides
+
+
+# ------------------------------------------------------------------------- entry points
+def render_video(replay: Replay, path: Path, *, width: int = 640, height: int = 480,
+                 renderer: Any = None) -> Path | None:
+    """Write ``replay`` as a video; returns the path written, or None (one line) without GL."""
+    _check(replay)
+    out = video_path(path)
+    gif = out.suffix.lower() == ".gif"
+    stride = max(1, round(replay.fps / GIF_MAX_FPS)) if gif else 1
+    if gif and width > GIF_MAX_WIDTH:
+        width, height = GIF_MAX_WIDTH, max(1, round(height * GIF_MAX_WIDTH / width))
+    width, height = _even(width), _even(height)
+    own = renderer is None
+    if own:
+        try:
+            renderer = open_renderer(replay.model, width, height)
+        except NoGL as e:
+            _no_gl(e)
+            return None
+    elif (renderer.width, renderer.height) != (width, height):
+        raise ValueError(f"renderer is {renderer.width}x{renderer.height}, "
+                         f"the video {width}x{height}")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        frames = iter_frames(replay, renderer, range(0, len(replay.qpos), stride))
+        if gif:
+            _write_gif(frames, out, replay.fps / stride)
+        else:
+            _write_mp4(frames, out, replay.fps, (width, height))
+    finally:
+        if own:
+            renderer.close()
+    return out
+
+
+def render_still(replay: Replay, path: Path, frame: int | None = None, *, width: int = 640,
+                 height: int = 480, renderer: Any = None) -> Path | None:
+    """Write one frame (default: the middle one) as an image; None (one line) without GL."""
+    import imageio.v3 as iio
+
+    _check(replay)
+    n = len(replay.qpos)
+    t = n // 2 if frame is None else frame
+    if not -n <= t < n:
+        raise ValueError(f"frame {frame}: the replay has {n} frames")
+    own = renderer is None
+    if own:
+        try:
+            renderer = open_renderer(replay.model, width, height)
+        except NoGL as e:
+            _no_gl(e)
+            return None
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        image = next(iter_frames(replay, renderer, [t % n]))
+        iio.imwrite(path, image)
+    finally:
+        if own:
+            renderer.close()
+    return path
+
+
+def champion_media(replay: Replay, out_dir: Path, basename: str = "champion",
+                   quiet: bool = False, *, width: int = 640, height: int = 480) -> list[Path]:
+    """``<basename>.png`` (mid-run still) and ``<basename>.mp4`` (or ``.gif``) in ``out_dir``.
+
+    Returns the files written; without GL, prints one line saying what to install and
+    returns ``[]``.
+    """
+    _check(replay)
+    out_dir = Path(out_dir)
+    video = video_path(out_dir / f"{basename}.mp4")
+    w, h = _even(width), _even(height)
+    try:
+        renderer = open_renderer(replay.model, w, h)
+    except NoGL as e:
+        _no_gl(e)
+        return []
+    try:
+        if not quiet:
+            print(f"rendering {video} ({len(replay.qpos)} frames, {w}x{h})", file=sys.stderr,
+                  flush=True)
+        still = render_still(replay, out_dir / f"{basename}.png", width=w, height=h,
+                             renderer=renderer)
+        if video.suffix == ".gif":
+            renderer.close()
+            renderer = None  # the GIF renders smaller frames with its own renderer
+            moving = render_video(replay, video, width=w, height=h)
+        else:
+            moving = render_video(replay, video, width=w, height=h, renderer=renderer)
+    finally:
+        if renderer is not None:
+            renderer.close()
+    return [p for p in (still, moving) if p is not None]

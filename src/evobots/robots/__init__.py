@@ -1,0 +1,1 @@
+"""Robot body plans: the thesis quadruped now, evolved creatures later (issue 6)."""

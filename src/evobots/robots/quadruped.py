@@ -1,0 +1,178 @@
+"""The thesis quadruped (seed 002, section 3.1) as an engine-neutral body plan.
+
+Four legs with two joints each (hip and knee) plus one central joint between the front and
+back halves of the body: nine position servos. Frame: x forward, y left, z up; the root link
+``torso`` is the front half, its origin on the central joint's axis.
+
+Every number and where it comes from
+------------------------------------
+Servos (all nine): Dynamixel AX-12A class, the servo of this kind of 3-D printed research
+quadruped (the issue asks for "stall torque ~1.5 N·m, no-load speed ~6 rad/s").
+
+- stall torque 1.5 N·m: AX-12A datasheet (ROBOTIS e-manual), 12 V.
+- no-load speed 6.0 rad/s: datasheet 59 rpm = 6.2 rad/s at 12 V, rounded down. Modelled as
+  back-EMF damping stall/no-load = 0.25 N·m·s/rad, so torque falls linearly with speed
+  (a DC motor's torque-speed line) and a saturated servo settles at 6 rad/s.
+- position gain kp 9 N·m/rad: AX-12A default compliance (margin 1, slope 32 steps of 0.29°)
+  reaches full torque about 9.3° = 0.16 rad from the goal: 1.5 / 0.16 ≈ 9.
+- armature 0.003 kg·m²: the motor's rotor inertia reflected through the 254:1 gearbox
+  (datasheet ratio); a 130-size motor rotor is about 5e-8 kg·m², × 254² ≈ 3e-3. An estimate.
+- mass 54.6 g per servo (datasheet), 32 × 50 × 40 mm.
+
+Joint limits: thesis Figure 3.2 ("how they are limited") is an image missing from the text,
+so the limits are inferred from what the text says the joints can and cannot do:
+
+- legs move fore and aft in vertical planes: "one of the legs can now move horizontally due
+  to the permanent twist of the central joint" (4.5.2) only makes sense if leg joints swing in
+  the sagittal plane and the central joint twists about the body's long axis; gaits are
+  "pulling with two front legs" and "lifting diagonal legs" (3.1.3, 4.3.2). So hip and knee
+  axes point sideways (y) and the central joint's axis along the body (x).
+- "The joints of the robot are rather limited" (3.1.1), "limited in how far they can move
+  and how fast" (3.1.3): hips ±45° about straight down, knees ±45° about straight, the
+  central twist ±30°. Legs can point "almost directly down" (4.3.2): 0 is straight down.
+
+Body (a small 3-D printed robot; masses are servo masses plus printed parts):
+
+- each body half 9 × 12 × 4.4 cm, 1 cm apart at the central joint; front half 0.20 kg (two hip
+  servos 109 g, the central servo 55 g, ~40 g PLA), back half 0.16 kg (two hip servos, PLA).
+- a 6 × 6 × 1.6 cm cover on top of the front half just ahead of the central joint carries the
+  anti-cheat touch sensor, "a sensor above the central joint" (4.4.1).
+- hips 8 cm fore/aft of the central joint and 8.5 cm to each side (the hip servo on the
+  body's side); thigh = the knee servo and its bracket, 6 cm hip to knee, 75 g; shin = a
+  printed strut, 7.5 cm knee to foot, 30 g, ending in a rubber foot capsule (r 1.2 cm,
+  2.8 cm wide, its axis sideways). Standing height about 15 cm; total mass 0.78 kg.
+
+Friction (coefficients of sliding friction against the floor and obstacles):
+
+- feet 0.9: rubber on a hard floor (0.7–1.0); the thesis's "new physics" increased the
+  friction between legs and ground (4.3.1).
+- everything else 0.35: PLA on a hard floor (0.3–0.4).
+- optional anisotropic feet (``foot_friction_lateral``): a different coefficient for
+  sliding sideways, along the foot capsule's axis, as the thesis's "anisotropic friction
+  material" on the legs (4.3.1).
+
+Sensors (3.1.2): the angles of the 8 leg joints (none on the central joint), a touch
+sensor at each foot tip (0/1), two distance rays from the front face pointing forwards
+30° apart (±15°), range 5 m scaled to 0..1; and the anti-cheat touch sensor on the back, read
+only by the fitness.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..sim.plan import Actuator, BodyPlan, Geom, Joint, Link, Sensor, axis_angle_quat
+
+LEGS = ("FL", "FR", "RL", "RR")
+#: Actuated joints in controller-output order: the 8 leg joints, then the central joint.
+JOINTS = tuple(f"{leg}_{part}" for leg in LEGS for part in ("hip", "knee")) + ("spine",)
+
+SERVO_MASS = 0.0546
+BODY_RGBA = (0.92, 0.92, 0.88, 1.0)
+REAR_RGBA = (0.85, 0.88, 0.95, 1.0)
+SERVO_RGBA = (0.18, 0.18, 0.2, 1.0)
+SHIN_RGBA = (0.95, 0.55, 0.15, 1.0)
+FOOT_RGBA = (0.1, 0.1, 0.1, 1.0)
+COVER_RGBA = (0.85, 0.15, 0.15, 1.0)
+
+
+@dataclass(frozen=True)
+class QuadrupedOptions:
+    stall_torque: float = 1.5
+    no_load_speed: float = 6.0
+    kp: float = 9.0
+    armature: float = 0.003
+    hip_limit_deg: float = 45.0
+    knee_lower_deg: float = 0.0
+    knee_upper_deg: float = 90.0
+    #: Front knees bend the other way (feet splay fore and aft, like a spider's).
+    mirror_front_knees: bool = False
+    spine_limit_deg: float = 30.0
+    foot_friction: float = 0.9
+    foot_friction_lateral: float | None = None
+    body_friction: float = 0.35
+    ray_range: float = 5.0
+    ray_angle_deg: float = 30.0
+
+
+# Geometry (metres).
+HALF_X, HALF_Y, HALF_Z = 0.045, 0.06, 0.022
+GAP = 0.005  # each half starts this far from the central joint
+HIP_X, HIP_Y = 0.08, 0.085
+THIGH = 0.06
+SHIN = 0.075
+FOOT_R, FOOT_HALF = 0.012, 0.008
+SIDEWAYS = axis_angle_quat((1.0, 0.0, 0.0), math.pi / 2)  # local z onto -y
+
+
+def quadruped_plan(o: QuadrupedOptions | None = None) -> BodyPlan:
+    """The thesis robot with options ``o`` (defaults: the numbers in the module docstring)."""
+    o = o or QuadrupedOptions()
+    rad = math.radians
+    bf = o.body_friction
+    torso = Link(
+        "torso", 0.20,
+        (
+            Geom("box", (HALF_X, HALF_Y, HALF_Z), (GAP + HALF_X, 0.0, 0.0), rgba=BODY_RGBA,
+                 friction=bf, name="torso_shell"),
+            Geom("box", (0.03, 0.03, 0.008), (0.04, 0.0, HALF_Z + 0.008), rgba=COVER_RGBA,
+                 friction=bf, name="back_cover"),
+        ),
+    )
+    rear = Link(
+        "rear", 0.16,
+        (Geom("box", (HALF_X, HALF_Y, HALF_Z), (-GAP - HALF_X, 0.0, 0.0), rgba=REAR_RGBA,
+              friction=bf, name="rear_shell"),),
+        parent="torso",
+        joint=Joint("spine", (1.0, 0.0, 0.0), -rad(o.spine_limit_deg), rad(o.spine_limit_deg),
+                    armature=o.armature),
+    )
+    links = [torso, rear]
+    for leg in LEGS:
+        sx = 1.0 if leg[0] == "F" else -1.0
+        sy = 1.0 if leg[1] == "L" else -1.0
+        knee = (rad(o.knee_lower_deg), rad(o.knee_upper_deg))
+        if o.mirror_front_knees and sx > 0:
+            knee = (-knee[1], -knee[0])
+        links.append(Link(
+            f"{leg}_thigh", SERVO_MASS + 0.02,
+            (Geom("box", (0.019, 0.016, 0.025), (0.0, 0.0, -0.032), rgba=SERVO_RGBA,
+                  friction=bf),),
+            parent="torso" if sx > 0 else "rear",
+            pos=(sx * HIP_X, sy * HIP_Y, 0.0),
+            joint=Joint(f"{leg}_hip", (0.0, 1.0, 0.0), -rad(o.hip_limit_deg),
+                        rad(o.hip_limit_deg), armature=o.armature),
+        ))
+        links.append(Link(
+            f"{leg}_shin", 0.03,
+            (
+                Geom("capsule", (0.009, (SHIN - FOOT_R) / 2), (0.0, 0.0, -(SHIN - FOOT_R) / 2),
+                     rgba=SHIN_RGBA, friction=bf),
+                Geom("capsule", (FOOT_R, FOOT_HALF), (0.0, 0.0, -SHIN), quat=SIDEWAYS,
+                     rgba=FOOT_RGBA, friction=o.foot_friction,
+                     friction_along=o.foot_friction_lateral, name=f"{leg}_foot"),
+            ),
+            parent=f"{leg}_thigh",
+            pos=(0.0, 0.0, -THIGH),
+            joint=Joint(f"{leg}_knee", (0.0, 1.0, 0.0), *knee, armature=o.armature),
+        ))
+    actuators = tuple(
+        Actuator(f"{j}_servo", j, o.kp, o.stall_torque, o.no_load_speed) for j in JOINTS
+    )
+    half = rad(o.ray_angle_deg) / 2
+    front = (GAP + 2 * HALF_X + 0.002, 0.0, 0.0)
+    sensors = (
+        *(Sensor(f"{j}_angle", "joint_angle", j) for j in JOINTS[:8]),
+        *(Sensor(f"{leg}_touch", "touch", f"{leg}_shin", pos=(0.0, 0.0, -SHIN),
+                 size=FOOT_R + FOOT_HALF + 0.004) for leg in LEGS),
+        Sensor("ray_left", "range", "torso", pos=front,
+               direction=(math.cos(half), math.sin(half), 0.0), max_range=o.ray_range),
+        Sensor("ray_right", "range", "torso", pos=front,
+               direction=(math.cos(half), -math.sin(half), 0.0), max_range=o.ray_range),
+        Sensor("back", "touch", "torso", pos=(0.04, 0.0, HALF_Z + 0.012), size=0.045,
+               role="cheat"),
+    )
+    return BodyPlan("quadruped", tuple(links), actuators, sensors,
+                    feet=tuple(f"{leg}_shin" for leg in LEGS),
+                    meta={"source": "seed 002 section 3.1; see evobots.robots.quadruped"})

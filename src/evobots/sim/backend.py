@@ -1,0 +1,158 @@
+"""The physics-backend interface: compile a body plan plus a terrain, then simulate batches.
+
+A backend turns the engine-neutral :class:`~evobots.sim.plan.BodyPlan` and
+:class:`~evobots.sim.terrain.Terrain` into its own compiled world once (per worker, per
+terrain, per morphology) and then runs many controllers on it. Everything that leaves a
+backend is engine-neutral too: a :class:`Trajectory` per individual, sampled at the control
+rate, from which tasks compute fitness and :mod:`evobots.sim.labels` the cheat labels.
+
+MuJoCo (:mod:`evobots.sim.mujoco`) is the backend today; a PyBullet/URDF backend plugs in by
+implementing :class:`Backend` and registering in :data:`BACKENDS`.
+
+Controllers are seen through the :class:`Policy` protocol: a *batch* of ``n`` controllers, one
+row per individual, mapping ``(t, sensors (n, S))`` to joint targets ``(n, J)`` in [-1, 1]
+(mapped by the backend onto each joint's range). A policy that reads no sensors may offer its
+whole target sequence up front (``open_loop``), which lets the backend roll out the batch in
+C without returning to Python between control steps.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from importlib import import_module
+from typing import Any, ClassVar, Literal, Protocol, runtime_checkable
+
+import numpy as np
+
+from .plan import BodyPlan
+from .terrain import Terrain
+
+Integrator = Literal["euler", "implicitfast", "implicit", "rk4"]
+
+
+@dataclass(frozen=True)
+class PhysicsOptions:
+    """Engine settings shared by all backends (each maps what it supports)."""
+
+    timestep: float = 0.002
+    control_dt: float = 0.02
+    integrator: Integrator = "implicitfast"
+    cone: Literal["pyramidal", "elliptic"] = "pyramidal"
+    iterations: int = 50
+    #: Hold the robot still (targets at mid-range) this long before the evaluation starts.
+    settle: float = 0.5
+    #: False turns off the engine's clamping of targets to the joint range (for tests of
+    #: what happens when a controller sends wild commands).
+    clamp_ctrl: bool = True
+    gravity: float = 9.81
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control step."""
+        k = round(self.control_dt / self.timestep)
+        if k < 1 or abs(k * self.timestep - self.control_dt) > 1e-9:
+            raise ValueError(f"control period {self.control_dt} s must be a whole number of "
+                             f"physics steps of {self.timestep} s")
+        return k
+
+    def control_steps(self, seconds: float) -> int:
+        return max(1, round(seconds / self.control_dt))
+
+
+@runtime_checkable
+class Policy(Protocol):
+    """A batch of controllers (one per individual)."""
+
+    @property
+    def n(self) -> int: ...
+
+    @property
+    def reads_sensors(self) -> bool: ...
+
+    def reset(self) -> None: ...
+
+    def __call__(self, t: float, sensors: np.ndarray) -> np.ndarray: ...
+
+    def open_loop(self, times: np.ndarray) -> np.ndarray | None: ...
+
+    def take(self, rows: np.ndarray) -> Policy: ...
+
+
+@dataclass
+class Trajectory:
+    """One individual's run, sampled at the start and after every control step (T samples).
+
+    ``sensors`` are the controller's inputs (processed, as it saw them); ``cheat`` is True where
+    a cheat sensor fired; ``foot_contact[:, i]`` is True while foot link ``i`` touches anything.
+    ``diverged`` is set when the engine reported numerical trouble (NaN, reset, huge values).
+    """
+
+    time: np.ndarray  # (T,)
+    root_pos: np.ndarray  # (T, 3)
+    up_z: np.ndarray  # (T,) z component of the root's up axis
+    foot_contact: np.ndarray  # (T, feet) bool
+    cheat: np.ndarray  # (T,) bool
+    targets: np.ndarray  # (T - 1, J) commanded targets in [-1, 1]
+    joint_speed: np.ndarray  # (T,) max |joint velocity| rad/s
+    root_speed: np.ndarray  # (T,) |root linear velocity| m/s
+    sensors: np.ndarray  # (T, S)
+    diverged: bool = False
+
+    @property
+    def seconds(self) -> float:
+        return float(self.time[-1] - self.time[0]) if len(self.time) > 1 else 0.0
+
+
+class World(ABC):
+    """A compiled plan + terrain, ready to simulate; engine specific."""
+
+    plan: BodyPlan
+    terrain: Terrain
+    physics: PhysicsOptions
+
+
+class Backend(ABC):
+    """Compiles worlds and simulates policies on them."""
+
+    name: ClassVar[str]
+    #: Model formats :meth:`export` can write.
+    formats: ClassVar[tuple[str, ...]]
+
+    @abstractmethod
+    def compile(self, plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions) -> World:
+        """Build the engine model (and its settled start state)."""
+
+    @abstractmethod
+    def simulate(self, worlds: World | list[World], policy: Policy,
+                 seconds: float) -> list[Trajectory]:
+        """Run ``policy`` (n individuals) for ``seconds`` from the settled start; one world
+        for all or one per individual."""
+
+    @abstractmethod
+    def record(self, world: World, policy: Policy, seconds: float,
+               fps: int) -> tuple[np.ndarray, Trajectory]:
+        """Like :meth:`simulate` for one individual, also returning generalised positions at
+        ``fps`` frames per second (for replays and videos); identical physics."""
+
+    @abstractmethod
+    def export(self, plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions,
+               fmt: str) -> str:
+        """The world as a model file in ``fmt`` (e.g. ``"mjcf"``)."""
+
+    def close(self) -> None:
+        """Release thread pools."""
+
+
+BACKENDS: dict[str, str] = {
+    "mujoco": "evobots.sim.mujoco:MujocoBackend",
+}
+
+
+def get_backend(name: str = "mujoco", **kwargs: Any) -> Backend:
+    try:
+        target = BACKENDS[name]
+    except KeyError:
+        raise ValueError(f"physics backend {name!r}: must be one of {', '.join(BACKENDS)}") from None
+    module, cls = target.split(":")
+    return getattr(import_module(module), cls)(**kwargs)  # type: ignore[no-any-return]

@@ -1,0 +1,109 @@
+"""Cheat labels from a trajectory: the thesis's "Note" column, computed instead of eyeballed.
+
+The thesis's best solutions were often physics cheats (seed 002, 4.2.3, 4.3.3, 4.4.2): jumping,
+sliding on a friction flaw, rising tall and falling over, vibrating. Every champion gets these
+labels from its :class:`~evobots.sim.backend.Trajectory`:
+
+- ``fell``: the torso's up axis tilted past ``fell_tilt_deg`` from vertical at some point;
+- ``back-contact``: the anti-cheat sensor on the back fired (this zeroes fitness, 4.4);
+- ``airborne``: no foot touched anything for more than ``airborne_fraction`` of the time;
+- ``sliding``: moved more than ``sliding_distance`` while the feet were lifted less than
+  ``sliding_lift`` of the time (displacement without stepping);
+- ``vibrating``: more than ``vibrating_power`` of a joint's target signal power lies at or
+  above ``vibrating_hz`` (high-frequency actuation a real servo could not follow);
+- ``unstable``: the engine diverged (NaN, reset, huge values), or the robot moved faster than
+  ``max_speed`` m/s or a joint turned faster than ``max_joint_speed`` rad/s; fitness 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .backend import Trajectory
+
+LABELS = ("fell", "back-contact", "airborne", "sliding", "vibrating", "unstable")
+
+
+@dataclass(frozen=True)
+class LabelThresholds:
+    fell_tilt_deg: float = 60.0
+    airborne_fraction: float = 0.2
+    sliding_distance: float = 0.1
+    sliding_lift: float = 0.05
+    vibrating_hz: float = 8.0
+    vibrating_power: float = 0.5
+    #: Joints whose targets vary less than this (std, in target units) are ignored.
+    vibrating_min_std: float = 0.02
+    max_speed: float = 10.0
+    max_joint_speed: float = 100.0
+
+
+def displacement(traj: Trajectory) -> np.ndarray:
+    """Horizontal start → end vector of the root (m)."""
+    return np.asarray(traj.root_pos[-1, :2] - traj.root_pos[0, :2])
+
+
+def high_frequency_share(targets: np.ndarray, dt: float, hz: float,
+                         min_std: float) -> float:
+    """The largest share, over joints, of signal power at or above ``hz``."""
+    if len(targets) < 4:
+        return 0.0
+    x = targets - targets.mean(axis=0)
+    active = x.std(axis=0) > min_std
+    if not active.any():
+        return 0.0
+    power = np.abs(np.fft.rfft(x[:, active], axis=0)) ** 2
+    freqs = np.fft.rfftfreq(len(x), dt)
+    total = power[1:].sum(axis=0)
+    high = power[freqs >= hz].sum(axis=0)
+    return float(np.max(np.where(total > 0, high / np.where(total > 0, total, 1.0), 0.0)))
+
+
+def measure(traj: Trajectory, control_dt: float,
+            th: LabelThresholds | None = None) -> dict[str, Any]:
+    """The quantities behind the labels (all JSON-friendly floats and bools)."""
+    th = th or LabelThresholds()
+    finite = bool(np.isfinite(traj.root_pos).all() and np.isfinite(traj.up_z).all())
+    contact = np.asarray(traj.foot_contact, dtype=bool)
+    feet = contact.shape[1] if contact.ndim == 2 else 0
+    airborne = float((~contact.any(axis=1)).mean()) if feet else 0.0
+    lift = float((~contact).mean()) if feet else 0.0
+    dist = float(np.linalg.norm(displacement(traj))) if finite else 0.0
+    up = np.nan_to_num(traj.up_z, nan=-1.0)
+    return {
+        "finite": finite,
+        "distance_m": dist,
+        "min_up": float(up.min()),
+        "back_contact": bool(np.any(traj.cheat)),
+        "airborne_fraction": airborne,
+        "lift_fraction": lift,
+        "high_frequency_share": high_frequency_share(
+            np.nan_to_num(traj.targets), control_dt, th.vibrating_hz, th.vibrating_min_std),
+        "max_speed": float(np.nan_to_num(traj.root_speed, nan=np.inf).max()),
+        "max_joint_speed": float(np.nan_to_num(traj.joint_speed, nan=np.inf).max()),
+        "diverged": bool(traj.diverged),
+    }
+
+
+def labels_from(m: dict[str, Any], th: LabelThresholds | None = None) -> list[str]:
+    """Labels (in :data:`LABELS` order) from :func:`measure`'s quantities."""
+    th = th or LabelThresholds()
+    unstable = (m["diverged"] or not m["finite"] or m["max_speed"] > th.max_speed
+                or m["max_joint_speed"] > th.max_joint_speed)
+    on = {
+        "fell": m["min_up"] < math.cos(math.radians(th.fell_tilt_deg)),
+        "back-contact": m["back_contact"],
+        "airborne": m["airborne_fraction"] > th.airborne_fraction,
+        "sliding": m["distance_m"] > th.sliding_distance and m["lift_fraction"] < th.sliding_lift,
+        "vibrating": m["high_frequency_share"] > th.vibrating_power,
+        "unstable": unstable,
+    }
+    return [name for name in LABELS if on[name]]
+
+
+def label(traj: Trajectory, control_dt: float, th: LabelThresholds | None = None) -> list[str]:
+    return labels_from(measure(traj, control_dt, th), th)

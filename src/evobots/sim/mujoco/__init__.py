@@ -1,0 +1,260 @@
+"""The MuJoCo backend: compile with ``mujoco.MjSpec``, simulate batches in C.
+
+- Open-loop policies (no sensor reads): the whole control sequence is computed up front and
+  the batch is stepped by ``mujoco.rollout`` on a persistent thread pool, never returning to
+  Python between steps.
+- Closed-loop policies: ``mujoco.batch.Batch`` steps every individual ``substeps`` physics
+  steps on its thread pool (GIL released), then the policy computes the next targets for the
+  whole batch at once from the sensor readings.
+- Replays: one ``MjData``, ``mj_step`` per physics step, recording ``qpos`` at the frame rate.
+
+All three start from the same settled state (warm start included) and are bit-identical.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import ClassVar
+
+import mujoco
+import numpy as np
+from mujoco import rollout as mj_rollout
+
+from ..backend import Backend, PhysicsOptions, Policy, Trajectory
+from ..plan import BodyPlan
+from ..terrain import Terrain
+from .build import build_spec
+from .world import MujocoWorld, compile_world, settle
+
+#: Individuals per rollout call: bounds the per-step state buffers to a few tens of MB.
+CHUNK = 32
+
+
+def default_threads() -> int:
+    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+               else (os.cpu_count() or 1))
+
+
+class MujocoBackend(Backend):
+    name = "mujoco"
+    formats: ClassVar[tuple[str, ...]] = ("mjcf",)
+
+    def __init__(self, threads: int | None = None) -> None:
+        self.threads = max(1, threads or default_threads())
+        self._rollout: mj_rollout.Rollout | None = None
+        self._datas: dict[int, list[mujoco.MjData]] = {}
+
+    # ------------------------------------------------------------------ compile / export
+    def compile(self, plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions) -> MujocoWorld:
+        return compile_world(plan, terrain, physics)
+
+    def export(self, plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions,
+               fmt: str) -> str:
+        if fmt != "mjcf":
+            raise ValueError(f"format {fmt!r}: the MuJoCo backend writes {', '.join(self.formats)}")
+        spec = build_spec(plan, terrain, physics)
+        world = compile_world(plan, terrain, physics)
+        m = world.model
+        d = mujoco.MjData(m)
+        mujoco.mj_setState(m, d, world.init_state, mujoco.mjtState.mjSTATE_FULLPHYSICS.value)
+        # The settled start as a keyframe, so a viewer can load the exact evaluation start.
+        spec.add_key(name="settled", qpos=d.qpos.tolist(), qvel=d.qvel.tolist(),
+                     ctrl=world.ctrl_mid.tolist())
+        return str(spec.to_xml())
+
+    # ------------------------------------------------------------------ simulate
+    def simulate(self, worlds: MujocoWorld | list[MujocoWorld], policy: Policy,
+                 seconds: float) -> list[Trajectory]:
+        n = policy.n
+        ws = worlds if isinstance(worlds, list) else [worlds] * n
+        if len(ws) != n:
+            raise ValueError(f"{len(ws)} worlds for {n} individuals")
+        w0 = ws[0]
+        phys = w0.physics
+        nctrl = phys.control_steps(seconds)
+        times = np.arange(nctrl) * phys.control_dt
+        policy.reset()
+        targets = None if policy.reads_sensors else policy.open_loop(times)
+        out: list[Trajectory | None] = [None] * n
+        # Individuals whose models differ in size (a random layout that placed fewer boxes)
+        # are simulated in separate groups.
+        groups: dict[tuple[object, ...], list[int]] = {}
+        for i, w in enumerate(ws):
+            groups.setdefault(w.signature, []).append(i)
+        for idx in groups.values():
+            if targets is not None:
+                for s in range(0, len(idx), CHUNK):
+                    part = idx[s : s + CHUNK]
+                    trajs = self._open_loop([ws[i] for i in part], targets[part], nctrl)
+                    for i, t in zip(part, trajs, strict=True):
+                        out[i] = t
+            else:
+                sub = policy if len(idx) == n else policy.take(np.asarray(idx))
+                trajs = self._closed_loop([ws[i] for i in idx], sub, nctrl)
+                for i, t in zip(idx, trajs, strict=True):
+                    out[i] = t
+        return [t for t in out if t is not None]
+
+    def _pool(self) -> mj_rollout.Rollout:
+        if self._rollout is None:
+            self._rollout = mj_rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
+        return self._rollout
+
+    def _thread_datas(self, world: MujocoWorld) -> list[mujoco.MjData]:
+        key = id(world.model)
+        if key not in self._datas:
+            self._datas[key] = [mujoco.MjData(world.model) for _ in range(self.threads)]
+        return self._datas[key]
+
+    def _open_loop(self, ws: list[MujocoWorld], targets: np.ndarray,
+                   nctrl: int) -> list[Trajectory]:
+        w0 = ws[0]
+        k = w0.physics.substeps
+        n = len(ws)
+        ctrl = np.repeat(w0.targets_to_ctrl(targets[:, :nctrl]), k, axis=1)
+        same = all(w is w0 for w in ws)
+        models = w0.model if same else [w.model for w in ws]
+        init = np.stack([w.init_state for w in ws])
+        warm = np.stack([w.init_warmstart for w in ws])
+        state, sensordata = self._pool().rollout(
+            models, self._thread_datas(w0), init, np.ascontiguousarray(ctrl),
+            initial_warmstart=warm)
+        sl = w0.slices
+        sample = np.arange(k - 1, nctrl * k, k)
+        trajs = []
+        for i in range(n):
+            st = state[i]
+            # A diverged rollout repeats its last state: time stops increasing.
+            diverged = bool(np.any(np.diff(st[:, sl["time"]][:, 0]) <= 0))
+            trajs.append(_trajectory(
+                ws[i],
+                np.vstack([ws[i].init_state[None], st[sample]]),
+                np.vstack([ws[i].init_sensordata[None], sensordata[i][sample]]),
+                targets[i, :nctrl], diverged))
+        return trajs
+
+    def _closed_loop(self, ws: list[MujocoWorld], policy: Policy, nctrl: int) -> list[Trajectory]:
+        from mujoco import batch as mj_batch
+
+        w0 = ws[0]
+        n = len(ws)
+        k = w0.physics.substeps
+        b = mj_batch.Batch(w0.model, nsim=n, nthread=self.threads)
+        if not all(w is w0 for w in ws):
+            b.set_models([w.model for w in ws])
+        b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE.value)
+        sl = w0.slices
+        init = np.stack([w.init_state for w in ws])
+        time, qpos, qvel = b.bind("time"), b.bind("qpos"), b.bind("qvel")
+        time[:] = init[:, sl["time"]].reshape(time.shape)
+        qpos[:] = init[:, sl["qpos"]]
+        qvel[:] = init[:, sl["qvel"]]
+        b.bind("qacc_warmstart")[:] = np.stack([w.init_warmstart for w in ws])
+        ctrl = b.bind("ctrl")
+        sensordata = b.bind("sensordata")
+        warning = b.bind("warning") if "warning" in mj_batch.DATA_FIELDS else None
+        nstate = init.shape[1]
+        states = np.empty((nctrl + 1, n, nstate))
+        sens = np.empty((nctrl + 1, n, w0.model.nsensordata))
+        states[0] = init
+        sens[0] = np.stack([w.init_sensordata for w in ws])
+        targets = np.empty((n, nctrl, len(w0.ctrl_mid)))
+        diverged = np.zeros(n, dtype=bool)
+        lay = w0.layout
+        for c in range(nctrl):
+            inputs = lay.process(sens[c][:, w0.index.control])
+            u = np.asarray(policy(c * w0.physics.control_dt, inputs), dtype=np.float64)
+            targets[:, c] = u
+            ctrl[:] = w0.targets_to_ctrl(u)
+            try:
+                b.step(nstep=k)
+            except mj_batch.SimulationError as e:
+                diverged[np.asarray(e.ids)] = True
+            states[c + 1][:, sl["time"]] = np.asarray(time).reshape(n, 1)
+            states[c + 1][:, sl["qpos"]] = qpos
+            states[c + 1][:, sl["qvel"]] = qvel
+            sens[c + 1] = sensordata
+            if warning is not None:
+                diverged |= np.asarray(warning)[..., 1].reshape(n, -1).sum(axis=1) > 0
+        return [_trajectory(ws[i], states[:, i], sens[:, i], targets[i], bool(diverged[i]))
+                for i in range(n)]
+
+    # ------------------------------------------------------------------ replay
+    def record(self, world: MujocoWorld, policy: Policy, seconds: float,
+               fps: int) -> tuple[np.ndarray, Trajectory]:
+        if policy.n != 1:
+            raise ValueError("record replays one individual")
+        m = world.model
+        phys = world.physics
+        k = phys.substeps
+        nctrl = phys.control_steps(seconds)
+        times = np.arange(nctrl) * phys.control_dt
+        policy.reset()
+        seq = None if policy.reads_sensors else policy.open_loop(times)
+        d = mujoco.MjData(m)
+        world.load_start(d)
+        sl = world.slices
+        nstate = len(world.init_state)
+        states = np.empty((nctrl + 1, nstate))
+        sens = np.empty((nctrl + 1, m.nsensordata))
+        states[0], sens[0] = world.init_state, world.init_sensordata
+        targets = np.empty((nctrl, len(world.ctrl_mid)))
+        dt = m.opt.timestep
+        frames = [d.qpos.copy()]
+        next_frame = 1
+        diverged = False
+        full = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
+        for c in range(nctrl):
+            if seq is not None:
+                u = seq[0, c]
+            else:
+                inputs = world.layout.process(sens[c][world.index.control])[None]
+                u = np.asarray(policy(c * phys.control_dt, inputs))[0]
+            targets[c] = u
+            d.ctrl[:] = world.targets_to_ctrl(u)
+            for s in range(k):
+                mujoco.mj_step(m, d)
+                step = c * k + s + 1
+                while next_frame / fps <= step * dt + 1e-12:
+                    frames.append(d.qpos.copy())
+                    next_frame += 1
+            mujoco.mj_getState(m, d, states[c + 1], full)
+            sens[c + 1] = d.sensordata
+            if not diverged and any(w.number for w in d.warning):
+                diverged = True
+        return np.array(frames), _trajectory(world, states, sens, targets, diverged)
+
+    def close(self) -> None:
+        if self._rollout is not None:
+            self._rollout.close()
+            self._rollout = None
+        self._datas.clear()
+
+
+def _trajectory(world: MujocoWorld, states: np.ndarray, sensordata: np.ndarray,
+                targets: np.ndarray, diverged: bool) -> Trajectory:
+    sl = world.slices
+    qpos = states[:, sl["qpos"]]
+    qvel = states[:, sl["qvel"]]
+    w, x, y = qpos[:, 3], qpos[:, 4], qpos[:, 5]
+    norm2 = w * w + x * x + y * y + qpos[:, 6] ** 2
+    up_z = 1.0 - 2.0 * (x * x + y * y) / np.where(norm2 > 0, norm2, 1.0)
+    idx = world.index
+    finite = bool(np.isfinite(states).all() and np.isfinite(sensordata).all())
+    return Trajectory(
+        time=states[:, sl["time"]][:, 0].copy(),
+        root_pos=qpos[:, :3].copy(),
+        up_z=up_z,
+        foot_contact=sensordata[:, idx.feet] > 1e-3,
+        cheat=(sensordata[:, idx.cheat] > 1e-3).any(axis=1) if len(idx.cheat)
+        else np.zeros(len(states), dtype=bool),
+        targets=np.asarray(targets, dtype=np.float64),
+        joint_speed=np.abs(qvel[:, world.hinge_dofs]).max(axis=1) if len(world.hinge_dofs)
+        else np.zeros(len(states)),
+        root_speed=np.linalg.norm(qvel[:, :3], axis=1),
+        sensors=world.layout.process(sensordata[:, idx.control]),
+        diverged=diverged or not finite,
+    )
+
+
+__all__ = ["MujocoBackend", "MujocoWorld", "compile_world", "settle"]

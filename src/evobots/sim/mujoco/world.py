@@ -1,0 +1,118 @@
+"""A compiled MuJoCo world: the model, where its readings live, and its settled start state.
+
+Compiling happens once per plan and terrain (per worker); every individual then starts from
+the same settled state: the robot dropped from just above the ground with all servos holding
+mid-range for ``physics.settle`` seconds, the clock reset to 0. The state includes MuJoCo's
+solver warm start, so every path that simulates from it (rollout, batch, replay) is
+bit-identical.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from ..backend import PhysicsOptions, World
+from ..plan import BodyPlan
+from ..sensors import SensorLayout
+from ..terrain import Terrain
+from .build import SensorIndex, build_spec, sensor_index
+
+FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
+
+
+def state_slices(model: mujoco.MjModel, spec: int = FULL) -> dict[str, slice]:
+    """Offsets of time, qpos and qvel in an ``mj_getState`` vector of ``spec``."""
+    out: dict[str, slice] = {}
+    offset = 0
+    names = {mujoco.mjtState.mjSTATE_TIME.value: "time", mujoco.mjtState.mjSTATE_QPOS.value: "qpos",
+             mujoco.mjtState.mjSTATE_QVEL.value: "qvel"}
+    for bit in range(mujoco.mjtState.mjNSTATE.value):
+        flag = 1 << bit
+        if spec & flag:
+            size = mujoco.mj_stateSize(model, flag)
+            if flag in names:
+                out[names[flag]] = slice(offset, offset + size)
+            offset += size
+    return out
+
+
+@dataclass
+class MujocoWorld(World):
+    plan: BodyPlan
+    terrain: Terrain
+    physics: PhysicsOptions
+    model: mujoco.MjModel
+    index: SensorIndex
+    layout: SensorLayout
+    ctrl_mid: np.ndarray
+    ctrl_half: np.ndarray
+    init_state: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    init_warmstart: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    init_sensordata: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    slices: dict[str, slice] = field(default_factory=dict)
+    #: qvel indices of the hinge joints (free joint excluded).
+    hinge_dofs: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    @property
+    def signature(self) -> tuple[Any, ...]:
+        """Models with equal signatures can share one rollout or batch."""
+        m = self.model
+        return (m.nq, m.nv, m.nu, m.ngeom, m.nsensordata, m.npair, m.nbody)
+
+    def targets_to_ctrl(self, targets: np.ndarray) -> np.ndarray:
+        """Targets in [-1, 1] (any leading shape) to joint angles; the engine clamps."""
+        return self.ctrl_mid + np.asarray(targets) * self.ctrl_half
+
+    def make_data(self) -> mujoco.MjData:
+        return mujoco.MjData(self.model)
+
+    def load_start(self, data: mujoco.MjData) -> None:
+        """Put ``data`` in the settled start state, exactly as ``mujoco.rollout`` does."""
+        mujoco.mj_resetData(self.model, data)
+        mujoco.mj_setState(self.model, data, self.init_state, FULL)
+        data.qacc_warmstart[:] = self.init_warmstart
+
+
+def compile_world(plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions) -> MujocoWorld:
+    spec = build_spec(plan, terrain, physics)
+    model = spec.compile()
+    mid = np.array([plan.joint(a.joint).mid for a in plan.actuators])
+    half = np.array([plan.joint(a.joint).half_range for a in plan.actuators])
+    hinge_dofs = np.array([model.jnt_dofadr[model.joint(j.name).id] for j in plan.joints],
+                          dtype=np.int64)
+    world = MujocoWorld(plan, terrain, physics, model, sensor_index(model, plan),
+                        SensorLayout.from_plan(plan), mid, half, slices=state_slices(model),
+                        hinge_dofs=hinge_dofs)
+    settle(world)
+    return world
+
+
+def settle(world: MujocoWorld) -> None:
+    """Drop the robot with servos at mid-range and let it come to rest; store the state."""
+    m = world.model
+    d = mujoco.MjData(m)
+    for j in world.plan.joints:
+        d.qpos[m.jnt_qposadr[m.joint(j.name).id]] = j.mid
+    d.ctrl[:] = world.ctrl_mid
+    mujoco.mj_forward(m, d)
+    n = round(world.physics.settle / m.opt.timestep)
+    if n:
+        mujoco.mj_step(m, d, nstep=n)
+    d.time = 0.0
+    world.init_state = np.empty(mujoco.mj_stateSize(m, FULL))
+    mujoco.mj_getState(m, d, world.init_state, FULL)
+    world.init_warmstart = d.qacc_warmstart.copy()
+    world.init_sensordata = d.sensordata.copy()
+
+
+def settled_data(world: MujocoWorld) -> mujoco.MjData:
+    """A fresh MjData in the settled start state, with kinematics and sensors computed."""
+    d = world.make_data()
+    world.load_start(d)
+    d.ctrl[:] = world.ctrl_mid
+    mujoco.mj_forward(world.model, d)
+    return d

@@ -1,0 +1,84 @@
+"""Sensor readings as the controller sees them: engine values scaled to fixed ranges.
+
+Backends report raw values per sensor of the plan (joint angle in rad, summed touch normal
+force in N, ray distance in m or -1 for no hit); :class:`SensorLayout` turns those into the
+controller's vector (thesis 3.1.2):
+
+- joint angles scaled to [-1, 1] over each joint's range (the same map as the targets);
+- touch: 1 when touching, else 0;
+- distance rays: distance / range clipped to [0, 1], 1 when nothing is within range
+  (the thesis's 0..500 cm scaled to 0.00..1.00).
+
+Only ``role="control"`` sensors are in the vector; the anti-cheat sensors are read separately
+by the fitness and never reach the controller.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .plan import BodyPlan, Sensor
+
+#: Newtons of summed normal force above which a touch sensor reads 1 (filters solver noise).
+TOUCH_THRESHOLD = 1e-3
+
+
+@dataclass(frozen=True)
+class SensorLayout:
+    """The controller's sensor vector of a plan, and how to compute it from raw readings."""
+
+    names: tuple[str, ...]
+    kinds: tuple[str, ...]
+    #: Per sensor: (offset, scale) for joint angles, max range for rays, unused for touch.
+    offset: np.ndarray
+    scale: np.ndarray
+
+    @classmethod
+    def from_plan(cls, plan: BodyPlan) -> SensorLayout:
+        sensors = plan.control_sensors()
+        offset = np.zeros(len(sensors))
+        scale = np.ones(len(sensors))
+        for i, s in enumerate(sensors):
+            if s.kind == "joint_angle":
+                j = plan.joint(s.target)
+                offset[i], scale[i] = j.mid, j.half_range
+            elif s.kind == "range":
+                scale[i] = s.max_range
+        return cls(tuple(s.name for s in sensors), tuple(s.kind for s in sensors), offset, scale)
+
+    @property
+    def size(self) -> int:
+        return len(self.names)
+
+    def process(self, raw: np.ndarray) -> np.ndarray:
+        """Raw readings (..., S) of the control sensors, in plan order, to controller units."""
+        raw = np.asarray(raw, dtype=np.float64)
+        out = np.empty_like(raw)
+        kinds = np.asarray(self.kinds)
+        j = kinds == "joint_angle"
+        t = kinds == "touch"
+        r = kinds == "range"
+        out[..., j] = (raw[..., j] - self.offset[j]) / self.scale[j]
+        out[..., t] = raw[..., t] > TOUCH_THRESHOLD
+        dist = raw[..., r]
+        out[..., r] = np.where(dist < 0, 1.0, np.clip(dist / self.scale[r], 0.0, 1.0))
+        return out
+
+    def index(self, name: str) -> int:
+        return self.names.index(name)
+
+
+def touched(raw: np.ndarray) -> np.ndarray:
+    """Touch readings (normal force) to booleans."""
+    return np.asarray(raw) > TOUCH_THRESHOLD
+
+
+def describe(sensor: Sensor) -> str:
+    """A one-line description for docs and ``decode`` output."""
+    if sensor.kind == "joint_angle":
+        return f"{sensor.name}: angle of {sensor.target}, -1..1 over its range"
+    if sensor.kind == "touch":
+        return f"{sensor.name}: touch on {sensor.target}, 0/1"
+    return f"{sensor.name}: ray from {sensor.target}, distance/{sensor.max_range:g} m, 0..1"

@@ -1,0 +1,209 @@
+"""Engine-neutral terrains: a ground plane plus static boxes, built from a few lines of config.
+
+A :class:`TerrainSpec` (kind and parameters, a frozen dataclass) is turned into a concrete
+:class:`Terrain` (the list of boxes) by :meth:`TerrainSpec.build`, which takes a numpy RNG for
+the random kinds. Whether a random terrain is laid out once per run or anew per individual is
+the caller's choice of RNG (the task seeds it from the run seed or from the evaluation key).
+
+Kinds (thesis section 3.2.1):
+
+- ``flat``: the ground plane only.
+- ``stairs``: a square ring of ``steps`` steps around the start, each ``rise`` higher than the
+  last and ``tread`` deep, the first at ``start`` from the centre (3.2.1: 5 steps, 2.5 cm rise,
+  20 cm tread; 4.7's variant is the same ring with 40 cm between steps: ``tread = 0.4``).
+  The top step is a plateau ``top`` wide.
+- ``room``: ``boxes`` random boxes in a walled square room ``size`` metres across, none within
+  ``free_radius`` of the start (Parker's 3 m arena with 30 cm boxes, scaled to the thesis's
+  5 m walls).
+- ``corridor``: a walled corridor along +x, ``width`` wide and ``length`` long, with ``boxes``
+  random boxes beyond ``free_radius``.
+- ``pile``: the same corridor ending in a hand-designed pile of boxes to climb.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Literal
+
+import numpy as np
+
+TerrainKind = Literal["flat", "stairs", "room", "corridor", "pile"]
+
+STEP_RGBA = (0.55, 0.6, 0.7, 1.0)
+BOX_RGBA = (0.75, 0.55, 0.35, 1.0)
+WALL_RGBA = (0.6, 0.6, 0.6, 1.0)
+
+
+@dataclass(frozen=True)
+class Box:
+    """A static box: centre ``pos``, half extents ``size``, turned ``yaw`` rad about z."""
+
+    pos: tuple[float, float, float]
+    size: tuple[float, float, float]
+    yaw: float = 0.0
+    rgba: tuple[float, float, float, float] = BOX_RGBA
+    name: str = ""
+
+    def footprint_distance(self, x: float, y: float) -> float:
+        """Horizontal distance from (x, y) to this box's footprint (0 inside)."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        dx, dy = x - self.pos[0], y - self.pos[1]
+        lx, ly = c * dx + s * dy, -s * dx + c * dy
+        ox, oy = max(abs(lx) - self.size[0], 0.0), max(abs(ly) - self.size[1], 0.0)
+        return math.hypot(ox, oy)
+
+    @property
+    def top(self) -> float:
+        return self.pos[2] + self.size[2]
+
+
+@dataclass(frozen=True)
+class Terrain:
+    """A concrete world: a ground plane (friction given by the robot's geoms) and boxes."""
+
+    name: str
+    boxes: tuple[Box, ...] = ()
+    floor_size: float = 20.0
+
+    def clearance(self, x: float = 0.0, y: float = 0.0) -> float:
+        """Horizontal distance from (x, y) to the nearest box (inf when there are none)."""
+        return min((b.footprint_distance(x, y) for b in self.boxes), default=math.inf)
+
+
+@dataclass(frozen=True)
+class TerrainSpec:
+    """How to build a terrain. Unused parameters of other kinds are ignored."""
+
+    kind: TerrainKind = "flat"
+    # stairs
+    start: float = 1.0
+    steps: int = 5
+    rise: float = 0.025
+    tread: float = 0.20
+    top: float = 1.0
+    # random boxes (room and corridor)
+    size: float = 5.0
+    boxes: int = 20
+    box_size: tuple[float, float] = (0.1, 0.4)
+    box_height: tuple[float, float] = (0.02, 0.15)
+    free_radius: float = 0.75
+    wall_height: float = 0.3
+    # corridor and pile
+    width: float = 1.0
+    length: float = 6.0
+
+    @property
+    def random(self) -> bool:
+        return self.kind in ("room", "corridor")
+
+    def build(self, rng: np.random.Generator | None = None) -> Terrain:
+        if self.kind == "flat":
+            return Terrain("flat")
+        if self.kind == "stairs":
+            return Terrain("stairs", stairs_ring(self.start, self.steps, self.rise, self.tread,
+                                                 self.top))
+        if self.kind == "pile":
+            return Terrain("pile", corridor_walls(self.width, self.length, self.wall_height)
+                           + box_pile(self.length))
+        if rng is None:
+            raise ValueError(f"terrain {self.kind} is random: give an rng")
+        if self.kind == "room":
+            half = self.size / 2
+            boxes = room_walls(self.size, self.wall_height) + random_boxes(
+                rng, self.boxes, (-half, half), (-half, half), self)
+            return Terrain("room", boxes, floor_size=max(20.0, self.size))
+        # corridor
+        half_w = self.width / 2
+        boxes = corridor_walls(self.width, self.length, self.wall_height) + random_boxes(
+            rng, self.boxes, (-0.5, self.length), (-half_w, half_w), self)
+        return Terrain("corridor", boxes, floor_size=max(20.0, self.length + 2))
+
+    def with_(self, **changes: object) -> TerrainSpec:
+        return replace(self, **changes)  # type: ignore[arg-type]
+
+
+# --------------------------------------------------------------------------- builders
+def square_ring(inner: float, outer: float, height: float, rgba: tuple[float, ...],
+                name: str) -> tuple[Box, ...]:
+    """Four boxes covering the square annulus between half-widths ``inner`` and ``outer``."""
+    t = (outer - inner) / 2
+    mid = (outer + inner) / 2
+    h = height / 2
+    rgba4 = (rgba[0], rgba[1], rgba[2], rgba[3])
+    return (
+        Box((mid, 0.0, h), (t, outer, h), rgba=rgba4, name=f"{name}_px"),
+        Box((-mid, 0.0, h), (t, outer, h), rgba=rgba4, name=f"{name}_nx"),
+        Box((0.0, mid, h), (inner, t, h), rgba=rgba4, name=f"{name}_py"),
+        Box((0.0, -mid, h), (inner, t, h), rgba=rgba4, name=f"{name}_ny"),
+    )
+
+
+def stairs_ring(start: float, steps: int, rise: float, tread: float,
+                top: float) -> tuple[Box, ...]:
+    """Nested square rings, step k from ``start + k·tread`` outwards, ``(k+1)·rise`` high."""
+    boxes: list[Box] = []
+    for k in range(steps):
+        inner = start + k * tread
+        outer = inner + (tread if k < steps - 1 else top)
+        shade = 0.9 - 0.08 * k
+        rgba = (STEP_RGBA[0] * shade, STEP_RGBA[1] * shade, STEP_RGBA[2] * shade, 1.0)
+        boxes += square_ring(inner, outer, (k + 1) * rise, rgba, f"step{k}")
+    return tuple(boxes)
+
+
+def room_walls(size: float, height: float, thickness: float = 0.05) -> tuple[Box, ...]:
+    half = size / 2 + thickness
+    return square_ring(size / 2, half, height, WALL_RGBA, "wall")
+
+
+def corridor_walls(width: float, length: float, height: float,
+                   thickness: float = 0.05) -> tuple[Box, ...]:
+    """Side walls from x = -0.5 to ``length``, plus end walls behind the start and at the end."""
+    half_w = width / 2
+    cx, hx = (length - 0.5) / 2, (length + 0.5) / 2
+    h = height / 2
+    return (
+        Box((cx, half_w + thickness, h), (hx, thickness, h), rgba=WALL_RGBA, name="wall_left"),
+        Box((cx, -half_w - thickness, h), (hx, thickness, h), rgba=WALL_RGBA, name="wall_right"),
+        Box((-0.5 - thickness, 0.0, h), (thickness, half_w, h), rgba=WALL_RGBA, name="wall_back"),
+        Box((length + thickness, 0.0, h), (thickness, half_w, h), rgba=WALL_RGBA,
+            name="wall_end"),
+    )
+
+
+def box_pile(length: float) -> tuple[Box, ...]:
+    """A hand-designed climb at the corridor's end: a ramp of ever higher slabs, 3 cm per
+    step, with a skewed block and a loose crate on top to make footing uneven."""
+    x0 = length - 1.6
+    slabs = [Box((x0 + 0.15 + 0.3 * i, 0.0, 0.015 * (i + 1)), (0.15, 0.45, 0.015 * (i + 1)),
+                 rgba=BOX_RGBA, name=f"pile_slab{i}") for i in range(5)]
+    extras = [
+        Box((x0 + 0.45, 0.25, 0.075), (0.12, 0.1, 0.015), yaw=0.4, name="pile_skew"),
+        Box((x0 + 1.35, -0.2, 0.2), (0.1, 0.1, 0.05), yaw=0.2, name="pile_crate"),
+    ]
+    return tuple(slabs + extras)
+
+
+def random_boxes(rng: np.random.Generator, n: int, xr: tuple[float, float],
+                 yr: tuple[float, float], spec: TerrainSpec) -> tuple[Box, ...]:
+    """``n`` boxes with random size, height and yaw, fully inside the x/y ranges and clear of
+    a ``free_radius`` circle around the start. Draws a fixed number of values per box so the
+    layout is a pure function of the RNG state."""
+    boxes: list[Box] = []
+    lo, hi = spec.box_size
+    hlo, hhi = spec.box_height
+    for i in range(n):
+        for _ in range(100):
+            sx, sy = rng.uniform(lo, hi, 2) / 2
+            hz = rng.uniform(hlo, hhi) / 2
+            yaw = rng.uniform(0, math.pi)
+            reach = math.hypot(sx, sy)
+            x = rng.uniform(xr[0] + reach, xr[1] - reach)
+            y = rng.uniform(yr[0] + reach, yr[1] - reach) if yr[1] - yr[0] > 2 * reach else 0.0
+            b = Box((float(x), float(y), float(hz)), (float(sx), float(sy), float(hz)),
+                    float(yaw), BOX_RGBA, f"box{i}")
+            if b.footprint_distance(0.0, 0.0) >= spec.free_radius:
+                boxes.append(b)
+                break
+    return tuple(boxes)

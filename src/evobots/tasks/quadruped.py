@@ -1,0 +1,379 @@
+"""Walking for the thesis quadruped (seed 002): evolve a gait, score it by distance or speed.
+
+:class:`QuadrupedTask` is the physics side shared by every controller family: it compiles the
+robot and terrain once per worker (per individual only when the terrain is laid out anew per
+individual), simulates a whole batch per call, and turns each trajectory into a fitness, the
+cheat labels and the details stored in ``best.json``. :class:`QuadrupedSine` evolves the
+parametric sine gait (the thesis's earlier control system, the baseline for CGP); issue 5's
+CGP controller subclasses :class:`QuadrupedTask` and only supplies ``space``,
+``controller`` and ``decode``.
+
+Evaluation (thesis 4.3.1, 4.4.1): the robot settles for ``physics.settle`` s with its servos
+at mid-range, then runs ``physics.seconds`` (7 s) of simulated time; fitness is the distance
+from the start to the end (m) or the speed (cm/s, the thesis's later scoring), in any
+direction or along ``fitness.heading_deg``. The anti-cheat sensor on the back zeroes it
+(4.4), so does an unstable simulation, and any other label listed in ``fitness.zero_on``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+from pydantic import Field, field_validator, model_validator
+
+from ..controllers.base import Controller
+from ..controllers.sine import SineGenome
+from ..errors import UserError
+from ..genomes import RealSpace
+from ..problem import Champion, EvalResult, Task, rng_for
+from ..robots.quadruped import JOINTS, QuadrupedOptions, quadruped_plan
+from ..settings import Section
+from ..sim.backend import Backend, PhysicsOptions, Trajectory, World, get_backend
+from ..sim.labels import LABELS, LabelThresholds, displacement, labels_from, measure
+from ..sim.plan import BodyPlan
+from ..sim.replay import Replay
+from ..sim.terrain import Terrain, TerrainSpec
+
+#: Random stream of terrain layouts (apart from anything else seeded by a key or the run).
+TERRAIN_STREAM = 0x7E22
+
+
+class PhysicsSection(Section):
+    """``[physics]``: engine and evaluation timing."""
+
+    backend: Literal["mujoco"] = "mujoco"
+    timestep: float = Field(0.002, gt=0, le=0.02)
+    control_hz: float = Field(50.0, gt=0, le=1000)
+    seconds: float = Field(7.0, gt=0, le=600)
+    settle: float = Field(0.5, ge=0, le=10)
+    integrator: Literal["euler", "implicitfast", "implicit", "rk4"] = "implicitfast"
+    cone: Literal["pyramidal", "elliptic"] = "pyramidal"
+    iterations: int = Field(50, ge=1, le=1000)
+    #: false lets targets outside the joint range reach the servos (for stress tests).
+    clamp_ctrl: bool = True
+    #: Simulation threads per worker process; 0 = the CPU cores divided by run.workers.
+    threads: int = Field(0, ge=0, le=256)
+
+    @model_validator(mode="after")
+    def _whole_substeps(self) -> PhysicsSection:
+        k = 1.0 / (self.control_hz * self.timestep)
+        if k < 1 - 1e-9 or abs(k - round(k)) > 1e-6:
+            raise ValueError(
+                f"physics.control_hz = {self.control_hz:g}: the control period must be a whole "
+                f"number of physics steps of physics.timestep = {self.timestep:g} s")
+        return self
+
+    def options(self) -> PhysicsOptions:
+        return PhysicsOptions(timestep=self.timestep, control_dt=1.0 / self.control_hz,
+                              integrator=self.integrator, cone=self.cone,
+                              iterations=self.iterations, settle=self.settle,
+                              clamp_ctrl=self.clamp_ctrl)
+
+
+class RobotSection(Section):
+    """``[robot]``: the quadruped's servos, joint limits and friction (see
+    :mod:`evobots.robots.quadruped` for where each default comes from)."""
+
+    stall_torque: float = Field(1.5, gt=0, le=1000)
+    no_load_speed: float = Field(6.0, gt=0, le=1000)
+    kp: float = Field(9.0, gt=0, le=1e7)
+    armature: float = Field(0.003, ge=0, le=10)
+    hip_limit_deg: float = Field(45.0, gt=0, le=180)
+    knee_lower_deg: float = Field(0.0, ge=-180, le=180)
+    knee_upper_deg: float = Field(90.0, ge=-180, le=180)
+    spine_limit_deg: float = Field(30.0, gt=0, le=180)
+    mirror_front_knees: bool = False
+    foot_friction: float = Field(0.9, ge=0, le=10)
+    #: Set for anisotropic feet: the friction for sliding sideways (along the foot's axis).
+    foot_friction_lateral: float | None = Field(None, ge=0, le=10)
+    body_friction: float = Field(0.35, ge=0, le=10)
+
+    @model_validator(mode="after")
+    def _knee_range(self) -> RobotSection:
+        if self.knee_lower_deg >= self.knee_upper_deg:
+            raise ValueError(f"robot.knee_lower_deg = {self.knee_lower_deg:g}: must be below "
+                             f"robot.knee_upper_deg = {self.knee_upper_deg:g}")
+        return self
+
+    def options(self) -> QuadrupedOptions:
+        return QuadrupedOptions(**self.model_dump())
+
+
+class TerrainSection(Section):
+    """``[terrain]``: the world (see :mod:`evobots.sim.terrain`)."""
+
+    kind: Literal["flat", "stairs", "room", "corridor", "pile"] = "flat"
+    #: Random kinds: one layout for the whole run ("run", the thesis default) or a new one
+    #: for every individual ("individual", from its evaluation key).
+    layout: Literal["run", "individual"] = "run"
+    stairs_start: float = Field(1.0, gt=0, le=50)
+    steps: int = Field(5, ge=1, le=50)
+    rise: float = Field(0.025, gt=0, le=1)
+    tread: float = Field(0.2, gt=0, le=10)
+    room_size: float = Field(5.0, gt=0.5, le=100)
+    boxes: int = Field(20, ge=0, le=500)
+    box_size: tuple[float, float] = (0.1, 0.4)
+    box_height: tuple[float, float] = (0.02, 0.15)
+    free_radius: float = Field(0.75, ge=0, le=50)
+    corridor_width: float = Field(1.0, gt=0.2, le=20)
+    corridor_length: float = Field(6.0, gt=2, le=100)
+
+    @field_validator("box_size", "box_height")
+    @classmethod
+    def _ordered(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if not 0 < v[0] <= v[1]:
+            raise ValueError(f"{list(v)}: must be [low, high] with 0 < low <= high")
+        return v
+
+    def spec(self) -> TerrainSpec:
+        return TerrainSpec(kind=self.kind, start=self.stairs_start, steps=self.steps,
+                           rise=self.rise, tread=self.tread, size=self.room_size,
+                           boxes=self.boxes, box_size=self.box_size, box_height=self.box_height,
+                           free_radius=self.free_radius, width=self.corridor_width,
+                           length=self.corridor_length)
+
+
+class FitnessSection(Section):
+    """``[fitness]``: what counts as walking well."""
+
+    #: "distance": metres from start to end; "speed": cm/s (the thesis's later scoring).
+    measure: Literal["distance", "speed"] = "distance"
+    #: Score only progress along this heading (degrees from the robot's forward axis, +x);
+    #: unset = distance in any direction, as in the thesis.
+    heading_deg: float | None = Field(None, ge=-360, le=360)
+    #: Labels that set the fitness to 0 ("unstable" always does).
+    zero_on: list[str] = Field(default_factory=lambda: ["back-contact", "unstable"])
+
+    @field_validator("zero_on")
+    @classmethod
+    def _known(cls, v: list[str]) -> list[str]:
+        for i, name in enumerate(v):
+            if name not in LABELS:
+                raise ValueError(f"fitness.zero_on[{i}] = {name!r}: must be one of "
+                                 f"{', '.join(LABELS)}")
+        return v
+
+
+class SineSection(Section):
+    """``[sine]``: the sine-gait genome."""
+
+    shared_frequency: bool = True
+    offsets: bool = True
+    min_hz: float = Field(0.2, gt=0, le=20)
+    max_hz: float = Field(2.0, gt=0, le=20)
+    #: Gaussian mutation step, as a fraction of each gene's range.
+    sigma: float = Field(0.1, gt=0, le=1)
+
+    @model_validator(mode="after")
+    def _hz(self) -> SineSection:
+        if self.min_hz > self.max_hz:
+            raise ValueError(f"sine.min_hz = {self.min_hz:g}: must be <= sine.max_hz = "
+                             f"{self.max_hz:g}")
+        return self
+
+
+class QuadrupedSettings(Section):
+    physics: PhysicsSection = Field(default_factory=PhysicsSection)  # type: ignore[arg-type]
+    robot: RobotSection = Field(default_factory=RobotSection)  # type: ignore[arg-type]
+    terrain: TerrainSection = Field(default_factory=TerrainSection)  # type: ignore[arg-type]
+    fitness: FitnessSection = Field(default_factory=FitnessSection)  # type: ignore[arg-type]
+
+
+class QuadrupedSineSettings(QuadrupedSettings):
+    sine: SineSection = Field(default_factory=SineSection)  # type: ignore[arg-type]
+
+
+class QuadrupedTask(Task):
+    """The physics, fitness and outputs of quadruped walking; subclasses add a controller."""
+
+    Settings: ClassVar[type[Section]] = QuadrupedSettings
+    export_formats: ClassVar[tuple[str, ...]] = ("mjcf",)
+    thresholds: ClassVar[LabelThresholds] = LabelThresholds()
+
+    def __init__(self, settings: Any, seed: int) -> None:
+        super().__init__(settings, seed)
+        self._backend: Backend | None = None
+        self._world: World | None = None
+        self._plan: BodyPlan | None = None
+
+    # ------------------------------------------------------------------ subclass hooks
+    def controller(self, genomes: np.ndarray) -> Controller:
+        """The controllers of a batch of genomes."""
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ pickling
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state.update(_backend=None, _world=None, _plan=None)
+        return state
+
+    # ------------------------------------------------------------------ engine
+    @property
+    def physics(self) -> PhysicsOptions:
+        return self.settings.physics.options()  # type: ignore[no-any-return]
+
+    @property
+    def plan(self) -> BodyPlan:
+        if self._plan is None:
+            self._plan = quadruped_plan(self.settings.robot.options())
+        return self._plan
+
+    @property
+    def backend(self) -> Backend:
+        if self._backend is None:
+            threads = self.settings.physics.threads or max(
+                1, _cores() // max(1, self.settings.run.workers))
+            self._backend = get_backend(self.settings.physics.backend, threads=threads)
+        return self._backend
+
+    def terrain(self, key: np.ndarray | None = None) -> Terrain:
+        """The terrain an individual with ``key`` is evaluated on."""
+        spec = self.settings.terrain.spec()
+        if not spec.random:
+            return spec.build()
+        if self.settings.terrain.layout == "individual" and key is not None:
+            return spec.build(rng_for(key, TERRAIN_STREAM))
+        return spec.build(np.random.default_rng(np.random.SeedSequence([self.seed,
+                                                                        TERRAIN_STREAM])))
+
+    @property
+    def per_individual(self) -> bool:
+        return self.settings.terrain.spec().random and self.settings.terrain.layout == "individual"
+
+    def world(self, key: np.ndarray | None = None) -> World:
+        if self.per_individual:
+            return self.backend.compile(self.plan, self.terrain(key), self.physics)
+        if self._world is None:
+            self._world = self.backend.compile(self.plan, self.terrain(), self.physics)
+        return self._world
+
+    # ------------------------------------------------------------------ evaluation
+    def simulate(self, genomes: np.ndarray, keys: np.ndarray,
+                 controller: Controller | None = None) -> list[Trajectory]:
+        genomes = np.atleast_2d(genomes)
+        ctrl = controller if controller is not None else self.controller(genomes)
+        worlds: World | list[World] = ([self.world(k) for k in keys] if self.per_individual
+                                       else self.world())
+        return self.backend.simulate(worlds, ctrl, self.settings.physics.seconds)  # type: ignore[arg-type]
+
+    def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
+        trajs = self.simulate(genomes, keys)
+        scored = [self.score(t) for t in trajs]
+        return EvalResult(np.array([f for f, _ in scored]), [info for _, info in scored])
+
+    def evaluate_controller(self, controller: Controller,
+                            keys: np.ndarray | None = None) -> EvalResult:
+        """Score a hand-made controller batch (tests, baselines)."""
+        if keys is None:
+            keys = np.zeros((controller.n, 3), dtype=np.int64)
+        trajs = self.simulate(np.zeros((controller.n, 0)), keys, controller)
+        scored = [self.score(t) for t in trajs]
+        return EvalResult(np.array([f for f, _ in scored]), [info for _, info in scored])
+
+    def score(self, traj: Trajectory) -> tuple[float, dict[str, Any]]:
+        """(fitness, info) of one trajectory."""
+        f = self.settings.fitness
+        m = measure(traj, self.physics.control_dt, self.thresholds)
+        labels = labels_from(m, self.thresholds)
+        disp = displacement(traj) if m["finite"] else np.zeros(2)
+        if f.heading_deg is None:
+            progress = float(np.linalg.norm(disp))
+        else:
+            h = math.radians(f.heading_deg)
+            progress = max(0.0, float(disp[0] * math.cos(h) + disp[1] * math.sin(h)))
+        seconds = self.settings.physics.seconds
+        value = progress if f.measure == "distance" else 100.0 * progress / seconds
+        zeroed = "unstable" in labels or any(lb in labels for lb in f.zero_on)
+        info = {
+            "distance": round(float(np.linalg.norm(disp)), 5),
+            "displacement": [round(float(x), 5) for x in disp],
+            "speed_cm_s": round(100.0 * float(np.linalg.norm(disp)) / seconds, 4),
+            "labels": labels,
+            "airborne_fraction": round(m["airborne_fraction"], 4),
+            "lift_fraction": round(m["lift_fraction"], 4),
+            "min_up": round(m["min_up"], 4),
+            "zeroed": zeroed,
+        }
+        return (0.0 if zeroed else value), info
+
+    # ------------------------------------------------------------------ outputs
+    def replay(self, champion: Champion, seconds: float | None = None, fps: int = 30) -> Replay:
+        """Re-simulate the champion exactly as it was evaluated (its key, its terrain),
+        recording poses at ``fps``; ``seconds`` beyond the evaluation just keeps going."""
+        key = np.asarray(champion.key)
+        world = self.world(key)
+        ctrl = self.controller(np.atleast_2d(champion.genome))
+        secs = self.settings.physics.seconds if seconds is None else seconds
+        qpos, traj = self.backend.record(world, ctrl, secs, fps)
+        # Over the evaluation's length the replay scores exactly as the evaluation did.
+        info = self.score(traj)[1] if secs == self.settings.physics.seconds else {}
+        model = getattr(world, "model", None)
+        return Replay(model, qpos, fps, track_body=self.plan.root.name,
+                      meta={"fitness": champion.fitness, "labels": champion.info.get("labels"),
+                            "distance": champion.info.get("distance"), "replayed": info})
+
+    def write_outputs(self, run_dir: Path, champion: Champion, quiet: bool = False) -> list[Path]:
+        robot = run_dir / "robot.json"
+        robot.write_text(self.plan.to_json() + "\n")
+        outputs = [robot]
+        try:
+            from ..report.video import champion_media
+        except ImportError:  # rendering not installed in this build
+            if not quiet:
+                print("no champion video: evobots.report.video is not available")
+            return outputs
+        return outputs + champion_media(self.replay(champion), run_dir, basename="champion",
+                                        quiet=quiet)
+
+    def model_text(self, champion: Champion, fmt: str) -> str:
+        """The champion's robot and terrain as a model file (MJCF)."""
+        if fmt not in self.backend.formats:
+            raise UserError(f"--format {fmt}: the {self.backend.name} backend writes "
+                            f"{', '.join(self.backend.formats)}")
+        return self.backend.export(self.plan, self.terrain(np.asarray(champion.key)),
+                                   self.physics, fmt)
+
+    def export(self, champion: Champion, fmt: str, out: Path) -> Path:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(self.model_text(champion, fmt))
+        return out
+
+    def close(self) -> None:
+        if self._backend is not None:
+            self._backend.close()
+            self._backend = None
+        self._world = None
+
+
+class QuadrupedSine(QuadrupedTask):
+    """The quadruped with a parametric sine gait per joint."""
+
+    name = "quadruped-sine"
+    Settings = QuadrupedSineSettings
+
+    @property
+    def genome(self) -> SineGenome:
+        s = self.settings.sine
+        return SineGenome(len(JOINTS), s.shared_frequency, s.offsets, (s.min_hz, s.max_hz),
+                          s.sigma)
+
+    @property
+    def space(self) -> RealSpace:
+        return self.genome.space()
+
+    def controller(self, genomes: np.ndarray) -> Controller:
+        return self.genome.controller(genomes)
+
+    def decode(self, genome: np.ndarray) -> dict[str, Any]:
+        return self.genome.describe(genome, JOINTS)
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1

@@ -1,0 +1,295 @@
+"""Stills and videos with mujoco.Renderer offscreen, the headless GL choice, replay and view.
+
+These tests render for real: they fail (never skip) when no OpenGL is available, because CI
+installs the EGL and OSMesa packages (see .ci/run).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import imageio.v3 as iio
+import mujoco
+import numpy as np
+import pytest
+
+from evobots import _gl, cli
+from evobots.config import build_config
+from evobots.genomes import RealSpace
+from evobots.problem import Champion, EvalResult, Task
+from evobots.report.video import champion_media, iter_frames, open_renderer, render_video
+from evobots.runs import Runner
+from evobots.sim.replay import Replay
+from evobots.tasks import registry
+
+from .conftest import ROOT
+
+# A box thrown along +x over a checkered floor, lit by a spotlight (software GL renders
+# directional-light shadows with speckles).
+BOX_XML = """
+<mujoco>
+  <asset>
+    <texture name="grid" type="2d" builtin="checker" rgb1=".2 .3 .4" rgb2=".35 .45 .55"
+             width="128" height="128"/>
+    <material name="grid" texture="grid" texrepeat="10 10"/>
+  </asset>
+  <worldbody>
+    <light pos="0 -1 3" dir="0 .3 -1" cutoff="70"/>
+    <geom type="plane" size="6 6 .1" material="grid"/>
+    <body name="box" pos="0 0 .6">
+      <freejoint/>
+      <geom type="box" size=".1 .1 .1" rgba=".9 .15 .1 1" mass="1"/>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+W, H = 160, 120
+
+
+def box_replay(seconds: float = 0.8, vx: float = 2.0, fps: int = 30,
+               track: str | None = "box") -> Replay:
+    """Simulate the thrown box and record its pose ``fps`` times a second."""
+    model = mujoco.MjModel.from_xml_string(BOX_XML)
+    data = mujoco.MjData(model)
+    data.qvel[0] = vx
+    per_frame = max(1, round(1.0 / (fps * model.opt.timestep)))
+    frames = []
+    for _ in range(max(1, round(seconds * fps))):
+        frames.append(data.qpos.copy())
+        mujoco.mj_step(model, data, nstep=per_frame)
+    return Replay(model, np.array(frames), fps=fps, track_body=track)
+
+
+def red_centroid(image: np.ndarray) -> np.ndarray | None:
+    """Pixel centre (x, y) of the red box, or None when it is out of the picture."""
+    rgb = image.astype(int)
+    red = (rgb[..., 0] > 100) & (rgb[..., 0] > 2 * rgb[..., 1]) & (rgb[..., 0] > 2 * rgb[..., 2])
+    if red.sum() < 10:
+        return None
+    ys, xs = np.nonzero(red)
+    return np.array([xs.mean(), ys.mean()])
+
+
+# ------------------------------------------------------------------------- media files
+def test_champion_media_writes_a_still_and_a_playable_video(tmp_path):
+    replay = box_replay()
+    paths = champion_media(replay, tmp_path, quiet=True, width=W, height=H)
+    assert paths == [tmp_path / "champion.png", tmp_path / "champion.mp4"]
+
+    still = iio.imread(paths[0])
+    assert still.shape == (H, W, 3)
+    assert still.mean() > 30, "the still is (nearly) black"
+    assert red_centroid(still) is not None, "the box is not in the still"
+
+    frames = iio.imread(paths[1], index=None, plugin="FFMPEG")
+    assert frames.shape == (len(replay.qpos), H, W, 3)
+    assert frames.reshape(len(frames), -1).mean(axis=1).min() > 30, "a black frame"
+    # The floor slides under the tracked box, so consecutive frames change.
+    diffs = np.abs(np.diff(frames.astype(np.int16), axis=0)).mean(axis=(1, 2, 3))
+    assert (diffs[: len(diffs) // 2] > 0.5).all()
+
+
+def test_tracking_camera_keeps_the_body_centred_while_a_fixed_one_does_not():
+    moving = box_replay(seconds=1.0, vx=2.5)
+    fixed = Replay(moving.model, moving.qpos, fps=moving.fps, track_body=None)
+    renderer = open_renderer(moving.model, W, H)
+    try:
+        tracked = [red_centroid(im) for im in iter_frames(moving, renderer)]
+        still = [red_centroid(im) for im in iter_frames(fixed, renderer)]
+    finally:
+        renderer.close()
+    centre = np.array([W / 2, H / 2])
+    assert all(c is not None for c in tracked)
+    off = max(float(np.linalg.norm(c - centre)) for c in tracked if c is not None)
+    assert off < 0.12 * W, f"tracked box strays {off:.0f} px from the centre"
+    # The box flies 2.5 m: a fixed camera sees it cross the picture or leave it.
+    seen = [c for c in still if c is not None]
+    left = len(seen) < len(still)
+    assert left or np.linalg.norm(seen[-1] - seen[0]) > 0.3 * W
+
+
+def test_still_frame_and_bad_replays(tmp_path):
+    from evobots.report.video import render_still
+
+    replay = box_replay()
+    first = render_still(replay, tmp_path / "a.png", frame=0, width=W, height=H)
+    last = render_still(replay, tmp_path / "b.png", frame=-1, width=W, height=H)
+    assert first is not None and last is not None
+    assert np.abs(iio.imread(first).astype(int) - iio.imread(last)).mean() > 1
+    with pytest.raises(ValueError, match="frames"):
+        render_still(replay, tmp_path / "c.png", frame=len(replay.qpos), width=W, height=H)
+    with pytest.raises(ValueError, match="nq"):
+        render_video(Replay(replay.model, replay.qpos[:, :3]), tmp_path / "d.mp4")
+    with pytest.raises(ValueError, match="no such body"):
+        render_still(Replay(replay.model, replay.qpos, track_body="torso"), tmp_path / "e.png")
+
+
+def test_without_ffmpeg_the_video_is_a_gif(tmp_path, monkeypatch):
+    monkeypatch.setenv("IMAGEIO_FFMPEG_EXE", str(tmp_path / "no-ffmpeg"))
+    replay = box_replay(seconds=0.6)
+    paths = champion_media(replay, tmp_path, "c", quiet=True, width=W, height=H)
+    assert paths == [tmp_path / "c.png", tmp_path / "c.gif"]
+    frames = iio.imread(paths[1], index=None)
+    assert len(frames) == 9  # 18 frames at 30 fps, GIFs keep every 2nd (15 fps)
+    assert np.abs(frames[0].astype(int) - frames[-1]).mean() > 1
+
+
+# ------------------------------------------------------------------------- headless GL
+NO_GL_SCRIPT = textwrap.dedent("""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, {root!r})
+    from tests.test_video import box_replay
+    from evobots.report.video import champion_media, render_video
+    r = box_replay(seconds=0.2)
+    print(champion_media(r, Path({out!r}), quiet=True, width=64, height=48))
+    print(render_video(r, Path({out!r}) / "v.mp4"))
+""")
+
+
+def _python(code: str, env: dict[str, str]) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=env, cwd=ROOT, timeout=120)
+
+
+def _headless_env(**extra: str) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY", "WAYLAND_DISPLAY")}
+    return {**env, **extra}
+
+
+@pytest.mark.parametrize("env", [
+    # EGL chosen by the user, but no EGL vendor library is found.
+    {"MUJOCO_GL": "egl", "__EGL_VENDOR_LIBRARY_FILENAMES": "/nonexistent/vendor.json"},
+    # GLFW without a display: GLFW's own warnings must not leak out.
+    {"MUJOCO_GL": "glfw"},
+])
+def test_without_gl_one_line_says_what_to_install_and_nothing_raises(tmp_path, env):
+    proc = _python(NO_GL_SCRIPT.format(root=str(ROOT), out=str(tmp_path)), _headless_env(**env))
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split("\n")[:2] == ["[]", "None"]
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 2, proc.stderr  # one per call
+    assert all("apt-get install" in line and "MUJOCO_GL" in line for line in lines)
+    assert not list(tmp_path.iterdir())
+
+
+RENDER_SCRIPT = textwrap.dedent("""
+    import evobots, os, mujoco
+    m = mujoco.MjModel.from_xml_string("<mujoco><worldbody><light pos='0 0 2'/>"
+        "<geom type='box' size='.2 .2 .2' rgba='1 0 0 1'/></worldbody></mujoco>")
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    with mujoco.Renderer(m, 48, 64) as r:
+        r.update_scene(d)
+        img = r.render()
+    print(os.environ.get("MUJOCO_GL"), evobots._gl.CHOICE.how, int(img[..., 0].max()))
+""")
+
+
+@pytest.mark.parametrize("extra, backend", [
+    ({}, "egl"),
+    # No Mesa DRI driver for EGL's software device: OSMesa is next.
+    ({"LIBGL_DRIVERS_PATH": "/nonexistent"}, "osmesa"),
+])
+def test_headless_backend_is_chosen_automatically_and_renders(extra, backend):
+    proc = _python(RENDER_SCRIPT, _headless_env(**extra))
+    assert proc.returncode == 0, proc.stderr
+    chosen, how, red = proc.stdout.split()
+    assert (chosen, how) == (backend, "auto")
+    assert int(red) > 100
+
+
+def test_choice_rules():
+    def choose(env, egl="ok", osmesa=True, **kw):
+        return _gl.choose(env, platform="linux", egl=lambda e: egl, osmesa=lambda e: osmesa,
+                          **kw)
+
+    assert choose({"MUJOCO_GL": "OSMesa "}) == _gl.GLChoice("osmesa", "user")
+    assert choose({"DISPLAY": ":0"}) == _gl.GLChoice(None, "display")
+    assert choose({}, mujoco_loaded=True) == _gl.GLChoice(None, "late")
+    assert choose({"PYOPENGL_PLATFORM": "osmesa"}) == _gl.GLChoice("osmesa", "user")
+    assert choose({}) == _gl.GLChoice("egl", "auto")
+    assert choose({}, egl="partial") == _gl.GLChoice("osmesa", "auto")
+    assert choose({}, egl="partial", osmesa=False) == _gl.GLChoice("egl", "guess")
+    assert choose({}, egl="missing", osmesa=False) == _gl.GLChoice(None, "none")
+    assert _gl.choose({}, platform="darwin") == _gl.GLChoice(None, "display")
+    env: dict[str, str] = {"MUJOCO_GL": "egl"}
+    assert _gl.configure(env).how == "user" and env == {"MUJOCO_GL": "egl"}
+
+
+# ------------------------------------------------------------------------- commands
+class SlideTask(Task):
+    """A real physics task for the commands: a throw speed (gene) slides the box along x."""
+
+    name = "test-slide"
+    seconds = 0.5
+
+    @property
+    def space(self) -> RealSpace:
+        return RealSpace.box(0.5, 3.0, 1)
+
+    def _simulate(self, vx: float, seconds: float, fps: int) -> Replay:
+        return box_replay(seconds=seconds, vx=vx, fps=fps)
+
+    def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
+        fit = []
+        for g in genomes:
+            r = self._simulate(float(g[0]), self.seconds, 30)
+            fit.append(r.qpos[-1, 0] - r.qpos[0, 0])
+        return EvalResult(np.array(fit))
+
+    def replay(self, champion: Champion, seconds: float | None = None, fps: int = 30) -> Replay:
+        return self._simulate(float(champion.genome[0]), seconds or self.seconds, fps)
+
+    def write_outputs(self, run_dir: Path, champion: Champion, quiet: bool = False) -> list[Path]:
+        return champion_media(self.replay(champion), run_dir, quiet=quiet, width=W, height=H)
+
+
+@pytest.fixture
+def slide_run(tmp_path, monkeypatch):
+    monkeypatch.setitem(registry.TASKS, "test-slide", f"{__name__}:SlideTask")
+    spec = tmp_path / "slide.toml"
+    spec.write_text('task = "test-slide"\nseed = 3\n[ga]\npopulation = 4\ngenerations = 2\n')
+    config, name = build_config(str(spec))
+    out = tmp_path / "run"
+    result = Runner.create(config, out, preset=name).run()
+    assert result.outputs[-2:] == [out / "champion.png", out / "champion.mp4"]
+    return out
+
+
+def test_replay_command_writes_the_video(slide_run, tmp_path, capsys):
+    video = tmp_path / "r.mp4"
+    rc = cli.main(["replay", str(slide_run), "--video", str(video), "--seconds", "0.4",
+                   "--width", "96", "--height", "64"])
+    assert rc == 0
+    assert capsys.readouterr().out.strip() == str(video)
+    frames = iio.imread(video, index=None, plugin="FFMPEG")
+    assert frames.shape == (12, 64, 96, 3)
+
+    assert cli.main(["replay", str(slide_run), "--width", "64", "--height", "48"]) == 0
+    assert (slide_run / "replay.mp4").stat().st_size > 0
+
+
+def test_replay_and_view_errors_are_one_line(slide_run, tmp_path, capsys, monkeypatch):
+    assert cli.main(["replay", str(slide_run), "--video", str(tmp_path / "x.avi")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and ".mp4 or .gif" in err
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert cli.main(["view", str(slide_run)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "no display" in err and "evobots replay" in err
+
+    x = tmp_path / "x"
+    assert cli.main(["run", "x-squared", "--out", str(x), "--quiet",
+                     "--set", "ga.generations=2"]) == 0
+    capsys.readouterr()
+    assert cli.main(["replay", str(x)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "nothing to replay" in err
