@@ -17,6 +17,8 @@ if TYPE_CHECKING:
 TASKS: dict[str, str] = {
     "x-squared": "evobots.tasks.x_squared:XSquared",
     "onemax": "evobots.tasks.onemax:OneMax",
+    "quadruped-sine": "evobots.tasks.quadruped:QuadrupedSine",
+    "light-seeker": "evobots.tasks.light_seeker:LightSeeker",
 }
 
 

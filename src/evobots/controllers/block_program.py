@@ -1,0 +1,148 @@
+"""Runs behaviour strings as motor programs, for a whole batch of robots at once.
+
+Each row of the batch is a flat sequence of blocks (0-based indices into a
+:class:`~evobots.controllers.blocks.BlockSet`, padded with -1). Every block is a
+time-limited motor program, as on the Scout: its open-loop part is a precomputed table of
+(speed, turn rate) per step, and the sensor-driven parts (scan for the brightest or darkest
+direction, turn to it; stop when bright enough; turn to a random heading) are a few masked
+array operations per step. There is no Python loop over robots.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .blocks import SCAN_RATE, BlockSet
+
+OPEN, SEEK, STOP, RANDOM_TURN, IDLE = 0, 1, 2, 3, 4
+_KINDS = {"open": OPEN, "seek": SEEK, "stop_if_bright": STOP, "random_turn": RANDOM_TURN}
+
+
+def _steps(seconds: float, dt: float) -> int:
+    return int(round(seconds / dt))
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+class BlockProgram:
+    """The motor commands of a batch of block sequences, one step at a time.
+
+    ``randoms`` (same shape as ``sequences``, uniform in [0, 1)) feeds the random blocks; it
+    comes from each individual's own evaluation key, so results never depend on batching.
+    ``bright_level`` is the sensor reading that counts as "bright enough".
+    """
+
+    def __init__(self, blocks: BlockSet, sequences: np.ndarray, dt: float,
+                 bright_level: float, randoms: np.ndarray | None = None) -> None:
+        seq = np.asarray(sequences, dtype=np.int64)
+        if seq.ndim != 2:
+            raise ValueError("sequences must be a 2-D array")
+        k = len(blocks)
+        if seq.size and (seq.max() >= k or seq.min() < -1):
+            raise ValueError(f"block indices must be in 0..{k - 1} (or -1 padding)")
+        self.dt = dt
+        self.bright_level = bright_level
+        n, length = seq.shape
+        # Column `length` is a sentinel "idle" block, and padding becomes idle too.
+        self.seq = np.concatenate([np.where(seq < 0, k, seq), np.full((n, 1), k)], axis=1)
+        self.rows = np.arange(n)
+
+        dur = np.array([_steps(b.seconds, dt) for b in blocks.blocks] + [1], dtype=np.int64)
+        width = int(dur.max())
+        self.v_tab = np.zeros((k + 1, width))
+        self.w_tab = np.zeros((k + 1, width))
+        self.kind = np.full(k + 1, IDLE, dtype=np.int64)
+        self.sign = np.ones(k + 1)
+        self.scan = np.zeros(k + 1, dtype=np.int64)
+        self.align_end = np.zeros(k + 1, dtype=np.int64)
+        self.jitter = np.zeros(k + 1, dtype=bool)
+        self.rate = np.full(k + 1, SCAN_RATE)
+        for i, b in enumerate(blocks.blocks):
+            m = b.motion
+            self.kind[i] = _KINDS[m.kind]
+            self.jitter[i] = m.random
+            if m.kind == "open":
+                pos = 0
+                for s in m.segments:
+                    end = min(pos + _steps(s.seconds, dt), dur[i])
+                    self.v_tab[i, pos:end], self.w_tab[i, pos:end] = s.v, s.w
+                    pos = end
+            elif m.kind == "seek":
+                scan = _steps(m.scan, dt)
+                self.scan[i] = scan
+                self.align_end[i] = scan + _steps(m.align, dt)
+                self.sign[i] = 1.0 if m.target == "bright" else -1.0
+                # One full turn over the scan, whatever its length.
+                self.rate[i] = 2.0 * np.pi / (scan * dt)
+                self.w_tab[i, :scan] = self.rate[i]
+                self.v_tab[i, self.align_end[i] : dur[i]] = m.v
+            elif m.kind == "random_turn":
+                self.align_end[i] = _steps(m.align, dt)
+                self.v_tab[i, self.align_end[i] : dur[i]] = m.v
+        # The idle block never ends.
+        dur[k] = np.iinfo(np.int64).max // 4
+        self.dur = dur
+        self.n_steps = int(np.where(seq >= 0, dur[np.clip(seq, 0, k)], 0).sum(axis=1).max()
+                           if n else 0)
+        self.randoms = (np.zeros((n, length + 1)) if randoms is None else
+                        np.concatenate([np.asarray(randoms, dtype=np.float64).reshape(n, length),
+                                        np.zeros((n, 1))], axis=1))
+        self.any_kind = {kd: bool(np.isin(self.seq, np.nonzero(self.kind == kd)[0]).any())
+                         for kd in (SEEK, STOP, RANDOM_TURN)}
+        self.any_jitter = bool(self.jitter[self.seq].any())
+
+        self.ptr = np.zeros(n, dtype=np.int64)
+        self.phase = np.zeros(n, dtype=np.int64)
+        self.halted = np.zeros(n, dtype=bool)
+        self.best = np.full(n, -np.inf)
+        self.target = np.zeros(n)
+
+    def current(self) -> np.ndarray:
+        """Index of the block each robot is running (``len(blocks)`` once it has finished)."""
+        return self.seq[self.rows, self.ptr]
+
+    def command(self, step: int, reading: np.ndarray,
+                heading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        b = self.seq[self.rows, self.ptr]
+        ph = self.phase
+        v = self.v_tab[b, ph]
+        w = self.w_tab[b, ph]
+        kind = self.kind[b]
+        if self.any_jitter:
+            jit = self.jitter[b]
+            scale = 0.25 + 1.5 * self.randoms[self.rows, self.ptr]
+            w = np.where(jit, w * scale, w)
+        if self.any_kind[SEEK]:
+            seek = kind == SEEK
+            first = seek & (ph == 0)
+            self.best[first] = -np.inf
+            score = reading * self.sign[b]
+            better = seek & (ph < self.scan[b]) & (score > self.best)
+            self.best[better] = score[better]
+            self.target[better] = heading[better]
+        if self.any_kind[RANDOM_TURN]:
+            start = (kind == RANDOM_TURN) & (ph == 0)
+            turn = (self.randoms[self.rows, self.ptr] * 2.0 - 1.0) * np.pi
+            self.target[start] = heading[start] + turn[start]
+        if self.any_kind[SEEK] or self.any_kind[RANDOM_TURN]:
+            aligning = ((kind == SEEK) | (kind == RANDOM_TURN)) & (ph >= self.scan[b]) & (
+                ph < self.align_end[b])
+            if aligning.any():
+                err = _wrap(self.target - heading)
+                rate = self.rate[b]
+                turn_w = np.clip(err / self.dt, -rate, rate)
+                w = np.where(aligning, turn_w, w)
+        if self.any_kind[STOP]:
+            check = (kind == STOP) & (ph == 0)
+            self.halted |= check & (reading >= self.bright_level)
+        if self.halted.any():
+            v = np.where(self.halted, 0.0, v)
+            w = np.where(self.halted, 0.0, w)
+        # Advance every robot's clock; a finished block hands over to the next one.
+        self.phase = ph + 1
+        done = self.phase >= self.dur[b]
+        self.ptr = self.ptr + done
+        self.phase[done] = 0
+        return v, w

@@ -1,0 +1,83 @@
+"""Pictures of simulated Scout paths: the black field, the light and the path in green.
+
+``plot_paths`` draws one panel per light position (path.png); ``write_path_gif`` animates
+the same panels (path.gif). Colours are the QuickBasic palette of the seed's screenshots:
+the path is drawn in colour 10 (light green), which is why fitness ignores that colour.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..sim.field2d import EGA_RGB, PATH_CODE, Arena
+
+
+def plot_paths(arena: Arena, light_index: np.ndarray, xy: np.ndarray, fitness: np.ndarray,
+               path: Path, title: str = "") -> Path:
+    """One panel per row: field with light ``light_index[i]`` and path ``xy[i]`` (T, 2)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(light_index)
+    w, h = arena.world.width, arena.world.height
+    fig_w = min(4.2 * n, 16.0)
+    fig, axes = plt.subplots(1, n, figsize=(fig_w, fig_w / n * h / w + 0.9), dpi=110,
+                             squeeze=False, facecolor="black")
+    green = EGA_RGB[PATH_CODE] / 255.0
+    for ax, li, track, fit in zip(axes[0], light_index, xy, fitness, strict=True):
+        ax.imshow(EGA_RGB[arena.fields[li]], interpolation="nearest")
+        ax.plot(track[:, 0], track[:, 1], color=green, lw=1.2)
+        ax.plot(track[0, 0], track[0, 1], "o", ms=4, mfc="none", mec="white", mew=1)
+        ax.plot(track[-1, 0], track[-1, 1], "s", ms=3, color=green)
+        lx, ly = arena.positions[li]
+        ax.set_title(f"light at ({lx:g}, {ly:g}): fitness {fit:g}", color="white",
+                     fontsize=8)
+        ax.set_xlim(0, w)
+        ax.set_ylim(h, 0)
+        ax.set_xticks([])
+        ax.set_yticks([])
+        for spine in ax.spines.values():
+            spine.set_color("#555555")
+    if title:
+        fig.suptitle(title, color="white", fontsize=10)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, facecolor="black")
+    plt.close(fig)
+    return path
+
+
+def write_path_gif(arena: Arena, light_index: np.ndarray, xy: np.ndarray, path: Path,
+                   frames: int = 40, scale: int = 2) -> Path:
+    """An animation of the paths growing, panels side by side, ``1/scale`` size."""
+    import imageio.v3 as iio
+
+    w = arena.world.width
+    steps = xy.shape[1]
+    bases = [EGA_RGB[arena.fields[li]] for li in light_index]
+    px = np.clip(xy.astype(np.int64), 0, None)
+    px[..., 0] = np.minimum(px[..., 0], w - 1)
+    px[..., 1] = np.minimum(px[..., 1], arena.world.height - 1)
+    green = EGA_RGB[PATH_CODE]
+    out = []
+    for k in range(1, frames + 1):
+        t = max(1, int(round(k * steps / frames)))
+        panels = []
+        for base, track in zip(bases, px, strict=True):
+            img = base.copy()
+            # Two pixels wide, so the line survives the downscaling.
+            ys, xs = track[:t, 1], track[:t, 0]
+            for dy in (0, 1):
+                for dx in (0, 1):
+                    img[np.minimum(ys + dy, img.shape[0] - 1),
+                        np.minimum(xs + dx, img.shape[1] - 1)] = green
+            panels.append(img[::scale, ::scale])
+            panels.append(np.full((panels[-1].shape[0], 2, 3), 85, dtype=np.uint8))
+        out.append(np.concatenate(panels[:-1], axis=1))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    iio.imwrite(path, np.stack(out), duration=80, loop=0)
+    return path

@@ -1,0 +1,186 @@
+"""Seed 000's simulated environment: a black field with one light, and Scout-like robots.
+
+The field is a raster of QuickBasic colour codes: black (0) everywhere except the light,
+drawn as concentric bands whose codes rise towards the centre (by default 1, 4, 6, 12,
+yellow 14 and a white 15 core). The robot is a point differential-drive robot (forward
+speed ``v``, turn rate ``w``; wheel speeds ``v ± w·b/2``) with one forward-looking light
+sensor. Coordinates are screen pixels, ``y`` pointing down; a heading of 90° faces up.
+
+Fitness, exactly as the seed: the sum of the colour codes of the pixels the robot passes
+over. Its own path (drawn in colour 10 on the Scout's screen) is ignored, so every pixel
+counts once however often it is crossed. The robot moves at most one pixel per step, so the
+pixels sampled along its path form a connected line.
+
+Edge rule: robots cannot leave the field. A step that would cross an edge is cut at the
+edge, so a robot driving into a wall stops against it and one driving along it slides.
+
+Everything is vectorised over a batch of robots: the only Python loop is over time steps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+#: QuickBasic / EGA palette, colour code -> RGB, for pictures of the field.
+EGA_RGB = np.array(
+    [
+        (0, 0, 0), (0, 0, 170), (0, 170, 0), (0, 170, 170),
+        (170, 0, 0), (170, 0, 170), (170, 85, 0), (170, 170, 170),
+        (85, 85, 85), (85, 85, 255), (85, 255, 85), (85, 255, 255),
+        (255, 85, 85), (255, 85, 255), (255, 255, 85), (255, 255, 255),
+    ],
+    dtype=np.uint8,
+)
+#: The colour of a robot's own path on the Scout's screen; never part of the field.
+PATH_CODE = 10
+#: Simulation step: 40 steps per second, so a robot at full speed moves one pixel per step.
+DT = 0.025
+
+
+class Controller(Protocol):
+    """What the world needs from a batch controller (see ``controllers.block_program``)."""
+
+    n_steps: int
+
+    def command(
+        self, step: int, reading: np.ndarray, heading: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Forward speed (px/s) and turn rate (rad/s, positive = left) of every robot."""
+        ...
+
+
+@dataclass(frozen=True)
+class World:
+    """Field size, light drawing, robot start pose and the light sensor's model.
+
+    The light sensor reads ``cone(Δ) / (1 + (d / falloff)²)`` where ``d`` is the distance to
+    the light and ``Δ`` the angle between the heading and the light's direction, with
+    ``cone(Δ) = ((1 + cos Δ) / 2) ** sharpness`` (1 straight ahead, 0 straight behind).
+    Inside the lit spot (``d <= radius``) the lamp is overhead and the sensor saturates: it
+    reads its full scale, 1, in every direction, so it can tell no direction there.
+    """
+
+    width: int = 640
+    height: int = 480
+    #: Band codes from the outside in; the last is the core.
+    bands: tuple[int, ...] = (1, 4, 6, 12, 14, 15)
+    radius: float = 60.0
+    start: tuple[float, float] = (320.0, 240.0)
+    heading_deg: float = 90.0
+    falloff: float = 100.0
+    sharpness: float = 8.0
+
+    @property
+    def band_width(self) -> float:
+        return self.radius / len(self.bands)
+
+    #: The "bright enough" level: full scale, reached only inside the lit spot.
+    bright_level: float = 1.0
+
+    def raster(self, light: tuple[float, float]) -> np.ndarray:
+        """The field's colour codes (height × width, uint8) with the light at ``light``."""
+        yy, xx = np.mgrid[0 : self.height, 0 : self.width]
+        # Pixel (i, j) covers [j, j+1) × [i, i+1); measure from its centre.
+        d = np.hypot(xx + 0.5 - light[0], yy + 0.5 - light[1])
+        ring = np.floor(d / self.band_width).astype(np.int64)  # 0 = core
+        codes = np.asarray(self.bands[::-1] + (0,), dtype=np.uint8)
+        return codes[np.minimum(ring, len(self.bands))]
+
+    def sense(self, x: np.ndarray, y: np.ndarray, heading: np.ndarray,
+              lights: np.ndarray) -> np.ndarray:
+        """The light sensor's reading for each robot (``lights`` is (n, 2))."""
+        dx = lights[:, 0] - x
+        dy = y - lights[:, 1]  # screen y points down; headings are counter-clockwise
+        d = np.hypot(dx, dy)
+        cos_delta = (dx * np.cos(heading) + dy * np.sin(heading)) / np.maximum(d, 1e-9)
+        cone = ((1.0 + cos_delta) * 0.5) ** self.sharpness
+        reading = cone / (1.0 + (d / self.falloff) ** 2)
+        return np.where(d <= self.radius, 1.0, reading)
+
+    def pixel_index(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        ix = np.clip(x.astype(np.int64), 0, self.width - 1)
+        iy = np.clip(y.astype(np.int64), 0, self.height - 1)
+        return iy * self.width + ix
+
+
+@dataclass
+class Rollout:
+    """Where every robot went: ``pixels[i, t]`` is robot i's flat pixel index at step t
+    (``y * width + x``); ``xy`` holds the exact positions when recorded."""
+
+    pixels: np.ndarray
+    xy: np.ndarray | None = None
+    headings: np.ndarray | None = None
+
+
+def simulate(world: World, controller: Controller, lights: np.ndarray, *,
+             record: bool = False) -> Rollout:
+    """Run ``controller`` for every robot, robot i seeing the light at ``lights[i]``."""
+    lights = np.asarray(lights, dtype=np.float64).reshape(-1, 2)
+    n = len(lights)
+    steps = controller.n_steps
+    x = np.full(n, world.start[0], dtype=np.float64)
+    y = np.full(n, world.start[1], dtype=np.float64)
+    th = np.full(n, np.deg2rad(world.heading_deg), dtype=np.float64)
+    xmax, ymax = world.width - 1e-6, world.height - 1e-6
+    pixels = np.empty((n, steps + 1), dtype=np.int64)
+    pixels[:, 0] = world.pixel_index(x, y)
+    xy = np.empty((n, steps + 1, 2), dtype=np.float32) if record else None
+    hs = np.empty((n, steps + 1), dtype=np.float32) if record else None
+    if xy is not None and hs is not None:
+        xy[:, 0, 0], xy[:, 0, 1], hs[:, 0] = x, y, th
+    for t in range(steps):
+        reading = world.sense(x, y, th, lights)
+        v, w = controller.command(t, reading, th)
+        # Midpoint rule: arcs stay arcs, and spinning on the spot does not move the robot.
+        mid = th + 0.5 * DT * w
+        x = np.clip(x + v * DT * np.cos(mid), 0.0, xmax)
+        y = np.clip(y - v * DT * np.sin(mid), 0.0, ymax)
+        th = th + DT * w
+        pixels[:, t + 1] = world.pixel_index(x, y)
+        if xy is not None and hs is not None:
+            xy[:, t + 1, 0], xy[:, t + 1, 1], hs[:, t + 1] = x, y, th
+    return Rollout(pixels, xy, hs)
+
+
+def path_fitness(fields: np.ndarray, light_index: np.ndarray, pixels: np.ndarray) -> np.ndarray:
+    """Sum of the colour codes of the distinct pixels each robot passed over.
+
+    ``fields`` is (P, height, width); robot i is scored on ``fields[light_index[i]]``.
+    Each pixel counts once per robot (the seed ignores its own path, colour 10).
+    """
+    n, _ = pixels.shape
+    hw = fields.shape[1] * fields.shape[2]
+    flat = fields.reshape(len(fields), hw)
+    # Spinning on the spot repeats pixels; dropping repeats first keeps the sort small.
+    keep = np.ones(pixels.shape, dtype=bool)
+    keep[:, 1:] = pixels[:, 1:] != pixels[:, :-1]
+    rows = np.broadcast_to(np.arange(n, dtype=np.int64)[:, None], pixels.shape)[keep]
+    code = np.unique(rows * hw + pixels[keep])
+    r = code // hw
+    vals = flat[np.asarray(light_index, dtype=np.int64)[r], code % hw]
+    return np.bincount(r, weights=vals.astype(np.float64), minlength=n)
+
+
+@dataclass
+class Arena:
+    """A world plus the light positions it is scored on, with their rasters cached."""
+
+    world: World
+    positions: tuple[tuple[float, float], ...]
+    _fields: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def fields(self) -> np.ndarray:
+        if self._fields is None:
+            self._fields = np.stack([self.world.raster(p) for p in self.positions])
+        return self._fields
+
+    def lights(self, index: np.ndarray) -> np.ndarray:
+        return np.asarray(self.positions, dtype=np.float64)[np.asarray(index, dtype=np.int64)]
+
+    def drop_cache(self) -> None:
+        self._fields = None

@@ -1,0 +1,248 @@
+"""Seed 000's light-seeking LEGO Scout, bred from behaviour blocks.
+
+A genome is a string of ``behaviour.length`` blocks (symbols 0..K-1 for B01..BK of the
+chosen block set). Each string drives a simulated Scout on a black field with one light
+(:mod:`evobots.sim.field2d`); its fitness is the sum of the colour codes of the pixels it
+passes over. Where the light is:
+
+- ``fixed``: always at ``light.positions[0]``. Strings over-adapt to it: the seed's
+  "B07B01B04B03" happens to drive the right way without ever looking for the light.
+- ``cycle``: generation g is scored with the light at ``positions[g % len(positions)]``
+  (three positions by default, the seed's final program), so survivors are re-scored every
+  generation (``dynamic``) and the fitness graph saw-tooths.
+- ``all``: every string is scored on every position and the scores are averaged.
+
+Outputs: ``path.png`` (the champion's path, one panel per light position), ``best.lasm`` (a
+LEGO Scout assembler program, also ``evobots export RUN_DIR --format lasm``) and, with
+``output.gif = true``, ``path.gif``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+from pydantic import Field, field_validator
+
+from ..controllers.block_program import BlockProgram
+from ..controllers.blocks import (
+    BlockSet,
+    BlockSetName,
+    format_sequence,
+    get_block_set,
+)
+from ..errors import UserError
+from ..genomes import PAD, IntSpace
+from ..problem import Champion, EvalResult, Task, rng_for
+from ..settings import Section
+from ..sim.field2d import DT, Arena, Rollout, World, path_fitness, simulate
+
+#: Stream of rng_for used for the random blocks (random turns, random zig zag).
+RANDOM_BLOCKS_STREAM = 3
+DEFAULT_POSITIONS = [(470.0, 120.0), (150.0, 140.0), (420.0, 400.0)]
+#: A light position none of the modes trains on, for generalisation checks.
+UNSEEN_POSITION = (160.0, 380.0)
+
+
+class LightSection(Section):
+    """``[light]``: where the light is and how it is drawn."""
+
+    mode: Literal["fixed", "cycle", "all"] = "cycle"
+    #: Light positions (x, y) in pixels; ``fixed`` uses the first.
+    positions: list[tuple[float, float]] = Field(
+        default_factory=lambda: list(DEFAULT_POSITIONS), min_length=1, max_length=64)
+    #: Outer radius of the drawn light, pixels.
+    radius: float = Field(60.0, gt=0.0, le=10_000.0)
+    #: Colour codes of the bands from the outside in; the last is the core.
+    bands: list[int] = Field(default_factory=lambda: [1, 4, 6, 12, 14, 15], min_length=1,
+                             max_length=64)
+
+    @field_validator("bands")
+    @classmethod
+    def _codes(cls, v: list[int]) -> list[int]:
+        for i, c in enumerate(v):
+            if not 0 <= c <= 15:
+                raise ValueError(f"light.bands[{i}] = {c}: must be a colour code in [0, 15]")
+            if c == 10:
+                raise ValueError(f"light.bands[{i}] = 10: colour 10 is the robot's own path, "
+                                 "which fitness ignores")
+        return v
+
+
+class FieldSection(Section):
+    """``[field]``: the field's size and the robot's start pose."""
+
+    width: int = Field(640, ge=16, le=4096)
+    height: int = Field(480, ge=16, le=4096)
+    start: tuple[float, float] = (320.0, 240.0)
+    #: Start heading in degrees, counter-clockwise from east (90 = facing up).
+    heading: float = Field(90.0, ge=-360.0, le=360.0)
+
+
+class BehaviourSection(Section):
+    """``[behaviour]``: the block alphabet and the string length."""
+
+    blocks: BlockSetName = "light-ga"
+    #: Number of blocks in a string (the seed uses 4-7).
+    length: int = Field(6, ge=1, le=64)
+    #: Set below ``length`` to let strings vary in length between the two.
+    min_length: int | None = Field(None, ge=1, le=64)
+
+
+class OutputSection(Section):
+    """``[output]``: optional outputs."""
+
+    gif: bool = False
+
+
+class LightSeekerSettings(Section):
+    light: LightSection = Field(default_factory=LightSection)  # type: ignore[arg-type]
+    field: FieldSection = Field(default_factory=FieldSection)  # type: ignore[arg-type]
+    behaviour: BehaviourSection = Field(default_factory=BehaviourSection)  # type: ignore[arg-type]
+    output: OutputSection = Field(default_factory=OutputSection)  # type: ignore[arg-type]
+
+
+def make_world(field: FieldSection, light: LightSection) -> World:
+    return World(width=field.width, height=field.height, bands=tuple(light.bands),
+                 radius=light.radius, start=field.start, heading_deg=field.heading)
+
+
+def check_inside(world: World, positions: list[tuple[float, float]], key: str) -> None:
+    for i, (x, y) in enumerate(positions):
+        if not (0 <= x < world.width and 0 <= y < world.height):
+            raise UserError(f"{key}[{i}] = [{x:g}, {y:g}]: outside the "
+                            f"{world.width}x{world.height} field")
+
+
+def run_strings(blocks: BlockSet, arena: Arena, sequences: np.ndarray, light_index: np.ndarray,
+                randoms: np.ndarray | None = None, record: bool = False
+                ) -> tuple[np.ndarray, Rollout]:
+    """Simulate block sequences (0-based, PAD-padded rows); robot i sees light
+    ``light_index[i]``. Returns (fitness, rollout)."""
+    prog = BlockProgram(blocks, sequences, DT, arena.world.bright_level, randoms)
+    rollout = simulate(arena.world, prog, arena.lights(light_index), record=record)
+    return path_fitness(arena.fields, light_index, rollout.pixels), rollout
+
+
+class LightSeeker(Task):
+    name = "light-seeker"
+    Settings = LightSeekerSettings
+    dynamic: ClassVar[bool] = False
+    export_formats = ("lasm",)
+
+    def __init__(self, settings: Any, seed: int) -> None:
+        super().__init__(settings, seed)
+        b = settings.behaviour
+        if b.min_length is not None and b.min_length > b.length:
+            raise UserError(f"behaviour.min_length = {b.min_length}: must be <= "
+                            f"behaviour.length ({b.length})")
+        self.blocks = get_block_set(b.blocks)
+        self.world = make_world(settings.field, settings.light)
+        check_inside(self.world, [tuple(settings.field.start)], "field.start")
+        check_inside(self.world, list(settings.light.positions), "light.positions")
+        self.mode = settings.light.mode
+        # A moving light changes every genome's fitness between generations.
+        self.dynamic = self.mode == "cycle"  # type: ignore[misc]
+        self.arena = Arena(self.world, tuple(tuple(p) for p in settings.light.positions))
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["arena"] = Arena(self.world, self.arena.positions)  # rasters rebuild lazily
+        return state
+
+    # ------------------------------------------------------------------ genome
+    @property
+    def space(self) -> IntSpace:
+        b = self.settings.behaviour
+        return IntSpace.uniform(len(self.blocks), b.length, b.min_length)
+
+    def behaviour(self, genome: np.ndarray) -> str:
+        return format_sequence([int(g) + 1 for g in genome if g != PAD])
+
+    def decode(self, genome: np.ndarray) -> dict[str, Any]:
+        genes = [int(g) for g in genome if g != PAD]
+        return {
+            "behaviour": self.behaviour(genome),
+            "blocks": [self.blocks.blocks[g].name for g in genes],
+            "block_set": self.blocks.name,
+            "light_mode": self.mode,
+        }
+
+    # ------------------------------------------------------------------ fitness
+    def light_indices(self, keys: np.ndarray) -> np.ndarray:
+        """Which light position each key is scored on (``all``: not used)."""
+        if self.mode == "cycle":
+            return np.asarray(keys[:, 1], dtype=np.int64) % len(self.arena.positions)
+        return np.zeros(len(keys), dtype=np.int64)
+
+    def _randoms(self, keys: np.ndarray, width: int) -> np.ndarray | None:
+        if not self.blocks.has_random:
+            return None
+        return np.stack([rng_for(k, RANDOM_BLOCKS_STREAM).random(width) for k in keys]) \
+            if len(keys) else np.zeros((0, width))
+
+    def score(self, genomes: np.ndarray, keys: np.ndarray,
+              light_index: np.ndarray) -> np.ndarray:
+        """Fitness of each genome with the light at ``positions[light_index[i]]``."""
+        rnd = self._randoms(keys, genomes.shape[1])
+        fit, _ = run_strings(self.blocks, self.arena, genomes, light_index, rnd)
+        return fit
+
+    def score_all(self, genomes: np.ndarray, keys: np.ndarray) -> np.ndarray:
+        """(n, P) fitness of each genome on every light position, in one batch."""
+        n, p = len(genomes), len(self.arena.positions)
+        rep = np.repeat(genomes, p, axis=0)
+        idx = np.tile(np.arange(p), n)
+        rnd = self._randoms(keys, genomes.shape[1])
+        rnd_rep = None if rnd is None else np.repeat(rnd, p, axis=0)
+        fit, _ = run_strings(self.blocks, self.arena, rep, idx, rnd_rep)
+        return fit.reshape(n, p)
+
+    def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
+        genomes = np.asarray(genomes)
+        if self.mode == "all":
+            per = self.score_all(genomes, keys)
+            fit = per.mean(axis=1)
+            info = [{"behaviour": self.behaviour(g), "fitness_per_light": row.tolist()}
+                    for g, row in zip(genomes, per, strict=True)]
+            return EvalResult(fit, info)
+        idx = self.light_indices(keys)
+        fit = self.score(genomes, keys, idx)
+        info = [{"behaviour": self.behaviour(g), "light": list(self.arena.positions[i])}
+                for g, i in zip(genomes, idx, strict=True)]
+        return EvalResult(fit, info)
+
+    # ------------------------------------------------------------------ outputs
+    def panels(self) -> list[int]:
+        """Light positions shown in path.png: the one that was used, or all of them."""
+        return [0] if self.mode == "fixed" else list(range(len(self.arena.positions)))
+
+    def write_outputs(self, run_dir: Path, champion: Champion, quiet: bool = False) -> list[Path]:
+        from ..report.paths import plot_paths, write_path_gif
+
+        genome = champion.genome[None]
+        idx = np.asarray(self.panels())
+        rep = np.repeat(genome, len(idx), axis=0)
+        keys = np.repeat(champion.key[None], len(idx), axis=0)
+        rnd = self._randoms(keys, genome.shape[1])
+        fit, rollout = run_strings(self.blocks, self.arena, rep, idx, rnd, record=True)
+        text = self.behaviour(champion.genome)
+        assert rollout.xy is not None
+        outputs = [plot_paths(
+            self.arena, idx, rollout.xy, fit, run_dir / "path.png",
+            title=f"{text}  ({self.blocks.name}, light {self.mode})")]
+        outputs.append(self.export(champion, "lasm", run_dir / "best.lasm"))
+        if self.settings.output.gif:
+            outputs.append(write_path_gif(self.arena, idx, rollout.xy, run_dir / "path.gif"))
+        return outputs
+
+    def export(self, champion: Champion, fmt: str, out: Path) -> Path:
+        from ..report.lasm import write_lasm
+
+        if fmt != "lasm":
+            raise NotImplementedError(fmt)
+        genes = [int(g) for g in champion.genome if g != PAD]
+        note = (f"evobots light-seeker: seed {self.seed}, light {self.mode}, "
+                f"fitness {champion.fitness:g}")
+        return write_lasm(self.blocks, genes, out, note=note)
