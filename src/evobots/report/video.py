@@ -266,6 +266,31 @@ def _even(n: int) -> int:
 
 
 # ------------------------------------------------------------------------- entry points
+@contextlib.contextmanager
+def _renderer_for(replay: Replay, width: int, height: int,
+                  renderer: Any = None) -> Iterator[Any]:
+    """The given renderer (checked against the size), or a new one closed afterwards.
+
+    Yields None, after the one-line message, when no GL context can be made.
+    """
+    if renderer is not None:
+        if (renderer.width, renderer.height) != (width, height):
+            raise ValueError(f"renderer is {renderer.width}x{renderer.height}, "
+                             f"the picture {width}x{height}")
+        yield renderer
+        return
+    try:
+        own = open_renderer(replay.model, width, height)
+    except NoGL as e:
+        _no_gl(e)
+        yield None
+        return
+    try:
+        yield own
+    finally:
+        own.close()
+
+
 def render_video(replay: Replay, path: Path, *, width: int = 640, height: int = 480,
                  renderer: Any = None) -> Path | None:
     """Write ``replay`` as a video; returns the path written, or None (one line) without GL."""
@@ -276,26 +301,15 @@ def render_video(replay: Replay, path: Path, *, width: int = 640, height: int = 
     if gif and width > GIF_MAX_WIDTH:
         width, height = GIF_MAX_WIDTH, max(1, round(height * GIF_MAX_WIDTH / width))
     width, height = _even(width), _even(height)
-    own = renderer is None
-    if own:
-        try:
-            renderer = open_renderer(replay.model, width, height)
-        except NoGL as e:
-            _no_gl(e)
+    with _renderer_for(replay, width, height, renderer) as r:
+        if r is None:
             return None
-    elif (renderer.width, renderer.height) != (width, height):
-        raise ValueError(f"renderer is {renderer.width}x{renderer.height}, "
-                         f"the video {width}x{height}")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        frames = iter_frames(replay, renderer, range(0, len(replay.qpos), stride))
+        out.parent.mkdir(parents=True, exist_ok=True)
+        frames = iter_frames(replay, r, range(0, len(replay.qpos), stride))
         if gif:
             _write_gif(frames, out, replay.fps / stride)
         else:
             _write_mp4(frames, out, replay.fps, (width, height))
-    finally:
-        if own:
-            renderer.close()
     return out
 
 
@@ -309,21 +323,12 @@ def render_still(replay: Replay, path: Path, frame: int | None = None, *, width:
     t = n // 2 if frame is None else frame
     if not -n <= t < n:
         raise ValueError(f"frame {frame}: the replay has {n} frames")
-    own = renderer is None
-    if own:
-        try:
-            renderer = open_renderer(replay.model, width, height)
-        except NoGL as e:
-            _no_gl(e)
+    with _renderer_for(replay, width, height, renderer) as r:
+        if r is None:
             return None
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        image = next(iter_frames(replay, renderer, [t % n]))
-        iio.imwrite(path, image)
-    finally:
-        if own:
-            renderer.close()
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        iio.imwrite(path, next(iter_frames(replay, r, [t % n])))
     return path
 
 
