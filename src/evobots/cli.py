@@ -9,6 +9,7 @@ becomes one line on stderr and exit status 2.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from importlib import import_module
 
@@ -16,7 +17,7 @@ from . import __version__
 from .errors import UserError
 
 #: Command modules under evobots.commands, in help order.
-COMMAND_MODULES = ("core", "viewing", "physics")
+COMMAND_MODULES = ("core", "viewing", "physics", "behaviour")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -43,6 +44,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("evobots: interrupted; `evobots resume RUN_DIR` continues a run", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader went away (`evobots presets | head`): not an error of ours. Point stdout
+        # at devnull so the interpreter's final flush does not raise again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

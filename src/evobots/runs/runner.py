@@ -165,13 +165,27 @@ class Runner:
 
     # ---------------------------------------------------------------- outputs
     def champion(self) -> Champion:
-        assert self.ga.best_genome is not None
-        gen, idx = self.ga.best_origin
+        """The run's best individual, re-scored with its own key for its details.
+
+        For a static problem that is the best ever seen. When the problem changes between
+        generations (a moving light), a best-ever score mostly says which generation was
+        easy, so the champion is the best of the final population, which has survived the
+        changes: seed 000's choice too.
+        """
+        ga = self.ga
+        if self.task.dynamic and ga.population is not None and ga.fitness is not None:
+            assert ga.origin is not None
+            i = int(np.argmax(ga.fitness))
+            genome, fitness = ga.population[i], float(ga.fitness[i])
+            gen, idx = int(ga.origin[i, 0]), int(ga.origin[i, 1])
+        else:
+            assert ga.best_genome is not None
+            genome, fitness = ga.best_genome, float(ga.best_fitness)
+            gen, idx = ga.best_origin
         key = np.array([self.config.seed, gen, idx], dtype=np.int64)
-        # Re-score the champion with its own key for its details (distance, labels...).
-        res = self.task.evaluate(self.ga.best_genome[None], key[None])
+        res = self.task.evaluate(genome[None], key[None])
         info = res.info[0] if res.info else {}
-        return Champion(self.ga.best_genome, float(self.ga.best_fitness), gen, idx, key, info)
+        return Champion(genome, fitness, gen, idx, key, info)
 
     def finish(self, quiet: bool = True) -> list[Path]:
         from ..report.plots import plot_fitness
