@@ -22,6 +22,11 @@ def _steps(seconds: float, dt: float) -> int:
     return int(round(seconds / dt))
 
 
+def _align_rate(seconds: float) -> float:
+    """Turn rate that covers half a turn in ``seconds``."""
+    return np.pi / max(seconds, 1e-9)
+
+
 def _wrap(a: np.ndarray) -> np.ndarray:
     return (a + np.pi) % (2.0 * np.pi) - np.pi
 
@@ -51,6 +56,7 @@ class BlockProgram:
 
         dur = np.array([_steps(b.seconds, dt) for b in blocks.blocks] + [1], dtype=np.int64)
         width = int(dur.max())
+        self.last_col = width - 1
         self.v_tab = np.zeros((k + 1, width))
         self.w_tab = np.zeros((k + 1, width))
         self.kind = np.full(k + 1, IDLE, dtype=np.int64)
@@ -74,12 +80,14 @@ class BlockProgram:
                 self.scan[i] = scan
                 self.align_end[i] = scan + _steps(m.align, dt)
                 self.sign[i] = 1.0 if m.target == "bright" else -1.0
-                # One full turn over the scan, whatever its length.
-                self.rate[i] = 2.0 * np.pi / (scan * dt)
-                self.w_tab[i, :scan] = self.rate[i]
+                # One full turn over the scan, whatever its length; then fast enough to
+                # reach any heading (at most half a turn away) within the align time.
+                self.w_tab[i, :scan] = 2.0 * np.pi / (scan * dt)
+                self.rate[i] = _align_rate(m.align)
                 self.v_tab[i, self.align_end[i] : dur[i]] = m.v
             elif m.kind == "random_turn":
                 self.align_end[i] = _steps(m.align, dt)
+                self.rate[i] = _align_rate(m.align)
                 self.v_tab[i, self.align_end[i] : dur[i]] = m.v
         # The idle block never ends.
         dur[k] = np.iinfo(np.int64).max // 4
@@ -107,8 +115,10 @@ class BlockProgram:
                 heading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         b = self.seq[self.rows, self.ptr]
         ph = self.phase
-        v = self.v_tab[b, ph]
-        w = self.w_tab[b, ph]
+        # A robot whose string has ended idles for ever; its clock runs past the tables.
+        col = np.minimum(ph, self.last_col)
+        v = self.v_tab[b, col]
+        w = self.w_tab[b, col]
         kind = self.kind[b]
         if self.any_jitter:
             jit = self.jitter[b]
@@ -132,7 +142,7 @@ class BlockProgram:
             if aligning.any():
                 err = _wrap(self.target - heading)
                 rate = self.rate[b]
-                turn_w = np.clip(err / self.dt, -rate, rate)
+                turn_w = np.minimum(np.maximum(err / self.dt, -rate), rate)
                 w = np.where(aligning, turn_w, w)
         if self.any_kind[STOP]:
             check = (kind == STOP) & (ph == 0)

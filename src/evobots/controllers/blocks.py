@@ -1,7 +1,8 @@
 """Behaviour blocks (seed 000): block sets, the repetition grammar, its parser and formatter.
 
 A behaviour is a string of time-limited motor programs ("movement building blocks"), e.g.
-``B1B2``, ``B1{B2}6`` or ``{B1{B3B2}3}2``. The grammar, with whitespace ignored::
+``B1B2``, ``B1{B2}6`` or ``{B1{B3B2}3}2``. The grammar, with whitespace allowed
+between items and before a repeat count (a block itself is written without spaces)::
 
     behaviour := item+
     item      := block | '{' item+ '}' count
@@ -151,6 +152,14 @@ def _zigzag(legs: int, v: float, w: float) -> tuple[tuple[float, float, float], 
     return tuple(segs)
 
 
+def _search(target: Literal["bright", "dark"]) -> Motion:
+    """A 2 s search: one slow full turn on the spot (1.4 s) reading the sensor, then turn
+    to the best heading seen (0.6 s). It does not drive: as on the modelling page (``B1B2``:
+    seek, then drive straight) heading for the light is the next block's job. Looking costs
+    a whole block of standing still, which is why a fixed light breeds open-loop strings."""
+    return Motion("seek", target=target, scan=1.4, align=0.6, v=0.0)
+
+
 _SEED = "seed 000's example program"
 _RULES = "Scout rule numbering (assumed)"
 _GUESS = "assumed"
@@ -164,14 +173,14 @@ LIGHT_GA = BlockSet(
     (
         Block(1, "Straight line", _open((2.0, SPEED, 0.0)), ScoutCall(4, 1, _RULES)),
         Block(2, "Circle", _open((2.0, SPEED, math.pi)), ScoutCall(4, 5, _GUESS)),
-        Block(3, "Turn right", _open((2.0, SPEED / 2, -Q / 2.0)), ScoutCall(4, 3, _SEED)),
-        Block(4, "Turn left", _open((2.0, SPEED / 2, Q / 2.0)), ScoutCall(4, 4, _SEED)),
-        Block(5, "Search light spot", Motion("seek", target="bright"), ScoutCall(9, 1, _SEED)),
-        Block(6, "Search dark spot", Motion("seek", target="dark"), ScoutCall(9, 2, _RULES)),
+        Block(3, "Turn right", _open((2.0, SPEED, -Q / 2.0)), ScoutCall(4, 3, _SEED)),
+        Block(4, "Turn left", _open((2.0, SPEED, Q / 2.0)), ScoutCall(4, 4, _SEED)),
+        Block(5, "Search light spot", _search("bright"), ScoutCall(9, 1, _SEED)),
+        Block(6, "Search dark spot", _search("dark"), ScoutCall(9, 2, _RULES)),
         Block(
             7,
             "Bug dance",
-            _open(*_zigzag(8, SPEED / 2, 3.0)),
+            _open(*_zigzag(8, SPEED, 3.0)),
             ScoutCall(4, 7, _GUESS),
         ),
     ),
@@ -185,8 +194,8 @@ SCOUT_ROM = BlockSet(
     (
         Block(1, "Straight line", _open((2.0, SPEED, 0.0)), ScoutCall(4, 1, _RULES)),
         Block(2, "Zig zag", _open(*_zigzag(4, SPEED, 1.6)), ScoutCall(4, 2, _RULES)),
-        Block(3, "Turn right", _open((2.0, SPEED / 2, -Q / 2.0)), ScoutCall(4, 3, _SEED)),
-        Block(4, "Turn left", _open((2.0, SPEED / 2, Q / 2.0)), ScoutCall(4, 4, _SEED)),
+        Block(3, "Turn right", _open((2.0, SPEED, -Q / 2.0)), ScoutCall(4, 3, _SEED)),
+        Block(4, "Turn left", _open((2.0, SPEED, Q / 2.0)), ScoutCall(4, 4, _SEED)),
         Block(
             5,
             "Turn right and back",
@@ -203,7 +212,7 @@ SCOUT_ROM = BlockSet(
         Block(
             7,
             "Drive and turn back and forth",
-            _open(*_zigzag(8, SPEED / 2, 3.0)),
+            _open(*_zigzag(8, SPEED, 3.0)),
             ScoutCall(4, 7, _GUESS),
         ),
         Block(8, "Random turns", Motion("random_turn", align=0.4), ScoutCall(4, 8, _GUESS)),
@@ -213,7 +222,7 @@ SCOUT_ROM = BlockSet(
             Motion("open", tuple(Segment(*s) for s in _zigzag(4, SPEED, 1.6)), random=True),
             ScoutCall(4, 9, _GUESS),
         ),
-        Block(10, "Seek bright light", Motion("seek", target="bright"), ScoutCall(9, 1, _SEED)),
+        Block(10, "Seek bright light", _search("bright"), ScoutCall(9, 1, _SEED)),
     ),
 )
 
@@ -341,12 +350,14 @@ class _Parser:
             if not body:
                 raise self.error("empty repetition '{}'", start)
             self.pos += 1  # the '}'
+            self.skip_space()
             num, at = self.digits()
             if not num:
                 raise self.error("expected a repeat count after '}'", at)
             count = int(num) if len(num) <= 6 else MAX_REPEAT + 1
             if not 1 <= count <= MAX_REPEAT:
-                raise self.error(f"repeat count {num} must be in 1..{MAX_REPEAT}", at)
+                shown = num if len(num) <= 9 else num[:9] + "..."
+                raise self.error(f"repeat count {shown} must be in 1..{MAX_REPEAT}", at)
             return Repeat(body, count)
         raise self.error(f"unexpected {_show(ch)}")
 

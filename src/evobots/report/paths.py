@@ -29,7 +29,8 @@ def plot_paths(arena: Arena, light_index: np.ndarray, xy: np.ndarray, fitness: n
                              squeeze=False, facecolor="black")
     green = EGA_RGB[PATH_CODE] / 255.0
     for ax, li, track, fit in zip(axes[0], light_index, xy, fitness, strict=True):
-        ax.imshow(EGA_RGB[arena.fields[li]], interpolation="nearest")
+        # Pixel (i, j) covers [j, j+1) x [i, i+1), as in the simulator.
+        ax.imshow(EGA_RGB[arena.fields[li]], interpolation="nearest", extent=(0, w, h, 0))
         ax.plot(track[:, 0], track[:, 1], color=green, lw=1.2)
         ax.plot(track[0, 0], track[0, 1], "o", ms=4, mfc="none", mec="white", mew=1)
         ax.plot(track[-1, 0], track[-1, 1], "s", ms=3, color=green)

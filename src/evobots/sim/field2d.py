@@ -67,7 +67,7 @@ class World:
     height: int = 480
     #: Band codes from the outside in; the last is the core.
     bands: tuple[int, ...] = (1, 4, 6, 12, 14, 15)
-    radius: float = 60.0
+    radius: float = 80.0
     start: tuple[float, float] = (320.0, 240.0)
     heading_deg: float = 90.0
     falloff: float = 100.0
@@ -126,24 +126,33 @@ def simulate(world: World, controller: Controller, lights: np.ndarray, *,
     y = np.full(n, world.start[1], dtype=np.float64)
     th = np.full(n, np.deg2rad(world.heading_deg), dtype=np.float64)
     xmax, ymax = world.width - 1e-6, world.height - 1e-6
-    pixels = np.empty((n, steps + 1), dtype=np.int64)
-    pixels[:, 0] = world.pixel_index(x, y)
-    xy = np.empty((n, steps + 1, 2), dtype=np.float32) if record else None
-    hs = np.empty((n, steps + 1), dtype=np.float32) if record else None
-    if xy is not None and hs is not None:
-        xy[:, 0, 0], xy[:, 0, 1], hs[:, 0] = x, y, th
+    # Time-major buffers so that each step writes one contiguous row; pixels are looked up
+    # once at the end (np.clip's Python wrapper costs more than the maths, hence min/max).
+    xs = np.empty((steps + 1, n), dtype=np.float64)
+    ys = np.empty((steps + 1, n), dtype=np.float64)
+    hs = np.empty((steps + 1, n), dtype=np.float64) if record else None
+    xs[0], ys[0] = x, y
+    if hs is not None:
+        hs[0] = th
+    half_dt = 0.5 * DT
     for t in range(steps):
         reading = world.sense(x, y, th, lights)
         v, w = controller.command(t, reading, th)
         # Midpoint rule: arcs stay arcs, and spinning on the spot does not move the robot.
-        mid = th + 0.5 * DT * w
-        x = np.clip(x + v * DT * np.cos(mid), 0.0, xmax)
-        y = np.clip(y - v * DT * np.sin(mid), 0.0, ymax)
+        mid = th + half_dt * w
+        vdt = v * DT
+        x = np.minimum(np.maximum(x + vdt * np.cos(mid), 0.0), xmax)
+        y = np.minimum(np.maximum(y - vdt * np.sin(mid), 0.0), ymax)
         th = th + DT * w
-        pixels[:, t + 1] = world.pixel_index(x, y)
-        if xy is not None and hs is not None:
-            xy[:, t + 1, 0], xy[:, t + 1, 1], hs[:, t + 1] = x, y, th
-    return Rollout(pixels, xy, hs)
+        xs[t + 1], ys[t + 1] = x, y
+        if hs is not None:
+            hs[t + 1] = th
+    pixels = np.ascontiguousarray(world.pixel_index(xs, ys).T)
+    if not record:
+        return Rollout(pixels)
+    assert hs is not None
+    # float64: in float32 a robot against the right edge (x = width - 1e-6) reads width.
+    return Rollout(pixels, np.stack([xs.T, ys.T], axis=-1), np.ascontiguousarray(hs.T))
 
 
 def path_fitness(fields: np.ndarray, light_index: np.ndarray, pixels: np.ndarray) -> np.ndarray:

@@ -40,9 +40,11 @@ from ..sim.field2d import DT, Arena, Rollout, World, path_fitness, simulate
 
 #: Stream of rng_for used for the random blocks (random turns, random zig zag).
 RANDOM_BLOCKS_STREAM = 3
-DEFAULT_POSITIONS = [(470.0, 120.0), (150.0, 140.0), (420.0, 400.0)]
-#: A light position none of the modes trains on, for generalisation checks.
-UNSEEN_POSITION = (160.0, 380.0)
+#: About 140 px from the start (ahead right, ahead left, behind right): reached within a block
+#: or two, as in the seed's strings (see docs/light-seeker.md, "What was changed").
+DEFAULT_POSITIONS = [(430.0, 150.0), (200.0, 170.0), (395.0, 360.0)]
+#: A light position none of the modes trains on (behind left), for generalisation checks.
+UNSEEN_POSITION = (215.0, 330.0)
 
 
 class LightSection(Section):
@@ -53,7 +55,7 @@ class LightSection(Section):
     positions: list[tuple[float, float]] = Field(
         default_factory=lambda: list(DEFAULT_POSITIONS), min_length=1, max_length=64)
     #: Outer radius of the drawn light, pixels.
-    radius: float = Field(60.0, gt=0.0, le=10_000.0)
+    radius: float = Field(80.0, gt=0.0, le=10_000.0)
     #: Colour codes of the bands from the outside in; the last is the core.
     bands: list[int] = Field(default_factory=lambda: [1, 4, 6, 12, 14, 15], min_length=1,
                              max_length=64)
@@ -100,7 +102,7 @@ class LightSeekerSettings(Section):
     light: LightSection = Field(default_factory=LightSection)  # type: ignore[arg-type]
     field: FieldSection = Field(default_factory=FieldSection)  # type: ignore[arg-type]
     behaviour: BehaviourSection = Field(default_factory=BehaviourSection)  # type: ignore[arg-type]
-    output: OutputSection = Field(default_factory=OutputSection)  # type: ignore[arg-type]
+    output: OutputSection = Field(default_factory=OutputSection)
 
 
 def make_world(field: FieldSection, light: LightSection) -> World:
