@@ -19,7 +19,7 @@ from the zero-control run in either direction. For the overhead alone the script
 "raw, same gaits": bare ``mj_step(m, d, nstep=k)`` calls replaying the open-loop batch's own
 controls, i.e. exactly the physics of (2) without anything of ours around it.
 
-    python benchmarks/sim_throughput.py [--individuals 32] [--seconds 7] [--json]
+    python benchmarks/sim_throughput.py [--individuals 32] [--seconds 7] [--json] [--quick]
 """
 
 from __future__ import annotations
@@ -39,47 +39,58 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seconds", type=float, default=7.0)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json", action="store_true", help="print one JSON object")
+    ap.add_argument("--quick", action="store_true",
+                    help="a few short rollouts (a smoke test; the numbers mean little)")
     args = ap.parse_args(argv)
+    if args.quick:
+        args.individuals, args.seconds, args.repeats = 4, 0.5, 1
 
     import mujoco
 
     from evobots.config import build_config
-    from evobots.controllers.sine import FeedbackSine
+    from evobots.controllers.sine import FeedbackSine, SineGait
     from evobots.problem import eval_keys
     from evobots.runs.runner import build_task
+    from evobots.sim.mujoco import MujocoWorld
+    from evobots.tasks.quadruped import QuadrupedTask
 
     config, _ = build_config("quadruped-sine", [f"physics.seconds={args.seconds}",
                                                 "physics.threads=1"])
     task = build_task(config)
+    assert isinstance(task, QuadrupedTask)
     world = task.world()
-    model = world.model  # type: ignore[attr-defined]
+    assert isinstance(world, MujocoWorld)
+    model = world.model
+    timestep = task.settings.physics.timestep
+    control_hz = task.settings.physics.control_hz
     n = args.individuals
-    steps_per_ind = round(args.seconds / config.physics.timestep)
+    steps_per_ind = round(args.seconds / timestep)
     total = n * steps_per_ind
     rng = np.random.default_rng(0)
     genomes = task.space.sample(rng, n)
     keys = eval_keys(0, 1, n)
     sine = task.controller(genomes)
-    gain = rng.normal(0.0, 0.2, (n, sine.n_outputs, world.layout.size))  # type: ignore[attr-defined]
-    closed = FeedbackSine(sine, gain)  # type: ignore[arg-type]
+    assert isinstance(sine, SineGait)
+    gain = rng.normal(0.0, 0.2, (n, sine.n_outputs, world.layout.size))
+    closed = FeedbackSine(sine, gain)
 
     def raw() -> float:
         d = mujoco.MjData(model)
-        world.load_start(d)  # type: ignore[attr-defined]
-        d.ctrl[:] = world.targets_to_ctrl(np.zeros(model.nu))  # type: ignore[attr-defined]
+        world.load_start(d)
+        d.ctrl[:] = world.targets_to_ctrl(np.zeros(model.nu))
         t0 = time.perf_counter()
         mujoco.mj_step(model, d, nstep=total)
         return time.perf_counter() - t0
 
     k = task.physics.substeps
-    ctrl_seq = world.targets_to_ctrl(  # type: ignore[attr-defined]
+    ctrl_seq = world.targets_to_ctrl(
         sine.open_loop(np.arange(steps_per_ind // k) * task.physics.control_dt))
 
     def raw_same() -> float:
         d = mujoco.MjData(model)
         t0 = time.perf_counter()
         for i in range(n):
-            world.load_start(d)  # type: ignore[attr-defined]
+            world.load_start(d)
             for u in ctrl_seq[i]:
                 d.ctrl[:] = u
                 mujoco.mj_step(model, d, nstep=k)
@@ -115,8 +126,8 @@ def main(argv: list[str] | None = None) -> int:
         "open_loop_vs_same_gaits": round(rate["open"] / rate["same"], 3),
         "individuals": n,
         "steps_per_individual": steps_per_ind,
-        "timestep": config.physics.timestep,
-        "control_hz": config.physics.control_hz,
+        "timestep": timestep,
+        "control_hz": control_hz,
         "mujoco": mujoco.__version__,
         "machine": f"{platform.machine()} {platform.processor() or platform.system()}",
     }
@@ -124,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(result))
         return 0
     print(f"quadruped, {n} individuals x {steps_per_ind} steps "
-          f"({config.physics.timestep * 1000:g} ms physics, {config.physics.control_hz:g} Hz "
+          f"({timestep * 1000:g} ms physics, {control_hz:g} Hz "
           f"control), 1 thread, best of {args.repeats}")
     print(f"  raw mj_step, zero control : {rate['raw']:>10,.0f} steps/s")
     print(f"  raw mj_step, same gaits   : {rate['same']:>10,.0f} steps/s   "

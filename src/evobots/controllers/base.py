@@ -34,7 +34,7 @@ class Controller(ABC):
     def n_outputs(self) -> int:
         """Joint targets per individual."""
 
-    def reset(self) -> None:
+    def reset(self) -> None:  # noqa: B027 - optional hook, stateless controllers need none
         """Forget any internal state before a new episode."""
 
     @abstractmethod

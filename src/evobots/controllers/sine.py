@@ -145,10 +145,13 @@ class SineGenome:
     def describe(self, genome: np.ndarray, names: tuple[str, ...] | None = None) -> dict[str, Any]:
         p = self.split(genome[None] if np.ndim(genome) == 1 else genome)
         names = names or tuple(f"j{i}" for i in range(self.joints))
+        def hz(i: int) -> dict[str, float]:
+            return {"frequency_hz": round(float(p["frequency"][0, i]), 4)}
+
         joints = {
             name: {k: round(float(p[k][0, i]), 4) for k in ("amplitude", "phase", "offset")}
-            | ({} if self.shared_frequency else {"frequency_hz": round(float(p["frequency"][0, i]), 4)})
+            | ({} if self.shared_frequency else hz(i))
             for i, name in enumerate(names)
         }
-        head = {"frequency_hz": round(float(p["frequency"][0, 0]), 4)} if self.shared_frequency else {}
+        head = hz(0) if self.shared_frequency else {}
         return head | {"joints": joints}

@@ -6,13 +6,15 @@ back halves of the body: nine position servos. Frame: x forward, y left, z up; t
 
 Every number and where it comes from
 ------------------------------------
-Servos (all nine): Dynamixel AX-12A class, the servo of this kind of 3-D printed research
-quadruped (the issue asks for "stall torque ~1.5 N·m, no-load speed ~6 rad/s").
+Servos (all nine): Dynamixel AX-12A class. The thesis's robot is an existing robot of the
+Cornell Creative Machines Lab (3.1), most likely their QuadraTot, which is built from nine
+AX-12+ servos; the issue asks for "stall torque ~1.5 N·m, no-load speed ~6 rad/s".
 
 - stall torque 1.5 N·m: AX-12A datasheet (ROBOTIS e-manual), 12 V.
 - no-load speed 6.0 rad/s: datasheet 59 rpm = 6.2 rad/s at 12 V, rounded down. Modelled as
-  back-EMF damping stall/no-load = 0.25 N·m·s/rad, so torque falls linearly with speed
-  (a DC motor's torque-speed line) and a saturated servo settles at 6 rad/s.
+  back-EMF damping stall/no-load = 0.25 N·m·s/rad on the joint, so the torque available
+  falls linearly with speed (a DC motor's torque-speed line) and a saturated servo turns at
+  most 6 rad/s (tests/test_plan.py checks both ends of the line).
 - position gain kp 9 N·m/rad: AX-12A default compliance (margin 1, slope 32 steps of 0.29°)
   reaches full torque about 9.3° = 0.16 rad from the goal: 1.5 / 0.16 ≈ 9.
 - armature 0.003 kg·m²: the motor's rotor inertia reflected through the 254:1 gearbox
@@ -28,8 +30,11 @@ so the limits are inferred from what the text says the joints can and cannot do:
   "pulling with two front legs" and "lifting diagonal legs" (3.1.3, 4.3.2). So hip and knee
   axes point sideways (y) and the central joint's axis along the body (x).
 - "The joints of the robot are rather limited" (3.1.1), "limited in how far they can move
-  and how fast" (3.1.3): hips ±45° about straight down, knees ±45° about straight, the
-  central twist ±30°. Legs can point "almost directly down" (4.3.2): 0 is straight down.
+  and how fast" (3.1.3): hips ±45° about straight down (0 = thigh vertical; legs can point
+  "almost directly down", 4.3.2); knees bend one way only, 0° (shin in line with the thigh)
+  to 90° (shin swung backwards, the knee pointing forwards, ``mirror_front_knees`` turns the
+  front pair round); the central twist ±30°. Target 0 is mid-range: hips straight down,
+  knees at 45°, the spine level, which is the pose the robot settles in.
 
 Body (a small 3-D printed robot; masses are servo masses plus printed parts):
 
@@ -40,7 +45,10 @@ Body (a small 3-D printed robot; masses are servo masses plus printed parts):
 - hips 8 cm fore/aft of the central joint and 8.5 cm to each side (the hip servo on the
   body's side); thigh = the knee servo and its bracket, 6 cm hip to knee, 75 g; shin = a
   printed strut, 7.5 cm knee to foot, 30 g, ending in a rubber foot capsule (r 1.2 cm,
-  2.8 cm wide, its axis sideways). Standing height about 15 cm; total mass 0.78 kg.
+  4 cm wide, its axis sideways). Settled at mid-range the torso's centre stands 12.3 cm
+  and the top of the cover 16 cm above the ground; total mass 0.78 kg.
+- inertia is not set by hand: each link's mass is spread uniformly over its geoms and the
+  tensor computed from their shapes (:meth:`evobots.sim.plan.Link.mass_properties`).
 
 Friction (coefficients of sliding friction against the floor and obstacles):
 
@@ -51,10 +59,12 @@ Friction (coefficients of sliding friction against the floor and obstacles):
   sliding sideways, along the foot capsule's axis, as the thesis's "anisotropic friction
   material" on the legs (4.3.1).
 
-Sensors (3.1.2): the angles of the 8 leg joints (none on the central joint), a touch
-sensor at each foot tip (0/1), two distance rays from the front face pointing forwards
-30° apart (±15°), range 5 m scaled to 0..1; and the anti-cheat touch sensor on the back, read
-only by the fitness.
+Sensors (3.1.2): the angles of the 8 leg joints (none on the central joint, as in the
+thesis), scaled to -1..1 over each range; a touch sensor at each foot tip (0/1: any contact
+within 2.4 cm of the foot's centre); two horizontal distance rays from the middle of the
+front face, 30° apart (±15° from straight ahead), range 5 m scaled to 0..1 (the thesis's
+0..500 scaled to 0.00..1.00); and the anti-cheat touch sensor on the back (any contact
+within 4.5 cm of the cover's centre), read only by the fitness (4.4.1).
 """
 
 from __future__ import annotations

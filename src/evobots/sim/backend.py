@@ -140,7 +140,7 @@ class Backend(ABC):
                fmt: str) -> str:
         """The world as a model file in ``fmt`` (e.g. ``"mjcf"``)."""
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 - optional hook
         """Release thread pools."""
 
 
@@ -153,6 +153,7 @@ def get_backend(name: str = "mujoco", **kwargs: Any) -> Backend:
     try:
         target = BACKENDS[name]
     except KeyError:
-        raise ValueError(f"physics backend {name!r}: must be one of {', '.join(BACKENDS)}") from None
+        raise ValueError(f"physics backend {name!r}: must be one of "
+                         f"{', '.join(BACKENDS)}") from None
     module, cls = target.split(":")
-    return getattr(import_module(module), cls)(**kwargs)  # type: ignore[no-any-return]
+    return getattr(import_module(module), cls)(**kwargs)

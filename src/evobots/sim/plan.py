@@ -43,7 +43,8 @@ def quat_to_mat(q: tuple[float, ...] | np.ndarray) -> np.ndarray:
     ])
 
 
-def axis_angle_quat(axis: tuple[float, float, float], angle: float) -> tuple[float, ...]:
+def axis_angle_quat(axis: tuple[float, float, float], angle: float
+                    ) -> tuple[float, float, float, float]:
     """The quaternion rotating by ``angle`` about ``axis``."""
     a = np.asarray(axis, dtype=np.float64)
     a = a / np.linalg.norm(a)
@@ -51,7 +52,7 @@ def axis_angle_quat(axis: tuple[float, float, float], angle: float) -> tuple[flo
     return (math.cos(angle / 2), float(a[0] * s), float(a[1] * s), float(a[2] * s))
 
 
-def z_to(direction: tuple[float, float, float]) -> tuple[float, ...]:
+def z_to(direction: tuple[float, float, float]) -> tuple[float, float, float, float]:
     """The quaternion turning the local z axis onto ``direction``."""
     d = np.asarray(direction, dtype=np.float64)
     d = d / np.linalg.norm(d)
@@ -281,8 +282,8 @@ class BodyPlan:
         for s in self.sensors:
             pool = joints if s.kind == "joint_angle" else seen
             if s.target not in pool:
-                raise ValueError(f"sensor {s.name}: no {'joint' if s.kind == 'joint_angle' else 'link'} "
-                                 f"{s.target!r}")
+                what = "joint" if s.kind == "joint_angle" else "link"
+                raise ValueError(f"sensor {s.name}: no {what} {s.target!r}")
         for f in self.feet:
             if f not in seen:
                 raise ValueError(f"foot {f!r} is not a link")
@@ -318,7 +319,8 @@ class BodyPlan:
     def cheat_sensors(self) -> list[Sensor]:
         return [s for s in self.sensors if s.role == "cheat"]
 
-    def world_frames(self, angles: dict[str, float] | None = None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    def world_frames(self, angles: dict[str, float] | None = None
+                     ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """(rotation, origin) of every link with the root at the origin and joints at
         ``angles`` (default: each joint's mid-range)."""
         angles = angles or {}
@@ -363,23 +365,33 @@ def _plain(v: Any) -> Any:
     return v
 
 
-_NESTED: dict[str, type] = {"links": Link, "geoms": Geom, "actuators": Actuator,
-                            "sensors": Sensor, "joint": Joint}
+#: Fields that hold nested dataclasses, per owning class (``Actuator.joint`` is a name, not a
+#: :class:`Joint`, so the map cannot be by field name alone).
+_NESTED: dict[tuple[str, str], type] = {
+    ("BodyPlan", "links"): Link, ("BodyPlan", "actuators"): Actuator,
+    ("BodyPlan", "sensors"): Sensor, ("Link", "geoms"): Geom, ("Link", "joint"): Joint,
+}
 
 
 def _build(cls: type, data: dict[str, Any]) -> Any:
+    if not isinstance(data, dict):
+        raise ValueError(f"{cls.__name__}: expected an object, got {type(data).__name__}")
     kwargs: dict[str, Any] = {}
     for f in fields(cls):
         if f.name not in data:
             continue
         v = data[f.name]
-        sub = _NESTED.get(f.name)
+        sub = _NESTED.get((cls.__name__, f.name))
         if sub is not None and is_dataclass(sub):
             if f.name == "joint":
                 v = None if v is None else _build(sub, v)
             else:
                 v = tuple(_build(sub, x) for x in v)
         elif isinstance(v, list):
-            v = tuple(v)
+            v = _tuples(v)
         kwargs[f.name] = v
     return cls(**kwargs)
+
+
+def _tuples(v: Any) -> Any:
+    return tuple(_tuples(x) for x in v) if isinstance(v, list) else v

@@ -214,7 +214,7 @@ class QuadrupedTask(Task):
     # ------------------------------------------------------------------ engine
     @property
     def physics(self) -> PhysicsOptions:
-        return self.settings.physics.options()  # type: ignore[no-any-return]
+        return self.settings.physics.options()
 
     @property
     def plan(self) -> BodyPlan:
@@ -258,7 +258,7 @@ class QuadrupedTask(Task):
         ctrl = controller if controller is not None else self.controller(genomes)
         worlds: World | list[World] = ([self.world(k) for k in keys] if self.per_individual
                                        else self.world())
-        return self.backend.simulate(worlds, ctrl, self.settings.physics.seconds)  # type: ignore[arg-type]
+        return self.backend.simulate(worlds, ctrl, self.settings.physics.seconds)
 
     def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
         trajs = self.simulate(genomes, keys)

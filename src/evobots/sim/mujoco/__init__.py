@@ -13,14 +13,18 @@ All three start from the same settled state (warm start included) and are bit-id
 
 from __future__ import annotations
 
+import contextlib
+import math
 import os
+import sys
+from collections.abc import Iterator
 from typing import ClassVar
 
 import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from ..backend import Backend, PhysicsOptions, Policy, Trajectory
+from ..backend import Backend, PhysicsOptions, Policy, Trajectory, World
 from ..plan import BodyPlan
 from ..terrain import Terrain
 from .build import build_spec
@@ -28,6 +32,8 @@ from .world import MujocoWorld, compile_world, settle
 
 #: Individuals per rollout call: bounds the per-step state buffers to a few tens of MB.
 CHUNK = 32
+#: Models whose per-thread MjData are kept between calls.
+DATA_CACHE = 4
 
 
 def default_threads() -> int:
@@ -42,11 +48,15 @@ class MujocoBackend(Backend):
     def __init__(self, threads: int | None = None) -> None:
         self.threads = max(1, threads or default_threads())
         self._rollout: mj_rollout.Rollout | None = None
-        self._datas: dict[int, list[mujoco.MjData]] = {}
+        # Per-thread MjData of recently used models. The model is kept alongside so that its
+        # id cannot be reused by a new model while the entry lives; a few entries suffice
+        # (one world per terrain; per-individual layouts would otherwise grow it forever).
+        self._datas: dict[int, tuple[mujoco.MjModel, list[mujoco.MjData]]] = {}
 
     # ------------------------------------------------------------------ compile / export
     def compile(self, plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions) -> MujocoWorld:
-        return compile_world(plan, terrain, physics)
+        with quiet_divergence():  # a settle that explodes makes every individual unstable
+            return compile_world(plan, terrain, physics)
 
     def export(self, plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions,
                fmt: str) -> str:
@@ -63,10 +73,15 @@ class MujocoBackend(Backend):
         return str(spec.to_xml())
 
     # ------------------------------------------------------------------ simulate
-    def simulate(self, worlds: MujocoWorld | list[MujocoWorld], policy: Policy,
+    def simulate(self, worlds: World | list[World], policy: Policy,
                  seconds: float) -> list[Trajectory]:
+        with quiet_divergence():
+            return self._simulate(worlds, policy, seconds)
+
+    def _simulate(self, worlds: World | list[World], policy: Policy,
+                  seconds: float) -> list[Trajectory]:
         n = policy.n
-        ws = worlds if isinstance(worlds, list) else [worlds] * n
+        ws = [_mujoco(w) for w in (worlds if isinstance(worlds, list) else [worlds] * n)]
         if len(ws) != n:
             raise ValueError(f"{len(ws)} worlds for {n} individuals")
         w0 = ws[0]
@@ -103,8 +118,11 @@ class MujocoBackend(Backend):
     def _thread_datas(self, world: MujocoWorld) -> list[mujoco.MjData]:
         key = id(world.model)
         if key not in self._datas:
-            self._datas[key] = [mujoco.MjData(world.model) for _ in range(self.threads)]
-        return self._datas[key]
+            if len(self._datas) >= DATA_CACHE:
+                del self._datas[next(iter(self._datas))]
+            self._datas[key] = (world.model,
+                                [mujoco.MjData(world.model) for _ in range(self.threads)])
+        return self._datas[key][1]
 
     def _open_loop(self, ws: list[MujocoWorld], targets: np.ndarray,
                    nctrl: int) -> list[Trajectory]:
@@ -180,8 +198,13 @@ class MujocoBackend(Backend):
                 for i in range(n)]
 
     # ------------------------------------------------------------------ replay
-    def record(self, world: MujocoWorld, policy: Policy, seconds: float,
+    def record(self, world: World, policy: Policy, seconds: float,
                fps: int) -> tuple[np.ndarray, Trajectory]:
+        with quiet_divergence():
+            return self._record(_mujoco(world), policy, seconds, fps)
+
+    def _record(self, world: MujocoWorld, policy: Policy, seconds: float,
+                fps: int) -> tuple[np.ndarray, Trajectory]:
         if policy.n != 1:
             raise ValueError("record replays one individual")
         m = world.model
@@ -193,13 +216,15 @@ class MujocoBackend(Backend):
         seq = None if policy.reads_sensors else policy.open_loop(times)
         d = mujoco.MjData(m)
         world.load_start(d)
-        sl = world.slices
         nstate = len(world.init_state)
         states = np.empty((nctrl + 1, nstate))
         sens = np.empty((nctrl + 1, m.nsensordata))
         states[0], sens[0] = world.init_state, world.init_sensordata
         targets = np.empty((nctrl, len(world.ctrl_mid)))
         dt = m.opt.timestep
+        # Frames at 0, 1/fps, ... up to but excluding ``seconds``: ``seconds · fps`` frames
+        # make a video exactly ``seconds`` long.
+        nframes = max(1, round(seconds * fps))
         frames = [d.qpos.copy()]
         next_frame = 1
         diverged = False
@@ -212,10 +237,16 @@ class MujocoBackend(Backend):
                 u = np.asarray(policy(c * phys.control_dt, inputs))[0]
             targets[c] = u
             d.ctrl[:] = world.targets_to_ctrl(u)
-            for s in range(k):
-                mujoco.mj_step(m, d)
-                step = c * k + s + 1
-                while next_frame / fps <= step * dt + 1e-12:
+            step, end = c * k, (c + 1) * k
+            while step < end:
+                # Step in C up to the next frame due (or the next control update); equal to
+                # stepping one by one, so replays stay identical to evaluations.
+                due = (math.ceil((next_frame / fps - 1e-12) / dt) if next_frame < nframes
+                       else end)
+                n = min(end, max(step + 1, due)) - step
+                mujoco.mj_step(m, d, nstep=n)
+                step += n
+                while next_frame < nframes and next_frame / fps <= step * dt + 1e-12:
                     frames.append(d.qpos.copy())
                     next_frame += 1
             mujoco.mj_getState(m, d, states[c + 1], full)
@@ -229,6 +260,34 @@ class MujocoBackend(Backend):
             self._rollout.close()
             self._rollout = None
         self._datas.clear()
+
+
+@contextlib.contextmanager
+def quiet_divergence() -> Iterator[None]:
+    """Silence MuJoCo's "the simulation is unstable" warning while simulating: divergence is
+    read from the data and labels that individual ``unstable``, so a run with exploding
+    individuals does not fill the terminal. Other warnings still print."""
+    previous = mujoco.get_mju_user_warning()
+
+    def handler(message: str) -> None:
+        if "simulation is unstable" in message:
+            return
+        if previous is not None:
+            previous(message)
+        else:
+            print(f"WARNING: {message}", file=sys.stderr)
+
+    mujoco.set_mju_user_warning(handler)
+    try:
+        yield
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
+def _mujoco(world: World) -> MujocoWorld:
+    if not isinstance(world, MujocoWorld):
+        raise TypeError(f"the MuJoCo backend cannot simulate a {type(world).__name__}")
+    return world
 
 
 def _trajectory(world: MujocoWorld, states: np.ndarray, sensordata: np.ndarray,
@@ -246,14 +305,14 @@ def _trajectory(world: MujocoWorld, states: np.ndarray, sensordata: np.ndarray,
         root_pos=qpos[:, :3].copy(),
         up_z=up_z,
         foot_contact=sensordata[:, idx.feet] > 1e-3,
-        cheat=(sensordata[:, idx.cheat] > 1e-3).any(axis=1) if len(idx.cheat)
+        cheat=np.asarray((sensordata[:, idx.cheat] > 1e-3).any(axis=1)) if len(idx.cheat)
         else np.zeros(len(states), dtype=bool),
         targets=np.asarray(targets, dtype=np.float64),
         joint_speed=np.abs(qvel[:, world.hinge_dofs]).max(axis=1) if len(world.hinge_dofs)
         else np.zeros(len(states)),
         root_speed=np.linalg.norm(qvel[:, :3], axis=1),
         sensors=world.layout.process(sensordata[:, idx.control]),
-        diverged=diverged or not finite,
+        diverged=diverged or not finite or world.unstable_start,
     )
 
 

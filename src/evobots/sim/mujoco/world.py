@@ -56,6 +56,9 @@ class MujocoWorld(World):
     slices: dict[str, slice] = field(default_factory=dict)
     #: qvel indices of the hinge joints (free joint excluded).
     hinge_dofs: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    #: The settle period itself blew up (wild physics settings): every run from this start
+    #: counts as unstable.
+    unstable_start: bool = False
 
     @property
     def signature(self) -> tuple[Any, ...]:
@@ -102,6 +105,8 @@ def settle(world: MujocoWorld) -> None:
     n = round(world.physics.settle / m.opt.timestep)
     if n:
         mujoco.mj_step(m, d, nstep=n)
+    world.unstable_start = bool(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
+                                or not np.isfinite(d.qpos).all())
     d.time = 0.0
     world.init_state = np.empty(mujoco.mj_stateSize(m, FULL))
     mujoco.mj_getState(m, d, world.init_state, FULL)

@@ -1,0 +1,270 @@
+"""Quadruped evaluation: fitness, cheat labels, unstable physics, determinism, the CLI acceptance.
+
+Short simulated times and a handful of individuals keep these quick; speed itself is measured
+by benchmarks/sim_throughput.py (smoke-tested here), never asserted.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from typing import Any
+
+import imageio.v3 as iio
+import mujoco
+import numpy as np
+import pytest
+
+from evobots.config import build_config
+from evobots.controllers.base import Constant, Controller, Schedule
+from evobots.controllers.sine import FeedbackSine, SineGait
+from evobots.evaluation import ProcessPool
+from evobots.problem import eval_keys
+from evobots.runs.runner import build_task
+from evobots.sim.backend import Trajectory
+from evobots.sim.labels import LABELS, LabelThresholds, label
+
+from .conftest import ROOT, cli, evolve
+
+J = 9
+# Any direction counts (the stairs preset's scoring) on flat ground.
+ANY_DIRECTION = ["terrain.kind='flat'"]
+
+
+def task_for(*sets: str, preset: str = "quadruped-sine", seed: int = 0):
+    cfg, _ = build_config(preset, list(sets), seed=seed)
+    return build_task(cfg)
+
+
+class SensorConstant(Controller):
+    """Constant targets through the closed-loop path (it claims to read the sensors)."""
+
+    reads_sensors = True
+
+    def __init__(self, targets: np.ndarray) -> None:
+        self.targets = np.asarray(targets, dtype=np.float64)
+
+    @property
+    def n(self) -> int:
+        return len(self.targets)
+
+    @property
+    def n_outputs(self) -> int:
+        return int(self.targets.shape[1])
+
+    def __call__(self, t: float, sensors: np.ndarray) -> np.ndarray:
+        return self.targets.copy()
+
+    def take(self, rows: np.ndarray) -> SensorConstant:
+        return SensorConstant(self.targets[rows])
+
+
+# ------------------------------------------------------------------------------ labels
+def trajectory(n: int = 101, dt: float = 0.02, **over) -> Trajectory:
+    """A calm standing trajectory; keyword arguments replace fields."""
+    base: dict[str, Any] = dict(
+        time=np.arange(n) * dt, root_pos=np.tile([0.0, 0.0, 0.12], (n, 1)), up_z=np.ones(n),
+        foot_contact=np.ones((n, 4), dtype=bool), cheat=np.zeros(n, dtype=bool),
+        targets=np.zeros((n - 1, J)), joint_speed=np.full(n, 0.5), root_speed=np.full(n, 0.1),
+        sensors=np.zeros((n, 14)))
+    base.update(over)
+    return Trajectory(**base)
+
+
+def test_labels_from_made_up_trajectories():
+    th = LabelThresholds()
+    assert label(trajectory(), 0.02) == []
+    n = 101
+    tilt = np.ones(n)
+    tilt[60:] = np.cos(np.radians(70))
+    assert label(trajectory(up_z=tilt), 0.02) == ["fell"]
+    cheat = np.zeros(n, dtype=bool)
+    cheat[80] = True
+    assert label(trajectory(cheat=cheat), 0.02) == ["back-contact"]
+    air = np.ones((n, 4), dtype=bool)
+    air[:30] = False  # 30 % of the time no foot down: a jump
+    assert label(trajectory(foot_contact=air), 0.02) == ["airborne"]
+    slide = np.linspace([0.0, 0.0, 0.12], [0.5, 0.0, 0.12], n)
+    assert label(trajectory(root_pos=slide), 0.02) == ["sliding"]
+    stepping = np.ones((n, 4), dtype=bool)
+    stepping[::3, :2] = False  # the same displacement while lifting feet is walking
+    assert label(trajectory(root_pos=slide, foot_contact=stepping), 0.02) == []
+    t = np.arange(n - 1) * 0.02
+    buzz = np.zeros((n - 1, J))
+    buzz[:, 0] = np.sign(np.sin(2 * np.pi * 12.5 * t + 0.1))  # 12.5 Hz square wave
+    assert label(trajectory(targets=buzz), 0.02) == ["vibrating"]
+    slow = buzz.copy()
+    slow[:, 0] = np.sin(2 * np.pi * 1.0 * t)
+    assert label(trajectory(targets=slow), 0.02) == []
+    assert label(trajectory(root_speed=np.full(n, th.max_speed * 2)), 0.02) == ["unstable"]
+    assert label(trajectory(diverged=True), 0.02) == ["unstable"]
+    nan = np.tile([0.0, 0.0, 0.12], (n, 1))
+    nan[50] = np.nan
+    assert "unstable" in label(trajectory(root_pos=nan), 0.02)
+    assert set(LABELS) == {"fell", "back-contact", "airborne", "sliding", "vibrating", "unstable"}
+
+
+def test_fitness_is_distance_or_speed_optionally_along_a_heading():
+    task = task_for("fitness.measure='distance'", *ANY_DIRECTION, preset="quadruped-sine-stairs")
+    n = 351
+    walk = np.linspace([0.0, 0.0, 0.12], [-0.3, 0.4, 0.12], n)
+    fit, info = task.score(trajectory(n=n, root_pos=walk, foot_contact=np.eye(4, dtype=bool)[
+        np.arange(n) % 4]))
+    assert fit == pytest.approx(0.5) and info["distance"] == pytest.approx(0.5)
+    speed = task_for("fitness.measure='speed'", preset="quadruped-sine-stairs")
+    assert speed.score(trajectory(n=n, root_pos=walk))[0] == pytest.approx(100 * 0.5 / 7.0)
+    ahead = task_for("fitness.measure='distance'", "fitness.heading_deg=90")
+    assert ahead.score(trajectory(n=n, root_pos=walk))[0] == pytest.approx(0.4)
+    assert task_for("fitness.heading_deg=0").score(trajectory(n=n, root_pos=walk))[0] == 0.0
+
+
+# ------------------------------------------------------------------------------ simulation
+def test_tipping_onto_the_back_scores_0_with_fell_and_back_contact():
+    def tip(t: float) -> np.ndarray:
+        """Straighten the left legs, fold the right ones and twist, then kick over."""
+        u = np.zeros(J)
+        if t > 0.1:
+            u[[1, 5]], u[[3, 7]], u[8] = -1.0, 1.0, 1.0
+        if t > 0.3:
+            u[[0, 4]], u[[1, 5]], u[[2, 6]] = 1.0, 1.0, -1.0
+        return u
+
+    # Servos stronger than the thesis robot's (5 N·m) so that one kick rolls it over.
+    strong = ["robot.stall_torque=5", "robot.no_load_speed=20", "robot.kp=30",
+              "physics.seconds=2", *ANY_DIRECTION]
+    task = task_for(*strong, preset="quadruped-sine-stairs")
+    res = task.evaluate_controller(Schedule(tip, J))
+    info = res.info[0]
+    assert {"fell", "back-contact"} <= set(info["labels"]) and info["min_up"] < -0.9
+    assert res.fitness[0] == 0.0 and info["zeroed"] and info["distance"] > 0.01
+    # Without the anti-cheat rule the same fall would score its distance.
+    lax = task_for(*strong, "fitness.zero_on=[]", preset="quadruped-sine-stairs")
+    assert lax.evaluate_controller(Schedule(tip, J)).fitness[0] == pytest.approx(
+        100 * info["distance"] / 2.0, rel=1e-3)
+
+
+@pytest.mark.parametrize("make", [Constant, SensorConstant], ids=["open-loop", "closed-loop"])
+def test_huge_targets_under_wild_physics_are_labelled_unstable(make):
+    # No target clamping and a 1000 N·m servo that turns at up to 1000 rad/s.
+    wild = task_for("physics.clamp_ctrl=false", "robot.kp=1000", "robot.stall_torque=1000",
+                    "robot.no_load_speed=1000", "physics.seconds=1")
+    targets = np.zeros((3, J))
+    targets[1] = 1e6
+    targets[2, ::2] = -1e6
+    assert not wild.world().unstable_start  # the robot stands; the targets do the damage
+    res = wild.evaluate_controller(make(targets))
+    assert np.isfinite(res.fitness).all()
+    labels = [i["labels"] for i in res.info]
+    assert "unstable" not in labels[0]  # its neighbour in the batch is unharmed
+    assert "unstable" in labels[1] and "unstable" in labels[2]
+    assert res.fitness[1] == res.fitness[2] == 0.0
+    json.dumps(res.info)  # finite, JSON-friendly details even after a blow-up
+
+
+def test_a_run_whose_individuals_blow_up_still_finishes():
+    sets = ["robot.kp=1e7", "robot.stall_torque=1000", "robot.no_load_speed=1000",
+            "physics.seconds=0.3", "ga.population=4", "ga.generations=2"]
+    ga = evolve("quadruped-sine", sets, seed=1)
+    assert ga.done and ga.best_fitness == 0.0
+    task = task_for(*sets)
+    assert task.world().unstable_start  # here even standing still explodes
+    res = task.evaluate(task.space.sample(np.random.default_rng(0), 4), eval_keys(1, 3, 4))
+    assert all("unstable" in i["labels"] for i in res.info)
+
+
+def test_open_loop_closed_loop_and_replay_are_the_same_simulation():
+    task = task_for("physics.seconds=1")
+    genomes = task.space.sample(np.random.default_rng(4), 3)
+    keys = eval_keys(0, 1, 3)
+    rollout = task.simulate(genomes, keys)
+    sine = task.controller(genomes)
+    assert isinstance(sine, SineGait)
+    batch = task.simulate(genomes, keys, FeedbackSine(sine, np.zeros((3, J, 14))))
+    for a, b in zip(rollout, batch, strict=True):
+        assert np.array_equal(a.root_pos, b.root_pos) and np.array_equal(a.sensors, b.sensors)
+    qpos, replayed = task.backend.record(task.world(), task.controller(genomes[:1]), 1.0, 30)
+    assert np.array_equal(replayed.root_pos, rollout[0].root_pos)
+    assert qpos.shape == (30, task.world().model.nq)
+    # Feedback from the sensors changes the gait.
+    fb = task.simulate(genomes, keys, FeedbackSine(sine, np.full((3, J, 14), 0.3)))
+    assert not np.array_equal(fb[0].root_pos, rollout[0].root_pos)
+
+
+def test_same_fitness_with_one_or_two_workers_and_any_thread_count():
+    task = task_for("physics.seconds=0.5", "physics.threads=1")
+    genomes = task.space.sample(np.random.default_rng(5), 6)
+    keys = eval_keys(7, 2, 6)
+    one = task.evaluate(genomes, keys)
+    two_threads = task_for("physics.seconds=0.5", "physics.threads=2").evaluate(genomes, keys)
+    pool = ProcessPool(task, 2)
+    try:
+        two_workers = pool.evaluate(genomes, keys)
+    finally:
+        pool.close()
+    assert one.fitness.tolist() == two_threads.fitness.tolist() == two_workers.fitness.tolist()
+    assert one.info == two_workers.info
+    assert len(set(one.fitness.tolist())) > 1  # the individuals do differ
+
+
+# ------------------------------------------------------------------------------ CLI
+def test_acceptance_run_replay_and_export(tmp_path):
+    out = tmp_path / "q"
+    r = cli("run", "quadruped-sine", "--seed", "2", "--set", "ga.population=6",
+            "--set", "ga.generations=2", "--set", "physics.seconds=1.5", "--out", str(out),
+            "--quiet")
+    assert r.returncode == 0, r.stderr
+    best = json.loads((out / "best.json").read_text())
+    assert best["fitness"] > 0 and best["info"]["distance"] > 0
+    assert isinstance(best["info"]["labels"], list)
+    assert set(best["info"]["labels"]) <= set(LABELS)
+    assert (out / "champion.png").stat().st_size > 0
+    videos = list(out.glob("champion.mp4")) + list(out.glob("champion.gif"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 0
+
+    video = tmp_path / "q2.mp4"
+    r = cli("replay", str(out), "--video", str(video), "--seconds", "1", "--width", "96",
+            "--height", "64")
+    assert r.returncode == 0, r.stderr
+    assert len(iio.imread(video, index=None, plugin="FFMPEG")) == 30
+
+    xml = tmp_path / "q.xml"
+    r = cli("export-model", str(out), "--format", "mjcf", "--out", str(xml))
+    assert r.returncode == 0, r.stderr
+    model = mujoco.MjModel.from_xml_path(str(xml))
+    assert model.nu == J and model.key("settled") is not None
+
+    r = cli("export-model", str(tmp_path / "nothing"))
+    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0
+
+
+def test_throughput_benchmark_quick_json():
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "sim_throughput.py"),
+                           "--quick", "--json"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    for key in ("raw_steps_per_s", "open_loop_ratio", "closed_loop_ratio"):
+        assert doc[key] > 0
+    assert doc["open_loop_ratio"] == pytest.approx(
+        doc["open_loop_steps_per_s"] / doc["raw_steps_per_s"], rel=0.01)
+
+
+def test_per_individual_layouts_evaluate_the_same_alone_or_in_a_batch():
+    task = task_for("terrain.kind='room'", "terrain.layout='individual'", "physics.seconds=0.5",
+                    "physics.settle=0.2", "fitness.heading_deg=0")
+    genomes = task.space.sample(np.random.default_rng(8), 4)
+    keys = eval_keys(3, 1, 4)
+    batch = task.evaluate(genomes, keys)
+    alone = [task.evaluate(genomes[i : i + 1], keys[i : i + 1]).info[0] for i in range(4)]
+    assert batch.info == alone
+    assert len({task.terrain(k) for k in keys}) == 4  # four different rooms
+
+
+def test_bad_physics_settings_are_one_line_errors(tmp_path):
+    for setting, words in (("physics.control_hz=33", "physics.control_hz"),
+                           ("terrain.kind='lava'", "terrain.kind"),
+                           ("fitness.zero_on=['cheating']", "fitness.zero_on[0]")):
+        r = cli("run", "quadruped-sine", "--set", setting, "--out", str(tmp_path / "x"))
+        assert r.returncode == 2, (setting, r.stderr)
+        err = r.stderr.strip()
+        assert err.count("\n") == 0 and words in err and "Traceback" not in err
