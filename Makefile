@@ -15,8 +15,11 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev,bench]'
 	@touch $(STAMP)
 
-# The flagship evolution. Issue 4 moves it to the MuJoCo quadruped.
-DEMO ?= x-squared
+# The flagship evolution: a sine gait for the thesis quadruped on MuJoCo, about a minute on
+# 2 cores, with a video of the champion walking. `make demo DEMO=light-seeker DEMO_ARGS=`
+# runs another preset.
+DEMO ?= quadruped-sine
+DEMO_ARGS ?= --workers 2 --set ga.population=40 --set ga.generations=30
 demo: $(STAMP)
 	$(BIN)/evobots run $(DEMO) $(DEMO_ARGS) --out runs/demo --force
 
@@ -29,6 +32,8 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/ga_vs_deap.py
+	$(BIN)/python benchmarks/light_seeker.py
+	$(BIN)/python benchmarks/sim_throughput.py
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache .mypy_cache .ruff_cache
