@@ -123,8 +123,10 @@ def test_show_plot_presets_and_bad_dirs(tmp_path):
     assert cli("run", "x-squared", "--out", str(out), "--quiet").returncode == 0
     r = cli("show", str(out))
     assert r.returncode == 0
-    for word in ("best:", "generations:", "evaluations:", "wall time:", "65025"):
+    for word in ("best ever:", "generations:", "evaluations:", "wall time:"):
         assert word in r.stdout
+    assert "champion:     fitness 65025, generation" in r.stdout
+    assert '"x": 255' in r.stdout.split("phenotype:")[1]
     (out / "fitness.png").unlink()
     r = cli("plot", str(out))
     assert r.returncode == 0 and (out / "fitness.png").stat().st_size > 1000

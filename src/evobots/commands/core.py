@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -182,15 +183,26 @@ def cmd_show(args: argparse.Namespace) -> int:
     print(f"status:       {status}")
     print(f"generations:  {len(rows)}")
     print(f"evaluations:  {int(last['evaluations'])}")
-    print(f"best:         {_num(max(r['best'] for r in rows))}")
+    print(f"best ever:    {_num(max(r['best'] for r in rows))}")
     print(f"final mean:   {_num(last['mean'])}")
     print(f"wall time:    {sum(r['wall_s'] for r in rows):.2f} s")
     if best:
-        print(f"champion:     generation {best['generation']}, {best.get('phenotype')}")
-        labels = (best.get("info") or {}).get("labels")
-        if labels is not None:
-            print(f"labels:       {', '.join(labels) if labels else 'none'}")
+        print(f"champion:     fitness {_num(best['fitness'])}, generation {best['generation']}")
+        print(f"phenotype:    {_brief(best.get('phenotype'))}")
+        info = best.get("info") or {}
+        details = [f"{k} {_num(v)}" for k, v in info.items()
+                   if isinstance(v, int | float) and not isinstance(v, bool)]
+        if details:
+            print(f"details:      {_brief(', '.join(details))}")
+        if "labels" in info:
+            print(f"labels:       {', '.join(info['labels']) or 'none'}")
     return 0
+
+
+def _brief(value: object, limit: int = 110) -> str:
+    """One line of at most ``limit`` characters: a long phenotype is in best.json anyway."""
+    text = value if isinstance(value, str) else json.dumps(value, separators=(", ", ": "))
+    return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
