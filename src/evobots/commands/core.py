@@ -37,6 +37,13 @@ def register(sub: Any) -> None:
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
     p.set_defaults(func=cmd_show)
 
+    p = sub.add_parser("table", help="one row per run: max fitness and the champion's labels "
+                       "(the thesis's Note column)")
+    p.add_argument("run_dirs", type=Path, nargs="+", metavar="RUN_DIR",
+                   help="run directories, or folders of runs")
+    p.add_argument("--format", dest="fmt", choices=("text", "markdown", "csv"), default="text")
+    p.set_defaults(func=cmd_table)
+
     p = sub.add_parser("plot", help="(re)draw fitness.png of a run")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
     p.add_argument("--out", type=Path, help="image file (default RUN_DIR/fitness.png)")
@@ -203,6 +210,14 @@ def _brief(value: object, limit: int = 110) -> str:
     """One line of at most ``limit`` characters: a long phenotype is in best.json anyway."""
     text = value if isinstance(value, str) else json.dumps(value, separators=(", ", ": "))
     return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def cmd_table(args: argparse.Namespace) -> int:
+    from ..runs.results import find_runs, format_table, summarise
+
+    rows = [summarise(d) for d in find_runs(args.run_dirs)]
+    sys.stdout.write(format_table(rows, args.fmt))
+    return 0
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
