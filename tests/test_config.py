@@ -85,3 +85,18 @@ def test_every_preset_validates():
     for name in preset_names():
         cfg, _ = build_config(name)
         assert cfg.task
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["run"], "PRESET"),
+    (["run", "x-squared", "--bogus"], "--bogus"),
+    (["run", "x-squared", "--workers", "zero"], "--workers"),
+    (["frobnicate"], "frobnicate"),
+    (["behaviour", "B1", "--blocks", "nope"], "nope"),
+])
+def test_command_line_usage_errors_are_one_line(args, needle):
+    r = cli(*args)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0] and "Traceback" not in r.stderr
+    assert r.stdout == ""

@@ -12,6 +12,7 @@ import argparse
 import os
 import sys
 from importlib import import_module
+from typing import NoReturn
 
 from . import __version__
 from .errors import UserError
@@ -20,8 +21,15 @@ from .errors import UserError
 COMMAND_MODULES = ("core", "viewing", "physics", "behaviour")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line (and exit status 2) like every other error."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see `{self.prog} --help`)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="evobots",
         description="Breed robot behaviours, controllers and bodies with genetic algorithms.",
     )

@@ -26,7 +26,7 @@ def plot_fitness(
     for g, fit in zip(gens, individuals, strict=False):
         if len(fit):
             jitter = np.linspace(-0.15, 0.15, len(fit)) if len(fit) > 1 else np.zeros(1)
-            ax.scatter(g + jitter, fit, s=4, color=dot_color, alpha=0.35, linewidths=0,
+            ax.scatter(g + jitter, fit, s=6, color=dot_color, alpha=0.6, linewidths=0,
                        zorder=1)
     ax.plot(gens, [r["best"] for r in rows], color="red", lw=1.8, label="max", zorder=3)
     ax.plot(gens, [r["mean"] for r in rows], color="green", lw=1.5, label="mean", zorder=3)
