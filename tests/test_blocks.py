@@ -11,8 +11,10 @@ from hypothesis import strategies as st
 from evobots.controllers.blocks import (
     EXAMPLE,
     LIGHT_GA,
+    MAX_BLOCK,
     MAX_DEPTH,
     MAX_EXPANDED,
+    MAX_REPEAT,
     SCOUT_ROM,
     BehaviourError,
     Ref,
@@ -116,12 +118,68 @@ def test_blocks_must_exist_in_the_chosen_set():
 
 def test_limits_on_depth_and_size():
     deep = "{" * (MAX_DEPTH + 1) + "B1" + "}2" * (MAX_DEPTH + 1)
-    with pytest.raises(BehaviourError, match=f"nested deeper than {MAX_DEPTH}"):
+    with pytest.raises(BehaviourError, match=f"nested deeper than {MAX_DEPTH} at column "
+                                             f"{MAX_DEPTH + 1}$"):
         parse_behaviour(deep)
-    with pytest.raises(BehaviourError, match=f"more than {MAX_EXPANDED}"):
-        parse_behaviour("{{{B1}999}999}999")
+    # As deep as allowed parses (count 1 keeps it small).
+    ok = parse_behaviour("{" * MAX_DEPTH + "B1" + "}1" * MAX_DEPTH)
+    assert expand(ok) == [1]
+    with pytest.raises(BehaviourError, match=f"expands to 1998 blocks, more than "
+                                             f"{MAX_EXPANDED}"):
+        parse_behaviour("{{B1}999}2")
     ok = parse_behaviour("{{B1}10}100")
     assert expanded_length(ok) == 1000 <= MAX_EXPANDED
+    with pytest.raises(BehaviourError, match=f"more than {MAX_EXPANDED}: the limit is passed "
+                                             f"at column {2 * MAX_EXPANDED + 1}$"):
+        parse_behaviour("B1" * (MAX_EXPANDED + 1))
+    # 1 + 999 blocks fit; B3, at column 11, is the 1001st.
+    with pytest.raises(BehaviourError, match="1002 blocks.* at column 11$"):
+        parse_behaviour("B1 {B2}999B3B4")
+
+
+def test_huge_counts_and_numbers_are_refused_at_once():
+    # 999 ** 32 blocks: refused from the tree's size, without expanding it or printing a
+    # 96-digit number.
+    huge = "{" * MAX_DEPTH + "B1" + f"}}{MAX_REPEAT}" * MAX_DEPTH
+    with pytest.raises(BehaviourError) as e:
+        parse_behaviour(huge)
+    assert str(e.value) == ("behaviour expands to over a million blocks, more than "
+                            f"{MAX_EXPANDED}: the limit is passed at column 1")
+    with pytest.raises(BehaviourError, match=f"repeat count 999999999... must be in "
+                                             f"1..{MAX_REPEAT} at column 5$"):
+        parse_behaviour("{B1}" + "9" * 10_000)  # beyond int()'s 4300-digit limit
+    with pytest.raises(BehaviourError, match=f"repeat count 1000 must be in 1..{MAX_REPEAT}"):
+        parse_behaviour("{B1}1000")
+    # Block numbers: never silently changed, whatever their length.
+    with pytest.raises(BehaviourError, match=f"no block B100: block numbers go up to "
+                                             f"B{MAX_BLOCK} at column 3$"):
+        parse_behaviour("B1B100")
+    with pytest.raises(BehaviourError, match=r"no block B999999999\.\.\.: "):
+        parse_behaviour("B" + "9" * 10_000)
+    assert parse_behaviour("B99") == (Ref(99),) and parse_behaviour("B0099") == (Ref(99),)
+    # Long inputs are refused in one pass, not hung on.
+    with pytest.raises(BehaviourError, match="nested deeper"):
+        parse_behaviour("{" * 200_000)
+    with pytest.raises(BehaviourError, match="expands to 100000 blocks"):
+        parse_behaviour("B1" * 100_000)
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("B\u0663", "expected a block number after 'B' at column 2"),  # Arabic-Indic 3
+    ("{B1}\uff13", "expected a repeat count after '}' at column 5"),  # fullwidth 3
+    ("B1\U0001f916", "unexpected '\U0001f916' at column 3"),
+    ("B1\x00", "unexpected '\\x00' at column 3"),
+    ("B1\u200b", "unexpected '\\u200b' at column 3"),  # zero-width space: not a space
+    ("\u2003B1\u00a0B2", None),  # em space and no-break space are spaces
+])
+def test_unicode_digits_and_controls(text, message):
+    if message is None:
+        assert parse_behaviour(text) == (Ref(1), Ref(2))
+        return
+    with pytest.raises(BehaviourError) as e:
+        parse_behaviour(text)
+    assert str(e.value) == message
+    assert str(e.value).isprintable()
 
 
 # ---------------------------------------------------------------------------- properties
@@ -168,8 +226,9 @@ def _check_clean_with(text: str, blocks) -> None:
         assert all(1 <= c <= len(text) + 1 for c in cols), (text, msg)
         assert e.column == cols[-1]
     else:
-        assert format_behaviour(parse_behaviour(format_behaviour(tree))) == \
-            format_behaviour(tree)
+        canonical = format_behaviour(tree)
+        assert parse_behaviour(canonical, blocks) == tree
+        assert format_behaviour(parse_behaviour(canonical)) == canonical
 
 
 @given(st.text(alphabet="Bb{}0123456789 x\n\t", max_size=40))
@@ -181,4 +240,27 @@ def test_fuzz_grammar_alphabet_never_crashes(text):
 @given(st.text(max_size=40))
 @settings(max_examples=300, deadline=None)
 def test_fuzz_any_text_never_crashes(text):
+    _check_clean(text)
+
+
+# Pieces of near-valid input mixed with the awkward: unicode digits and spaces, controls, a
+# lone surrogate, emoji, numbers far past every limit.
+_TOKENS = st.sampled_from([
+    "{", "}", "{", "}", "B", "b", "B1", "B01", "B7", "B10", "B99", "B100", "0", "1", "2",
+    "999", "1000", "9" * 40, "0" * 12 + "3", " ", "\t", "\n", "\r", "\u2003", "\u00a0",
+    "\u200b", "\x00", "\x1b", "\x7f", "\u0663", "\uff13", "\u00b2", "\ud800",
+    "\U0001f916", "\u00e9", "B\u0301",
+])
+
+
+@given(st.lists(_TOKENS, max_size=60).map("".join))
+@settings(max_examples=400, deadline=None)
+def test_fuzz_tokens_never_crash(text):
+    _check_clean(text)
+
+
+@given(st.integers(0, 3 * MAX_DEPTH), st.integers(1, 10**12), st.booleans())
+@settings(max_examples=60, deadline=None)
+def test_fuzz_deep_nesting_and_huge_counts(depth, count, close):
+    text = "{" * depth + "B1" + (f"}}{count}" * depth if close else "")
     _check_clean(text)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 import tomllib
@@ -13,10 +14,10 @@ import pytest
 
 from evobots.config import build_config
 from evobots.controllers.blocks import EXAMPLE, LIGHT_GA, SCOUT_ROM, expand, parse_behaviour
-from evobots.problem import eval_keys
+from evobots.problem import Champion, eval_keys
 from evobots.report.lasm import lasm_program
-from evobots.runs.runner import build_task, make_ga
-from evobots.sim.field2d import PATH_CODE, Arena, World, path_fitness
+from evobots.runs.runner import Runner, build_task
+from evobots.sim.field2d import EGA_RGB, PATH_CODE, Arena, World, path_fitness
 from evobots.tasks.light_seeker import UNSEEN_POSITION, run_strings
 
 from .conftest import cli, read_history
@@ -145,6 +146,51 @@ def test_example_trio_seeks_drives_and_stops_in_the_light():
     assert np.abs(roll.xy[:, -40:] - end[:, None]).max() < 1e-4
 
 
+def _doc_block_rows():
+    """The rows of the block table in docs/light-seeker.md: (set, block, time, fwd/side/path,
+    net turn) as written."""
+    rows = []
+    for line in (ROOT / "docs" / "light-seeker.md").read_text().splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 7 and cells[0] in ("light-ga", "scout-rom", "example"):
+            rows.append((cells[0], cells[1], cells[4], cells[5], cells[6]))
+    return rows
+
+
+def test_docs_block_table_matches_the_simulator():
+    """Every block of every set has a row, and its duration, net displacement, path length
+    and net turn are what the simulator does (within a pixel / a degree)."""
+    from evobots.controllers.blocks import BLOCK_SETS
+
+    rows = _doc_block_rows()
+    assert sorted((r[0], r[1]) for r in rows) == sorted(
+        (bs.name, f"B{b.number}" if bs.name == "example" else b.code)
+        for bs in BLOCK_SETS.values() for b in bs.blocks)
+    far = [(600.0, 20.0)]  # ahead right, far outside the start
+    for set_name, code, time_s, moves, turn in rows:
+        bs = BLOCK_SETS[set_name]
+        b = bs.block(int(code[1:]))
+        assert time_s == f"{b.seconds:g} s", (set_name, code)
+        _, roll = _run(code, far, bs, randoms=np.full((1, 1), 0.9))
+        assert roll.xy is not None and roll.headings is not None
+        d = roll.xy[0, -1] - roll.xy[0, 0]
+        fwd, side = -d[1], -d[0]  # facing up: forward is -y, left is -x
+        path = np.hypot(*np.diff(roll.xy[0], axis=0).T).sum()
+        nums = [float(v.replace("−", "-")) for v in moves.split(" / ")] \
+            if moves.count(" / ") == 2 and "-" not in moves.replace(" / ", "") else None
+        if nums is not None:
+            np.testing.assert_allclose([fwd, side, path], nums, atol=1.0,
+                                       err_msg=f"{set_name} {code}")
+        elif "(path " in moves:
+            assert path == pytest.approx(float(moves.split("(path ")[1].rstrip(")")), abs=1)
+        dturn = np.rad2deg(roll.headings[0, -1] - roll.headings[0, 0])
+        if turn.endswith("°"):
+            assert dturn == pytest.approx(float(turn[:-1].replace("−", "-")), abs=1.0), code
+        elif turn == "to the light":
+            bearing = np.rad2deg(_bearing(far[0]) - np.pi / 2)
+            assert (dturn - bearing + 180) % 360 - 180 == pytest.approx(0, abs=6), code
+
+
 def test_random_blocks_follow_their_random_numbers():
     light = [(430, 150)]
     r1 = np.full((1, 3), 0.1)
@@ -225,6 +271,79 @@ def test_decode_and_config_errors():
 
 
 # ---------------------------------------------------------------------------- LASM
+# Seed 000's generated program, verbatim (its include path is the author's own disk).
+SEED_LASM = r"""// Automatically generated program for the Lego Scout pBrick
+// by a Genetic Algorithm search: B03B06B03B04
+// Copyright Bert van Dam - December 13, 1999
+
+#include "c:\lego\scout\scouttools\ScoutDef.h"
+
+#define Arg1 10
+#define Arg2 11
+
+
+task 0
+
+  // Play system sound at start of program
+  plays 3
+
+  // Turn left (B03)
+  setv Arg1,2,4
+  setv Arg2,2,200
+  calls 4
+
+  // Seek bright light (B05)
+  setv Arg1,2,1
+  setv Arg2,2,200
+  calls 9
+
+  // Turn left (B03)
+  setv Arg1,2,4
+  setv Arg2,2,200
+  calls 4
+
+  // Turn right (B04)
+  setv Arg1,2,3
+  setv Arg2,2,200
+  calls 4
+
+endt
+"""
+
+
+def _skeleton(text: str) -> list[str]:
+    """Line structure: comments' text, numbers and the include path masked."""
+    out = []
+    for line in text.splitlines():
+        line = re.sub(r"//.*", "// ...", line)
+        line = re.sub(r'#include ".*"', '#include "..."', line)
+        out.append(re.sub(r"\d+", "N", line))
+    return out
+
+
+def test_lasm_has_the_seeds_structure_line_for_line():
+    genes = [2, 4, 2, 3]  # B03B05B03B04, the string of the seed's example
+    ours = lasm_program(LIGHT_GA, genes, note="evobots light-seeker: seed 0")
+    assert _skeleton(ours) == _skeleton(SEED_LASM)
+    assert '#include "ScoutDef.h"' in ours.splitlines()
+    # The numbers the seed shows: Arg2 200, `calls 9` with Arg1 1 for the light search (B05),
+    # `calls 4` with Arg1 3 / 4 for the turns. (The seed's comments call its Arg1 4 "Turn
+    # left (B03)", its list calls B03 "Turn right"; we keep its Arg1 per direction.)
+    seed_calls = re.findall(r"// (.*) \((B\d\d)\)\n  setv Arg1,2,(\d+)\n  setv Arg2,2,(\d+)\n"
+                            r"  calls (\d+)", SEED_LASM)
+    our_calls = re.findall(r"// (.*) \((B\d\d)\)\n  setv Arg1,2,(\d+)\n  setv Arg2,2,(\d+)\n"
+                           r"  calls (\d+)", ours)
+    assert [c[1] for c in our_calls] == [c[1] for c in seed_calls] == ["B03", "B05", "B03",
+                                                                      "B04"]
+    by_direction = {name.split()[-1].lower(): (a1, a2, sub)
+                    for name, _, a1, a2, sub in seed_calls if name.startswith("Turn")}
+    for name, code, a1, a2, sub in our_calls:
+        if name.startswith("Turn"):
+            assert (a1, a2, sub) == by_direction[name.split()[-1].lower()], code
+        else:
+            assert (a1, a2, sub) == ("1", "200", "9") == seed_calls[1][2:]
+
+
 def test_lasm_program_has_the_seeds_format():
     genes = [2, 4, 2, 3]  # the seed's example string B03B05B03B04
     text = lasm_program(LIGHT_GA, genes, note="test")
@@ -252,64 +371,104 @@ def test_lasm_program_has_the_seeds_format():
     assert "// Search light spot (B05)\n  setv Arg1,2,1\n  setv Arg2,2,200\n  calls 9" in text
 
 
+def test_outputs_path_png_and_gif(tmp_path):
+    """write_outputs with ``output.gif``: path.png, best.lasm and an animation whose path
+    grows frame by frame and ends where the simulated robot ends, in every panel."""
+    task = _task("output.gif=true")
+    genome = _genes("B05B01B01B02B01B03")
+    champ = Champion(genome, 0.0, 0, 0, np.zeros(3, dtype=np.int64))
+    outs = task.write_outputs(tmp_path, champ)
+    assert {o.name for o in outs} == {"path.png", "best.lasm", "path.gif"}
+    import imageio.v3 as iio
+
+    frames = iio.imread(tmp_path / "path.gif", index=None)
+    w, h = task.world.width // 2, task.world.height // 2
+    assert frames.shape[0] > 10 and frames.shape[1:] == (h, 3 * w + 2 * 2, 3)
+    green = (frames == EGA_RGB[PATH_CODE]).all(axis=-1)
+    grown = green.sum(axis=(1, 2))
+    assert grown[0] > 0 and np.all(np.diff(grown) >= 0) and grown[-1] > 5 * grown[0]
+    _, roll = _run("B05B01B01B02B01B03", task.arena.positions)
+    assert roll.xy is not None
+    for j, (x, y) in enumerate(roll.xy[:, -1]):
+        col, row = j * (w + 2) + int(x) // 2, int(y) // 2
+        assert green[-1, max(row - 1, 0) : row + 2, col - 1 : col + 2].any(), j
+        # Each panel has its own light (white core), not yet driven over in frame 0.
+        lx, ly = task.arena.positions[j]
+        assert (frames[0, int(ly) // 2, j * (w + 2) + int(lx) // 2] == 255).all()
+    # Off by default.
+    outs = _task().write_outputs(tmp_path / "b", champ)
+    assert "path.gif" not in {o.name for o in outs}
+
+
 # ---------------------------------------------------------------------------- science
 SCIENCE_SEEDS = range(10)
 SCIENCE_SETS = ["ga.population=50", "ga.generations=20"]
 
 
-def _evolve_lockstep(mode: str, seeds, sets):
-    """One GA per seed, their populations scored in one batch per generation.
+def _evolve_lockstep(mode: str, seeds, sets, root: Path) -> list[Runner]:
+    """One real ``Runner`` per seed (GA, task and champion choice of ``evobots run``), their
+    populations scored in one batch per generation instead of one ``Runner.run`` each.
 
-    The task is a pure function of (genome, key), so this gives each GA exactly the history
-    that ``evobots run`` would (checked in test_lockstep_equals_separate_runs)."""
-    gas, task = [], None
+    The task is a pure function of (genome, key), so each runner gets exactly the history
+    that ``evobots run`` would (checked in test_lockstep_equals_real_runs). Nothing is
+    written under ``root``: only ``Runner.run`` writes."""
+    runners = []
     for s in seeds:
         cfg, _ = build_config("light-seeker", [*sets, f"light.mode={mode}"], s)
-        task = build_task(cfg)
-        gas.append(make_ga(cfg, task))
-    assert task is not None
-    while not all(ga.done for ga in gas):
-        asked = [ga.ask() for ga in gas]
-        keys = np.concatenate([eval_keys(s, ga.generation + 1, len(a))
-                               for s, ga, a in zip(seeds, gas, asked, strict=True)])
+        runners.append(Runner(cfg, root / f"{mode}-{s}", preset="light-seeker"))
+    task = runners[0].task
+    while live := [r for r in runners if not r.ga.done]:
+        asked = [r.ga.ask() for r in live]
+        keys = np.concatenate([eval_keys(r.config.seed, r.ga.generation + 1, len(a))
+                               for r, a in zip(live, asked, strict=True)])
         fit = task.evaluate(np.concatenate(asked), keys).fitness
-        for ga, part in zip(gas, np.split(fit, np.cumsum([len(a) for a in asked])[:-1]),
-                            strict=True):
-            ga.tell(part)
-    return gas, task
+        for r, part in zip(live, np.split(fit, np.cumsum([len(a) for a in asked])[:-1]),
+                           strict=True):
+            r.ga.tell(part)
+    return runners
 
 
-def _final_champion(ga) -> np.ndarray:
-    """The best string of the last generation: the seed's "end result of this run". (With
-    a moving light the best-ever score belongs to whichever light was easiest that
-    generation, so it is not a fair pick.)"""
-    return ga.population[int(np.argmax(ga.fitness))]
-
-
-def test_lockstep_equals_separate_runs():
-    from .conftest import evolve
-
+def test_lockstep_equals_real_runs(tmp_path):
     sets = ["ga.population=20", "ga.generations=4"]
-    gas, _ = _evolve_lockstep("cycle", [3, 4], sets)
-    for s, ga in zip([3, 4], gas, strict=True):
-        alone = evolve("light-seeker", [*sets, "light.mode=cycle"], s)
-        np.testing.assert_array_equal(ga.population, alone.population)
-        np.testing.assert_array_equal(ga.fitness, alone.fitness)
+    lock = _evolve_lockstep("cycle", [3, 4], sets, tmp_path / "lock")
+    for r in lock:
+        seed = r.config.seed
+        cfg, _ = build_config("light-seeker", [*sets, "light.mode=cycle"], seed)
+        real = Runner.create(cfg, tmp_path / f"real-{seed}", preset="light-seeker")
+        real.run()
+        np.testing.assert_array_equal(r.ga.population, real.ga.population)
+        np.testing.assert_array_equal(r.ga.fitness, real.ga.fitness)
+        best = json.loads((tmp_path / f"real-{seed}" / "best.json").read_text())
+        champ = r.champion()
+        assert best["genome"] == champ.genome.tolist()
+        assert best["fitness"] == champ.fitness
+    assert not (tmp_path / "lock").exists()
+
+
+def _b05_rate_and_unseen(runners: list[Runner]) -> tuple[float, float, list[str]]:
+    """Share of the runs' champions (``Runner.champion``, as ``evobots run`` picks them)
+    that contain B05, and their mean fitness with the light at an unseen position."""
+    champs = [r.champion() for r in runners]
+    genomes = np.stack([c.genome for c in champs])
+    search_light = LIGHT_GA.number_of("Search light spot") - 1
+    rate = float((genomes == search_light).any(axis=1).mean())
+    task = runners[0].task
+    arena = Arena(task.world, (UNSEEN_POSITION,))
+    fit, _ = run_strings(task.blocks, arena, genomes, np.zeros(len(genomes), dtype=np.int64))
+    return rate, float(fit.mean()), [task.behaviour(g) for g in genomes]
 
 
 @pytest.mark.slow
-def test_moving_light_breeds_search_light_and_generalises():
+def test_moving_light_breeds_search_light_and_generalises(tmp_path):
     """Seed 000's over-adaptation result, over 10 seeds per mode."""
-    seeds = list(SCIENCE_SEEDS)
     rates, unseen = {}, {}
     for mode in ("fixed", "cycle"):
-        gas, task = _evolve_lockstep(mode, seeds, SCIENCE_SETS)
-        champs = np.stack([_final_champion(ga) for ga in gas])
-        search_light = LIGHT_GA.number_of("Search light spot") - 1
-        rates[mode] = float((champs == search_light).any(axis=1).mean())
-        arena = Arena(task.world, (UNSEEN_POSITION,))
-        fit, _ = run_strings(task.blocks, arena, champs, np.zeros(len(seeds), dtype=np.int64))
-        unseen[mode] = float(fit.mean())
+        runners = _evolve_lockstep(mode, SCIENCE_SEEDS, SCIENCE_SETS, tmp_path)
+        # The real champion choice: best ever for the fixed light, best of the final
+        # population for the moving one (dynamic task).
+        assert runners[0].task.dynamic == (mode == "cycle")
+        rates[mode], unseen[mode], strings = _b05_rate_and_unseen(runners)
+        print(mode, strings)
     print(f"B05 rate {rates}, fitness with the light at unseen {UNSEEN_POSITION}: {unseen}")
     assert rates["cycle"] > rates["fixed"]
     assert unseen["cycle"] > unseen["fixed"]
@@ -371,7 +530,17 @@ def test_cli_behaviour_expand_and_png(tmp_path):
     (["B1B2B3}"], "unexpected '}' at column 7"),
     (["B1B9"], "no block B09 in light-ga (B01-B07) at column 3"),
     (["B1", "--light", "3,x"], "--light 3,x: expected X,Y"),
-    (["B1", "--light", "700,10"], "outside the 640x480 field"),
+    (["B1", "--light", "700,10"], "--light 700,10: outside the 640x480 field"),
+    (["B1", "--light", "nan,10"], "--light nan,10: expected finite X,Y"),
+    (["B1", "--light"], "argument --light: expected at least one argument"),
+    (["B1", "--blocks", "nope"], "argument --blocks: invalid choice: 'nope'"),
+    (["B1", "--seed", "-1"], "argument --seed: -1: must be >= 0"),
+    (["B1", "--png", "p.xyz"], "--png p.xyz: cannot write '.xyz' pictures"),
+    (["B1", "--png", "p"], "--png p: no file suffix"),
+    ([], "the following arguments are required: STRING"),
+    (["{B1}1000"], "repeat count 1000 must be in 1..999 at column 5"),
+    (["B1" * 1001], "more than 1000: the limit is passed at column 2001"),
+    (["B1\x1b"], "unexpected '\\x1b' at column 3"),
 ])
 def test_cli_behaviour_errors_are_one_line_status_2(args, message):
     r = cli("behaviour", *args)

@@ -10,8 +10,9 @@ naming the column, exit status 2.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from ..errors import UserError
 
@@ -38,6 +39,13 @@ def register(sub: Any) -> None:
     p.add_argument("--seed", type=_seed, default=0,
                    help="seed of the random blocks (scout-rom B08, B09)")
     p.set_defaults(func=cmd_behaviour)
+    # A bad option value is one line (argparse would add the usage), exit status 2.
+    p.error = _one_line_error
+
+
+def _one_line_error(message: str) -> NoReturn:
+    print(f"evobots: error: behaviour: {message}", file=sys.stderr)
+    raise SystemExit(2)
 
 
 def _seed(text: str) -> int:
@@ -48,6 +56,18 @@ def _seed(text: str) -> int:
     if v < 0:
         raise argparse.ArgumentTypeError(f"{v}: must be >= 0")
     return v
+
+
+def _check_picture_name(path: Path) -> None:
+    """Refuse a picture name matplotlib cannot write, before the simulation runs. (Without
+    a suffix matplotlib would quietly write ``FILE.png``.)"""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    kinds = FigureCanvasAgg.get_supported_filetypes()
+    suffix = path.suffix.lower().lstrip(".")
+    if suffix not in kinds:
+        got = f"cannot write '.{suffix}' pictures" if suffix else "no file suffix"
+        raise UserError(f"--png {path}: {got}; use .png (or .svg, .pdf, .jpg)")
 
 
 def parse_light(text: str) -> tuple[float, float]:
@@ -76,17 +96,21 @@ def cmd_behaviour(args: argparse.Namespace) -> int:
         RANDOM_BLOCKS_STREAM,
         FieldSection,
         LightSection,
-        check_inside,
         make_world,
         run_strings,
     )
 
     blocks = get_block_set(args.blocks)
     tree = parse(args.string, blocks)
+    if args.png is not None:
+        _check_picture_name(args.png)
     seq = expand(tree)
     lights = [parse_light(t) for t in args.lights] or list(DEFAULT_POSITIONS)
     world = make_world(FieldSection.model_validate({}), LightSection.model_validate({}))
-    check_inside(world, lights, "--light")
+    for text, (x, y) in zip(args.lights, lights, strict=False):
+        if not (0 <= x < world.width and 0 <= y < world.height):
+            raise UserError(f"--light {text}: outside the {world.width}x{world.height} field "
+                            f"(0 <= X < {world.width}, 0 <= Y < {world.height})")
 
     noun = "block" if len(seq) == 1 else "blocks"
     print(f"behaviour: {format_behaviour(tree)}  ({blocks.name}, {len(seq)} {noun}, "

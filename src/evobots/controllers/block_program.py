@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .blocks import SCAN_RATE, BlockSet
+from .blocks import BlockSet
 
 OPEN, SEEK, STOP, RANDOM_TURN, IDLE = 0, 1, 2, 3, 4
 _KINDS = {"open": OPEN, "seek": SEEK, "stop_if_bright": STOP, "random_turn": RANDOM_TURN}
@@ -64,7 +64,8 @@ class BlockProgram:
         self.scan = np.zeros(k + 1, dtype=np.int64)
         self.align_end = np.zeros(k + 1, dtype=np.int64)
         self.jitter = np.zeros(k + 1, dtype=bool)
-        self.rate = np.full(k + 1, SCAN_RATE)
+        # Top turn rate while turning to a target heading (seek and random-turn blocks).
+        self.rate = np.zeros(k + 1)
         for i, b in enumerate(blocks.blocks):
             m = b.motion
             self.kind[i] = _KINDS[m.kind]

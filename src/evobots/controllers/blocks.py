@@ -6,7 +6,7 @@ between items and before a repeat count (a block itself is written without space
 
     behaviour := item+
     item      := block | '{' item+ '}' count
-    block     := ('B' | 'b') digits        # B1 and B01 name the same block
+    block     := ('B' | 'b') digits        # B1 and B01 name the same block; 1 .. MAX_BLOCK
     count     := digits                    # 1 .. MAX_REPEAT
 
 ``format_behaviour(parse_behaviour(s))`` is the canonical spelling (two-digit block numbers,
@@ -29,6 +29,9 @@ from ..errors import UserError
 
 #: A ``{...}n`` repeat count must be in 1..MAX_REPEAT.
 MAX_REPEAT = 999
+#: Block numbers are at most this (two digits, as in the seed's ``B01``..``B10``); a block
+#: set may be smaller.
+MAX_BLOCK = 99
 #: Repetitions may nest this deep.
 MAX_DEPTH = 32
 #: A behaviour may expand to at most this many blocks (keeps hand-written runs finite).
@@ -36,8 +39,6 @@ MAX_EXPANDED = 1000
 
 #: Straight-line speed of the robot, pixels per second (1 pixel per simulation step).
 SPEED = 40.0
-#: Spin rate while scanning for light: one full turn in 0.8 s.
-SCAN_RATE = 2.0 * math.pi / 0.8
 
 MotionKind = Literal["open", "seek", "stop_if_bright", "random_turn"]
 
@@ -93,6 +94,9 @@ class ScoutCall:
 
 @dataclass(frozen=True)
 class Block:
+    """One behaviour block: its number in its set, the seed's name, what it does in the
+    simulator and the Scout ROM call that does it on a real Scout."""
+
     number: int
     name: str
     motion: Motion
@@ -290,6 +294,8 @@ class _Parser:
         self.pos = 0
         self.blocks = blocks
         self.depth = 0
+        #: Where each top-level item starts, for the "too many blocks" error.
+        self.starts: list[int] = []
 
     def error(self, message: str, pos: int | None = None) -> BehaviourError:
         col = (self.pos if pos is None else pos) + 1
@@ -321,6 +327,8 @@ class _Parser:
                 if opener is None:
                     raise self.error("unexpected '}'")
                 return tuple(items)
+            if opener is None:
+                self.starts.append(self.pos)
             items.append(self.item())
 
     def item(self) -> Node:
@@ -332,13 +340,18 @@ class _Parser:
             num, at = self.digits()
             if not num:
                 raise self.error("expected a block number after 'B'", at)
+            # Long digit strings are cut before int(): no huge ints, and Python's limit on
+            # int() of over 4300 digits never comes into play.
             number = int(num) if len(num) <= 9 else 10**9
             if number < 1:
                 raise self.error("block numbers start at B1", start)
+            shown = f"B{number:02d}" if len(num) <= 9 else "B" + num[:9] + "..."
             if self.blocks is not None and number > len(self.blocks):
-                shown = f"B{number:02d}" if len(num) <= 9 else "B" + num[:9] + "..."
                 raise self.error(f"no block {shown} in {self.blocks.name} "
                                  f"({self.blocks.span()})", start)
+            if number > MAX_BLOCK:
+                raise self.error(f"no block {shown}: block numbers go up to B{MAX_BLOCK}",
+                                 start)
             return Ref(number)
         if ch == "{":
             self.depth += 1
@@ -374,8 +387,17 @@ def parse_behaviour(text: str, blocks: BlockSet | None = None) -> Behaviour:
         raise BehaviourError("empty behaviour: expected a block such as B01 at column 1", 1)
     n = expanded_length(tree)
     if n > MAX_EXPANDED:
-        raise BehaviourError(
-            f"behaviour expands to {n} blocks, more than {MAX_EXPANDED} (from column 1)", 1)
+        # Point at the top-level item that passes the limit.
+        total, col = 0, 1
+        for node, start in zip(tree, p.starts, strict=True):
+            total += expanded_length((node,))
+            if total > MAX_EXPANDED:
+                col = start + 1
+                break
+        # Nested counts multiply (999 ** 32 is 96 digits): say "over a million" instead.
+        size = f"{n}" if n <= 10**6 else "over a million"
+        raise BehaviourError(f"behaviour expands to {size} blocks, more than {MAX_EXPANDED}: "
+                             f"the limit is passed at column {col}", col)
     return tree
 
 

@@ -54,30 +54,28 @@ def plot_paths(arena: Arena, light_index: np.ndarray, xy: np.ndarray, fitness: n
 
 def write_path_gif(arena: Arena, light_index: np.ndarray, xy: np.ndarray, path: Path,
                    frames: int = 40, scale: int = 2) -> Path:
-    """An animation of the paths growing, panels side by side, ``1/scale`` size."""
+    """An animation of the paths growing, panels side by side, ``1/scale`` size.
+
+    The path is drawn on the downscaled field at downscaled coordinates, so it stays a
+    connected line and is visible up to the field's edges."""
     import imageio.v3 as iio
 
-    w = arena.world.width
+    w, h = arena.world.width, arena.world.height
     steps = xy.shape[1]
-    bases = [EGA_RGB[arena.fields[li]] for li in light_index]
-    px = np.clip(xy.astype(np.int64), 0, None)
-    px[..., 0] = np.minimum(px[..., 0], w - 1)
-    px[..., 1] = np.minimum(px[..., 1], arena.world.height - 1)
+    bases = [EGA_RGB[arena.fields[li]][::scale, ::scale] for li in light_index]
+    px = np.floor(np.asarray(xy, dtype=np.float64)).astype(np.int64)
+    cols = np.minimum(np.clip(px[..., 0], 0, w - 1) // scale, bases[0].shape[1] - 1)
+    rows = np.minimum(np.clip(px[..., 1], 0, h - 1) // scale, bases[0].shape[0] - 1)
     green = EGA_RGB[PATH_CODE]
+    gap = np.full((bases[0].shape[0], 2, 3), 85, dtype=np.uint8)
     out = []
     for k in range(1, frames + 1):
         t = max(1, int(round(k * steps / frames)))
         panels = []
-        for base, track in zip(bases, px, strict=True):
+        for i, base in enumerate(bases):
             img = base.copy()
-            # Two pixels wide, so the line survives the downscaling.
-            ys, xs = track[:t, 1], track[:t, 0]
-            for dy in (0, 1):
-                for dx in (0, 1):
-                    img[np.minimum(ys + dy, img.shape[0] - 1),
-                        np.minimum(xs + dx, img.shape[1] - 1)] = green
-            panels.append(img[::scale, ::scale])
-            panels.append(np.full((panels[-1].shape[0], 2, 3), 85, dtype=np.uint8))
+            img[rows[i, :t], cols[i, :t]] = green
+            panels += [img, gap]
         out.append(np.concatenate(panels[:-1], axis=1))
     path.parent.mkdir(parents=True, exist_ok=True)
     iio.imwrite(path, np.stack(out), duration=80, loop=0)
