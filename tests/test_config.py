@@ -100,3 +100,9 @@ def test_command_line_usage_errors_are_one_line(args, needle):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0] and "Traceback" not in r.stderr
     assert r.stdout == ""
+
+
+def test_a_check_across_keys_blames_the_set_that_broke_it():
+    with pytest.raises(UserError) as err:
+        build_config("quadruped-sine", ["robot.knee_lower_deg=90"])
+    assert str(err.value).startswith("--set: robot.knee_lower_deg = 90")

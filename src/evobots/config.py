@@ -259,7 +259,9 @@ def validate(data: dict[str, Any], source: str, set_keys: set[str] | None = None
         return model.model_validate(data)
     except ValidationError as err:
         key, msg = describe_error(err, model)
-        where = "--set" if set_keys and key in set_keys else source
+        # A check across keys reports the section; blame --set when it set a key inside it.
+        touched = set_keys and any(k == key or k.startswith(f"{key}.") for k in set_keys)
+        where = "--set" if touched else source
         raise UserError(f"{where}: {msg}") from None
 
 
