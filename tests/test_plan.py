@@ -119,7 +119,7 @@ def test_exported_mjcf_loads_in_mujoco_and_has_the_same_model(tmp_path):
 
 
 def test_body_plans_round_trip_through_json():
-    plan = quadruped_plan(QuadrupedOptions(foot_friction_lateral=0.4, mirror_front_knees=True))
+    plan = quadruped_plan(QuadrupedOptions(foot_friction_lateral=0.4, mirror_front_knees=False))
     text = plan.to_json()
     back = BodyPlan.from_json(text)
     assert back == plan
@@ -156,6 +156,17 @@ def test_quadruped_has_the_thesis_layout():
     left, right = (np.array(s.direction) for s in plan.control_sensors()[-2:])
     assert math.degrees(math.acos(left @ right)) == pytest.approx(30.0)
     assert 0.5 < plan.total_mass < 1.2  # a small 3-D printed robot with nine servos
+    deg = {j.name: (round(math.degrees(j.lower)), round(math.degrees(j.upper)))
+           for j in plan.joints}
+    assert deg == {**{f"{leg}_hip": (-45, 45) for leg in ("FL", "FR", "RL", "RR")},
+                   **{f"{leg}_knee": (0, 90) for leg in ("FL", "FR", "RL", "RR")},
+                   "spine": (-30, 30)}
+    # Mirrored knees: the front shins swing forwards, the rear ones backwards, so at the same
+    # bend the front feet stand ahead of their hips and the rear feet behind theirs.
+    frames = plan.world_frames({f"{leg}_knee": math.radians(60) for leg in ("FL", "RR")})
+    foot = {lk: frames[lk][0] @ np.array([0.0, 0.0, -0.075]) + frames[lk][1]
+            for lk in ("FL_shin", "RR_shin")}
+    assert foot["FL_shin"][0] > 0.08 + 0.05 and foot["RR_shin"][0] < -0.08 - 0.05
 
 
 def test_a_free_servo_turns_at_its_no_load_speed_and_holds_its_stall_torque():
@@ -199,3 +210,45 @@ def test_anisotropic_friction_acts_along_the_capsule_axis_only():
     assert slid[None, 1] == pytest.approx(1.0 / (2 * 0.9 * 9.81), rel=0.05)  # v² / 2µg
     assert slid[0.05, 1] > 10 * slid[None, 1]
     assert slid[0.05, 0] == pytest.approx(slid[None, 0], rel=0.02)
+
+
+def test_a_servo_holds_up_to_its_stall_torque_and_is_back_driven_beyond_it():
+    """Against a steady load of 1.4 N·m the servo holds (deflected by 1.4 / kp); at 1.6 N·m it
+    gives way at (1.6 - 1.5) / (stall / no-load speed) = 0.4 rad/s: the other end of the line."""
+    plan = quadruped_plan()
+    spec = build_spec(plan, FLAT, NO_SETTLE)
+    spec.option.gravity = [0.0, 0.0, 0.0]
+    spec.delete(spec.joint("torso_free"))
+    spec.body("torso").pos = [0.0, 0.0, 1.0]
+    m = spec.compile()
+    hip = m.joint("FL_hip")
+    for load, holds in ((1.4, True), (1.6, False)):
+        d = mujoco.MjData(m)
+        d.ctrl[m.actuator("FL_hip_servo").id] = 0.0
+        d.qfrc_applied[hip.dofadr[0]] = load  # pushing towards the upper limit
+        mujoco.mj_step(m, d, nstep=250)  # 0.5 s
+        q, v = d.qpos[hip.qposadr[0]], d.qvel[hip.dofadr[0]]
+        if holds:
+            assert q == pytest.approx(load / 9.0, abs=0.005) and abs(v) < 0.01
+        else:
+            assert v == pytest.approx((load - 1.5) / 0.25, rel=0.1)
+
+
+@pytest.mark.parametrize("mirror", [True, False], ids=["default", "same-way-knees"])
+def test_standing_weight_is_shared_by_the_four_feet(mirror):
+    """The default robot's front and rear feet each carry about a quarter of its weight; with
+    all four knees bending the same way the front feet carry most of it."""
+    plan = quadruped_plan(QuadrupedOptions(mirror_front_knees=mirror))
+    from evobots.sim.mujoco.world import settled_data
+
+    world = compile_world(plan, FLAT, PhysicsOptions())
+    d = settled_data(world)
+    touch = [i for i, k in enumerate(world.layout.kinds) if k == "touch"]
+    load = d.sensordata[world.index.control[touch]]  # normal force (N) at FL, FR, RL, RR
+    weight = plan.total_mass * 9.81
+    assert load.sum() == pytest.approx(weight, rel=0.02)
+    front, rear = load[:2].sum(), load[2:].sum()
+    if mirror:
+        assert front / weight == pytest.approx(0.5, abs=0.05)
+    else:
+        assert front / rear > 3

@@ -19,6 +19,7 @@ import pytest
 from evobots.config import build_config
 from evobots.controllers.base import Constant, Controller, Schedule
 from evobots.controllers.sine import FeedbackSine, SineGait
+from evobots.errors import UserError
 from evobots.evaluation import ProcessPool
 from evobots.problem import eval_keys
 from evobots.runs.runner import build_task
@@ -65,8 +66,9 @@ def trajectory(n: int = 101, dt: float = 0.02, **over) -> Trajectory:
     """A calm standing trajectory; keyword arguments replace fields."""
     base: dict[str, Any] = dict(
         time=np.arange(n) * dt, root_pos=np.tile([0.0, 0.0, 0.12], (n, 1)), up_z=np.ones(n),
-        foot_contact=np.ones((n, 4), dtype=bool), cheat=np.zeros(n, dtype=bool),
-        targets=np.zeros((n - 1, J)), joint_speed=np.full(n, 0.5), root_speed=np.full(n, 0.1),
+        foot_contact=np.ones((n, 4), dtype=bool), body_contact=np.zeros(n, dtype=bool),
+        cheat=np.zeros(n, dtype=bool), targets=np.zeros((n - 1, J)),
+        joint_speed=np.full(n, 0.5), root_speed=np.full(n, 0.1),
         sensors=np.zeros((n, 14)))
     base.update(over)
     return Trajectory(**base)
@@ -83,8 +85,16 @@ def test_labels_from_made_up_trajectories():
     cheat[80] = True
     assert label(trajectory(cheat=cheat), 0.02) == ["back-contact"]
     air = np.ones((n, 4), dtype=bool)
-    air[:30] = False  # 30 % of the time no foot down: a jump
+    air[:30] = False  # 30 % of the time no foot down and nothing else either: a jump
     assert label(trajectory(foot_contact=air), 0.02) == ["airborne"]
+    knees = np.zeros(n, dtype=bool)
+    knees[:30] = True  # the same 30 % without feet, but kneeling: not in the air
+    assert label(trajectory(foot_contact=air, body_contact=knees), 0.02) == ["crawling"]
+    knees[:] = True  # dragging the belly while the feet walk is crawling too
+    assert label(trajectory(body_contact=knees), 0.02) == ["crawling"]
+    short = np.ones((n, 4), dtype=bool)
+    short[:15] = False  # 15 % in the air: a bounce, under the 20 % threshold
+    assert label(trajectory(foot_contact=short), 0.02) == []
     slide = np.linspace([0.0, 0.0, 0.12], [0.5, 0.0, 0.12], n)
     assert label(trajectory(root_pos=slide), 0.02) == ["sliding"]
     stepping = np.ones((n, 4), dtype=bool)
@@ -102,7 +112,8 @@ def test_labels_from_made_up_trajectories():
     nan = np.tile([0.0, 0.0, 0.12], (n, 1))
     nan[50] = np.nan
     assert "unstable" in label(trajectory(root_pos=nan), 0.02)
-    assert set(LABELS) == {"fell", "back-contact", "airborne", "sliding", "vibrating", "unstable"}
+    assert set(LABELS) == {"fell", "back-contact", "airborne", "crawling", "sliding", "vibrating",
+                           "unstable"}
 
 
 def test_fitness_is_distance_or_speed_optionally_along_a_heading():
@@ -121,14 +132,16 @@ def test_fitness_is_distance_or_speed_optionally_along_a_heading():
 
 # ------------------------------------------------------------------------------ simulation
 def test_tipping_onto_the_back_scores_0_with_fell_and_back_contact():
+    # Three poses held in turn from 0.1, 0.3 and 0.6 s (joint order: FL hip, knee, FR hip,
+    # knee, RL..., RR..., spine): a crouch, a twisting kick and a roll. The symmetric robot
+    # is hard to tip; this is one of the random three-pose schedules that did.
+    poses = np.array([[0, -1, -1, 1, 0, 0, 0, 1, 0],
+                      [-1, 1, -1, -1, 1, 0, -1, -1, 0],
+                      [1, 0, 1, -1, -1, 1, 1, -1, -1]], dtype=float)
+
     def tip(t: float) -> np.ndarray:
-        """Straighten the left legs, fold the right ones and twist, then kick over."""
-        u = np.zeros(J)
-        if t > 0.1:
-            u[[1, 5]], u[[3, 7]], u[8] = -1.0, 1.0, 1.0
-        if t > 0.3:
-            u[[0, 4]], u[[1, 5]], u[[2, 6]] = 1.0, 1.0, -1.0
-        return u
+        k = int(np.searchsorted([0.1, 0.3, 0.6], t, side="right")) - 1
+        return np.zeros(J) if k < 0 else poses[k]
 
     # Servos stronger than the thesis robot's (5 N·m) so that one kick rolls it over.
     strong = ["robot.stall_torque=5", "robot.no_load_speed=20", "robot.kp=30",
@@ -144,8 +157,36 @@ def test_tipping_onto_the_back_scores_0_with_fell_and_back_contact():
         100 * info["distance"] / 2.0, rel=1e-3)
 
 
+def test_kneeling_is_crawling_not_airborne_and_floating_is_airborne():
+    """Contacts as the engine sees them: folded legs put the knee servos on the ground (feet
+    up, yet not in the air); with gravity off the dropped robot never lands."""
+    from evobots.robots.quadruped import quadruped_plan
+    from evobots.sim.backend import PhysicsOptions
+    from evobots.sim.terrain import Terrain
+
+    task = task_for("physics.seconds=1")
+    # Hips swung so that the fully bent knees point down and the shins up: front hips
+    # forward (-1), rear hips back (+1), every knee at +1 (most bent).
+    targets = np.array([[0] * J, [-1, 1, -1, 1, 1, 1, 1, 1, 0]], dtype=float)
+    res = task.evaluate_controller(Constant(targets))
+    stand, knelt = res.info
+    assert stand["labels"] == [] and stand["no_foot_fraction"] == 0.0
+    assert stand["body_contact_fraction"] == 0.0
+    assert "crawling" in knelt["labels"] and "airborne" not in knelt["labels"]
+    assert knelt["no_foot_fraction"] > 0.5 and knelt["body_contact_fraction"] > 0.5
+    assert knelt["airborne_fraction"] < 0.15  # only the drop while the legs fold
+
+    world = task.backend.compile(quadruped_plan(), Terrain("flat"),
+                                 PhysicsOptions(gravity=0.0, settle=0.1))
+    floating = task.backend.simulate(world, Constant(np.zeros((1, J))), 1.0)[0]
+    _, info = task.score(floating)
+    assert "airborne" in info["labels"] and "crawling" not in info["labels"]
+    assert info["airborne_fraction"] == info["no_foot_fraction"] == 1.0
+
+
 @pytest.mark.parametrize("make", [Constant, SensorConstant], ids=["open-loop", "closed-loop"])
-def test_huge_targets_under_wild_physics_are_labelled_unstable(make):
+def test_huge_targets_under_wild_physics_are_labelled_unstable(make, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo's default warning handler writes MUJOCO_LOG.TXT here
     # No target clamping and a 1000 N·m servo that turns at up to 1000 rad/s.
     wild = task_for("physics.clamp_ctrl=false", "robot.kp=1000", "robot.stall_torque=1000",
                     "robot.no_load_speed=1000", "physics.seconds=1")
@@ -160,6 +201,22 @@ def test_huge_targets_under_wild_physics_are_labelled_unstable(make):
     assert "unstable" in labels[1] and "unstable" in labels[2]
     assert res.fitness[1] == res.fitness[2] == 0.0
     json.dumps(res.info)  # finite, JSON-friendly details even after a blow-up
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+def test_mujoco_warnings_go_to_stderr_not_to_a_log_file(tmp_path, monkeypatch, capfd):
+    import evobots.sim.mujoco  # noqa: F401 - importing the backend routes the warnings
+
+    monkeypatch.chdir(tmp_path)
+    m = mujoco.MjModel.from_xml_string(
+        "<mujoco><worldbody><body><freejoint/><geom size='.1'/></body></worldbody></mujoco>")
+    d = mujoco.MjData(m)
+    d.qvel[:] = 1e12  # "Nan, Inf or huge value in QVEL": a warning, outside any run
+    mujoco.mj_step(m, d)
+    assert d.warning[mujoco.mjtWarning.mjWARN_BADQVEL].number == 1
+    out, err = capfd.readouterr()
+    assert "MuJoCo warning" in err and "QVEL" in err and out == ""
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_a_run_whose_individuals_blow_up_still_finishes():
@@ -260,11 +317,42 @@ def test_per_individual_layouts_evaluate_the_same_alone_or_in_a_batch():
     assert len({task.terrain(k) for k in keys}) == 4  # four different rooms
 
 
-def test_bad_physics_settings_are_one_line_errors(tmp_path):
-    for setting, words in (("physics.control_hz=33", "physics.control_hz"),
-                           ("terrain.kind='lava'", "terrain.kind"),
-                           ("fitness.zero_on=['cheating']", "fitness.zero_on[0]")):
-        r = cli("run", "quadruped-sine", "--set", setting, "--out", str(tmp_path / "x"))
+BAD_SETTINGS = [
+    ("physics.timestep=0", "physics.timestep"),
+    ("physics.timestep=0.003", "physics.control_hz"),  # 20 ms is not whole 3 ms steps
+    ("physics.seconds=-1", "physics.seconds"),
+    ("physics.integrator='rk5'", "physics.integrator"),
+    ("physics.threads=-1", "physics.threads"),
+    ("physics.gravity=0", "physics.gravity"),  # not a setting
+    ("robot.kp=0", "robot.kp"),
+    ("robot.knee_lower_deg=90", "robot.knee_lower_deg"),
+    ("robot.foot_friction_lateral=-1", "robot.foot_friction_lateral"),
+    ("terrain.box_size=[0.5, 0.1]", "terrain.box_size"),
+    ("terrain.layout='sometimes'", "terrain.layout"),
+    ("terrain.free_radius=0.1", "terrain.free_radius"),  # boxes could overlap the robot
+    ("terrain.free_radius=3", "terrain.free_radius"),  # no room left for boxes
+    ("terrain.stairs_start=0.1", "terrain.stairs_start"),  # the robot inside the first step
+    ("terrain.corridor_width=0.21", "terrain.corridor_width"),  # wider than the corridor
+    ("fitness.measure='style'", "fitness.measure"),
+    ("sine.min_hz=3", "sine.min_hz"),
+]
+
+
+@pytest.mark.parametrize("setting, key", BAD_SETTINGS, ids=[s for s, _ in BAD_SETTINGS])
+def test_bad_physics_settings_are_one_line_errors_naming_the_key(setting, key):
+    kind = {"free_radius": "room", "stairs": "stairs", "corridor": "corridor"}
+    sets = [setting] + [f"terrain.kind='{k}'" for w, k in kind.items() if w in setting]
+    with pytest.raises(UserError) as err:
+        cfg, _ = build_config("quadruped-sine", sets)
+        build_task(cfg)
+    message = str(err.value)
+    assert "\n" not in message and key in message, message
+
+
+def test_bad_settings_exit_2_with_one_line_from_the_cli(tmp_path):
+    for setting, words in (("terrain.kind='lava'", "terrain.kind"),
+                           ("terrain.stairs_start=0.1", "terrain.stairs_start")):
+        r = cli("run", "quadruped-sine-stairs", "--set", setting, "--out", str(tmp_path / "x"))
         assert r.returncode == 2, (setting, r.stderr)
         err = r.stderr.strip()
         assert err.count("\n") == 0 and words in err and "Traceback" not in err

@@ -137,7 +137,7 @@ def test_feet_on_the_ground_read_1_and_a_lifted_foot_reads_0():
     assert all(abs(r[f"{j}_angle"]) < 0.1 for j in ("FL_hip", "RR_knee"))  # mid-range pose
 
     knee = m.joint("FL_knee")
-    d.qpos[knee.qposadr[0]] = knee.range[1]  # fold the front-left shin up behind the thigh
+    d.qpos[knee.qposadr[0]] = knee.range[1]  # fold the front-left shin up, level with the knee
     mujoco.mj_forward(m, d)
     r = reading(world, d)
     assert (r["FL_touch"], r["FR_touch"], r["RL_touch"], r["RR_touch"]) == (0.0, 1.0, 1.0, 1.0)

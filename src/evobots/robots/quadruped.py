@@ -32,9 +32,19 @@ so the limits are inferred from what the text says the joints can and cannot do:
 - "The joints of the robot are rather limited" (3.1.1), "limited in how far they can move
   and how fast" (3.1.3): hips ±45° about straight down (0 = thigh vertical; legs can point
   "almost directly down", 4.3.2); knees bend one way only, 0° (shin in line with the thigh)
-  to 90° (shin swung backwards, the knee pointing forwards, ``mirror_front_knees`` turns the
-  front pair round); the central twist ±30°. Target 0 is mid-range: hips straight down,
-  knees at 45°, the spine level, which is the pose the robot settles in.
+  to 90°; the central twist ±30°. Target 0 is mid-range: hips straight down, knees at 45°,
+  the spine level, which is the pose the robot settles in.
+- which way the knees bend: the rear shins swing backwards (knee pointing forwards), the
+  front ones forwards (``mirror_front_knees = True``, the default), so the feet splay fore
+  and aft and front and rear legs mirror each other. The Cornell robot (most likely the
+  QuadraTot) is built symmetric front to back, each leg a copy of the others turned about
+  the body's centre, which makes front and rear legs mirror images; and statics decide it:
+  with all four knees bending the same way the feet at mid-range stand 2.7 cm ahead of and
+  13.3 cm behind the centre of mass, so each front foot would carry 3.2 N and each rear foot
+  0.6 N of the robot's 7.6 N, while mirrored each carries 1.9 N (tests/test_plan.py).
+  A mirrored knee turns about -y, so on every leg target +1 is the most bent knee and the
+  knee angle sensors read alike. ``mirror_front_knees = False`` builds the all-same-way
+  robot.
 
 Body (a small 3-D printed robot; masses are servo masses plus printed parts):
 
@@ -45,7 +55,7 @@ Body (a small 3-D printed robot; masses are servo masses plus printed parts):
 - hips 8 cm fore/aft of the central joint and 8.5 cm to each side (the hip servo on the
   body's side); thigh = the knee servo and its bracket, 6 cm hip to knee, 75 g; shin = a
   printed strut, 7.5 cm knee to foot, 30 g, ending in a rubber foot capsule (r 1.2 cm,
-  4 cm wide, its axis sideways). Settled at mid-range the torso's centre stands 12.3 cm
+  4 cm wide, its axis sideways). Settled at mid-range the torso's centre stands 12.4 cm
   and the top of the cover 16 cm above the ground; total mass 0.78 kg.
 - inertia is not set by hand: each link's mass is spread uniformly over its geoms and the
   tensor computed from their shapes (:meth:`evobots.sim.plan.Link.mass_properties`).
@@ -96,8 +106,9 @@ class QuadrupedOptions:
     hip_limit_deg: float = 45.0
     knee_lower_deg: float = 0.0
     knee_upper_deg: float = 90.0
-    #: Front knees bend the other way (feet splay fore and aft, like a spider's).
-    mirror_front_knees: bool = False
+    #: Front knees bend the other way from the rear ones (feet splay fore and aft; the
+    #: symmetric robot). False: all four bend the same way (front-heavy standing).
+    mirror_front_knees: bool = True
     spine_limit_deg: float = 30.0
     foot_friction: float = 0.9
     foot_friction_lateral: float | None = None
@@ -142,9 +153,9 @@ def quadruped_plan(o: QuadrupedOptions | None = None) -> BodyPlan:
     for leg in LEGS:
         sx = 1.0 if leg[0] == "F" else -1.0
         sy = 1.0 if leg[1] == "L" else -1.0
-        knee = (rad(o.knee_lower_deg), rad(o.knee_upper_deg))
-        if o.mirror_front_knees and sx > 0:
-            knee = (-knee[1], -knee[0])
+        # Mirrored knees turn about -y, so the same range and the same target mean the same
+        # bend on every leg (+1 = most bent), and the angle sensors read alike.
+        knee_axis = (0.0, -1.0, 0.0) if o.mirror_front_knees and sx > 0 else (0.0, 1.0, 0.0)
         links.append(Link(
             f"{leg}_thigh", SERVO_MASS + 0.02,
             (Geom("box", (0.019, 0.016, 0.025), (0.0, 0.0, -0.032), rgba=SERVO_RGBA,
@@ -165,7 +176,8 @@ def quadruped_plan(o: QuadrupedOptions | None = None) -> BodyPlan:
             ),
             parent=f"{leg}_thigh",
             pos=(0.0, 0.0, -THIGH),
-            joint=Joint(f"{leg}_knee", (0.0, 1.0, 0.0), *knee, armature=o.armature),
+            joint=Joint(f"{leg}_knee", knee_axis, rad(o.knee_lower_deg), rad(o.knee_upper_deg),
+                        armature=o.armature),
         ))
     actuators = tuple(
         Actuator(f"{j}_servo", j, o.kp, o.stall_torque, o.no_load_speed) for j in JOINTS

@@ -84,7 +84,8 @@ class Trajectory:
     """One individual's run, sampled at the start and after every control step (T samples).
 
     ``sensors`` are the controller's inputs (processed, as it saw them); ``cheat`` is True where
-    a cheat sensor fired; ``foot_contact[:, i]`` is True while foot link ``i`` touches anything.
+    a cheat sensor fired; ``foot_contact[:, i]`` is True while foot link ``i`` touches the
+    terrain, ``body_contact`` while any other link (body, thighs...) does.
     ``diverged`` is set when the engine reported numerical trouble (NaN, reset, huge values).
     """
 
@@ -92,6 +93,7 @@ class Trajectory:
     root_pos: np.ndarray  # (T, 3)
     up_z: np.ndarray  # (T,) z component of the root's up axis
     foot_contact: np.ndarray  # (T, feet) bool
+    body_contact: np.ndarray  # (T,) bool
     cheat: np.ndarray  # (T,) bool
     targets: np.ndarray  # (T - 1, J) commanded targets in [-1, 1]
     joint_speed: np.ndarray  # (T,) max |joint velocity| rad/s

@@ -6,7 +6,12 @@ labels from its :class:`~evobots.sim.backend.Trajectory`:
 
 - ``fell``: the torso's up axis tilted past ``fell_tilt_deg`` from vertical at some point;
 - ``back-contact``: the anti-cheat sensor on the back fired (this zeroes fitness, 4.4);
-- ``airborne``: no foot touched anything for more than ``airborne_fraction`` of the time;
+- ``airborne``: the robot touched nothing at all (no foot and no other part on the ground)
+  for more than ``airborne_fraction`` of the time: jumping, hopping, flight phases;
+- ``crawling``: some part other than the feet (the body, the knee servos) touched the ground
+  for more than ``crawling_fraction`` of the time: a gait carried by knees or belly
+  (the issue's "no foot contact" mixed these two: a kneeling robot is not in the air; its
+  ``no_foot_fraction`` is still reported, see docs/physics.md);
 - ``sliding``: moved more than ``sliding_distance`` while the feet were lifted less than
   ``sliding_lift`` of the time (displacement without stepping);
 - ``vibrating``: more than ``vibrating_power`` of a joint's target signal power lies at or
@@ -25,13 +30,16 @@ import numpy as np
 
 from .backend import Trajectory
 
-LABELS = ("fell", "back-contact", "airborne", "sliding", "vibrating", "unstable")
+LABELS = ("fell", "back-contact", "airborne", "crawling", "sliding", "vibrating", "unstable")
 
 
 @dataclass(frozen=True)
 class LabelThresholds:
     fell_tilt_deg: float = 60.0
+    #: Fractions of the evaluation: a walking gait has no flight phase and keeps its knees
+    #: and body off the ground, so a fifth is far above a bounce or a stumble.
     airborne_fraction: float = 0.2
+    crawling_fraction: float = 0.2
     sliding_distance: float = 0.1
     sliding_lift: float = 0.05
     vibrating_hz: float = 8.0
@@ -70,7 +78,8 @@ def measure(traj: Trajectory, control_dt: float,
     finite = bool(np.isfinite(traj.root_pos).all() and np.isfinite(traj.up_z).all())
     contact = np.asarray(traj.foot_contact, dtype=bool)
     feet = contact.shape[1] if contact.ndim == 2 else 0
-    airborne = float((~contact.any(axis=1)).mean()) if feet else 0.0
+    body = np.asarray(traj.body_contact, dtype=bool)
+    no_foot = np.asarray(~contact.any(axis=1)) if feet else np.zeros(len(body), dtype=bool)
     lift = float((~contact).mean()) if feet else 0.0
     dist = float(np.linalg.norm(displacement(traj))) if finite else 0.0
     up = np.nan_to_num(traj.up_z, nan=-1.0)
@@ -79,7 +88,11 @@ def measure(traj: Trajectory, control_dt: float,
         "distance_m": dist,
         "min_up": float(up.min()),
         "back_contact": bool(np.any(traj.cheat)),
-        "airborne_fraction": airborne,
+        # The "no foot contact", split into "touching nothing" (in the air) and
+        # "carried by other parts"; body_contact_fraction also counts body and feet together.
+        "no_foot_fraction": float(no_foot.mean()) if len(no_foot) else 0.0,
+        "airborne_fraction": float((no_foot & ~body).mean()) if len(body) else 0.0,
+        "body_contact_fraction": float(body.mean()) if len(body) else 0.0,
         "lift_fraction": lift,
         "high_frequency_share": high_frequency_share(
             np.nan_to_num(traj.targets), control_dt, th.vibrating_hz, th.vibrating_min_std),
@@ -98,6 +111,7 @@ def labels_from(m: dict[str, Any], th: LabelThresholds | None = None) -> list[st
         "fell": m["min_up"] < math.cos(math.radians(th.fell_tilt_deg)),
         "back-contact": m["back_contact"],
         "airborne": m["airborne_fraction"] > th.airborne_fraction,
+        "crawling": m["body_contact_fraction"] > th.crawling_fraction,
         "sliding": m["distance_m"] > th.sliding_distance and m["lift_fraction"] < th.sliding_lift,
         "vibrating": m["high_frequency_share"] > th.vibrating_power,
         "unstable": unstable,

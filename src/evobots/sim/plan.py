@@ -128,6 +128,18 @@ class Geom:
             d = np.array([t, t, axial])
         return np.diag(d)
 
+    @property
+    def bounding_radius(self) -> float:
+        """Radius of the smallest sphere about the geom's centre that contains it."""
+        s = self.size
+        if self.kind == "box":
+            return math.sqrt(s[0] ** 2 + s[1] ** 2 + s[2] ** 2)
+        if self.kind == "sphere":
+            return s[0]
+        if self.kind == "capsule":
+            return s[0] + s[1]
+        return math.hypot(s[0], s[1])
+
     def lowest_point(self, rot: np.ndarray, origin: np.ndarray) -> float:
         """Lowest world z of this geom for a link at (``rot``, ``origin``)."""
         r = rot @ quat_to_mat(self.quat)
@@ -340,6 +352,21 @@ class BodyPlan:
         """Lowest z of any geom, root at the origin, joints at ``angles`` (default mid)."""
         frames = self.world_frames(angles)
         return min(g.lowest_point(*frames[lk.name]) for lk in self.links for g in lk.geoms)
+
+    def horizontal_reach(self, angles: dict[str, float] | None = None,
+                         axis: int | None = None) -> float:
+        """How far (m) any part of the robot reaches from the root's origin in the ground
+        plane (or along world ``axis`` 0 = x, 1 = y), joints at ``angles`` (default mid),
+        counting each geom as its bounding sphere: the ground it needs clear to start."""
+        frames = self.world_frames(angles)
+        reach = 0.0
+        for lk in self.links:
+            rot, org = frames[lk.name]
+            for g in lk.geoms:
+                c = org + rot @ np.asarray(g.pos)
+                d = float(np.hypot(c[0], c[1])) if axis is None else abs(float(c[axis]))
+                reach = max(reach, d + g.bounding_radius)
+        return reach
 
     # ------------------------------------------------------------------ JSON
     def to_dict(self) -> dict[str, Any]:

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any, ClassVar, Literal
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from ..controllers.base import Controller
 from ..controllers.sine import SineGenome
@@ -86,7 +86,8 @@ class RobotSection(Section):
     knee_lower_deg: float = Field(0.0, ge=-180, le=180)
     knee_upper_deg: float = Field(90.0, ge=-180, le=180)
     spine_limit_deg: float = Field(30.0, gt=0, le=180)
-    mirror_front_knees: bool = False
+    #: Front knees bend the other way from the rear ones (the default, front-back symmetric).
+    mirror_front_knees: bool = True
     foot_friction: float = Field(0.9, ge=0, le=10)
     #: Set for anisotropic feet: the friction for sliding sideways (along the foot's axis).
     foot_friction_lateral: float | None = Field(None, ge=0, le=10)
@@ -124,9 +125,10 @@ class TerrainSection(Section):
 
     @field_validator("box_size", "box_height")
     @classmethod
-    def _ordered(cls, v: tuple[float, float]) -> tuple[float, float]:
+    def _ordered(cls, v: tuple[float, float], info: ValidationInfo) -> tuple[float, float]:
         if not 0 < v[0] <= v[1]:
-            raise ValueError(f"{list(v)}: must be [low, high] with 0 < low <= high")
+            raise ValueError(f"terrain.{info.field_name} = {list(v)}: must be [low, high] "
+                             f"with 0 < low <= high")
         return v
 
     def spec(self) -> TerrainSpec:
@@ -199,6 +201,7 @@ class QuadrupedTask(Task):
         self._backend: Backend | None = None
         self._world: World | None = None
         self._plan: BodyPlan | None = None
+        self.check_terrain()
 
     # ------------------------------------------------------------------ subclass hooks
     def controller(self, genomes: np.ndarray) -> Controller:
@@ -239,6 +242,29 @@ class QuadrupedTask(Task):
             return spec.build(rng_for(key, TERRAIN_STREAM))
         return spec.build(np.random.default_rng(np.random.SeedSequence([self.seed,
                                                                         TERRAIN_STREAM])))
+
+    def check_terrain(self) -> None:
+        """Raise a one-line :class:`UserError` when the terrain settings would start the robot
+        inside an obstacle or leave no room for the random boxes."""
+        t = self.settings.terrain
+        reach = self.plan.horizontal_reach()
+        need = f"the robot reaches {reach:.2f} m from its centre and must start clear"
+        side = self.plan.horizontal_reach(axis=1)
+        if t.kind in ("corridor", "pile") and t.corridor_width / 2 < side:
+            raise UserError(f"terrain.corridor_width = {t.corridor_width:g}: the robot is "
+                            f"{2 * side:.2f} m wide and must start clear of the walls")
+        if t.kind in ("room", "corridor"):
+            if t.free_radius < reach:
+                raise UserError(f"terrain.free_radius = {t.free_radius:g}: {need} of the "
+                                f"boxes (at least {reach:.2f})")
+            room = t.room_size / 2 if t.kind == "room" else t.corridor_length
+            if t.free_radius >= room:
+                key = "terrain.room_size / 2" if t.kind == "room" else "terrain.corridor_length"
+                raise UserError(f"terrain.free_radius = {t.free_radius:g}: must be below "
+                                f"{key} = {room:g}, or no box fits outside the free centre")
+        elif t.kind == "stairs" and t.stairs_start < reach:
+            raise UserError(f"terrain.stairs_start = {t.stairs_start:g}: {need} of the "
+                            f"first step (at least {reach:.2f})")
 
     @property
     def per_individual(self) -> bool:
@@ -293,7 +319,9 @@ class QuadrupedTask(Task):
             "displacement": [round(float(x), 5) for x in disp],
             "speed_cm_s": round(100.0 * float(np.linalg.norm(disp)) / seconds, 4),
             "labels": labels,
+            "no_foot_fraction": round(m["no_foot_fraction"], 4),
             "airborne_fraction": round(m["airborne_fraction"], 4),
+            "body_contact_fraction": round(m["body_contact_fraction"], 4),
             "lift_fraction": round(m["lift_fraction"], 4),
             "min_up": round(m["min_up"], 4),
             "zeroed": zeroed,

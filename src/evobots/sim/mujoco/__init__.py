@@ -9,6 +9,10 @@
 - Replays: one ``MjData``, ``mj_step`` per physics step, recording ``qpos`` at the frame rate.
 
 All three start from the same settled state (warm start included) and are bit-identical.
+
+Importing this module routes MuJoCo's warnings to ``sys.stderr`` (unless the program has
+installed a handler of its own): MuJoCo's default handler also appends every warning to a
+``MUJOCO_LOG.TXT`` in the current directory, which would litter wherever a run is started.
 """
 
 from __future__ import annotations
@@ -34,6 +38,20 @@ from .world import MujocoWorld, compile_world, settle
 CHUNK = 32
 #: Models whose per-thread MjData are kept between calls.
 DATA_CACHE = 4
+
+
+def _print_warning(message: str) -> None:
+    print(f"MuJoCo warning: {message}", file=sys.stderr)
+
+
+def route_warnings() -> None:
+    """Send MuJoCo's warnings to stderr instead of stdout plus ``MUJOCO_LOG.TXT``; a
+    handler the program installed itself is kept."""
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_print_warning)
+
+
+route_warnings()
 
 
 def default_threads() -> int:
@@ -272,10 +290,7 @@ def quiet_divergence() -> Iterator[None]:
     def handler(message: str) -> None:
         if "simulation is unstable" in message:
             return
-        if previous is not None:
-            previous(message)
-        else:
-            print(f"WARNING: {message}", file=sys.stderr)
+        (previous or _print_warning)(message)
 
     mujoco.set_mju_user_warning(handler)
     try:
@@ -304,7 +319,9 @@ def _trajectory(world: MujocoWorld, states: np.ndarray, sensordata: np.ndarray,
         time=states[:, sl["time"]][:, 0].copy(),
         root_pos=qpos[:, :3].copy(),
         up_z=up_z,
-        foot_contact=sensordata[:, idx.feet] > 1e-3,
+        foot_contact=sensordata[:, idx.feet] > 0.5,  # contacts found: 0, 1, ...
+        body_contact=np.asarray((sensordata[:, idx.body] > 0.5).any(axis=1)) if len(idx.body)
+        else np.zeros(len(states), dtype=bool),
         cheat=np.asarray((sensordata[:, idx.cheat] > 1e-3).any(axis=1)) if len(idx.cheat)
         else np.zeros(len(states), dtype=bool),
         targets=np.asarray(targets, dtype=np.float64),

@@ -13,8 +13,9 @@ Mapping of the engine-neutral plan:
   carry none of their own); a geom with anisotropic friction gets explicit contact pairs with
   every terrain geom, whose tangent frame on a plane is aligned with the capsule's axis;
 - touch sensors are spheres of sites, rays are ``rangefinder`` sensors, joint angles
-  ``jointpos`` sensors; each foot link also gets an internal whole-link touch sensor for the
-  labels.
+  ``jointpos`` sensors; for the labels every link also gets an internal ``contact`` sensor
+  that counts its contacts with the terrain (the world body) only, so a foot resting on
+  another leg is not "standing" and a shin folded onto the body is not "body contact".
 
 Collision bits: terrain (type 1, affinity 2) never collides with itself; robot geoms (type 2,
 affinity 3) hit the terrain and each other; anisotropic feet (type 4, affinity 2) reach the
@@ -63,7 +64,8 @@ class SensorIndex:
 
     control: np.ndarray  # addresses of the plan's control sensors, in plan order
     cheat: np.ndarray
-    feet: np.ndarray  # internal whole-link touch sensors, in plan.feet order
+    feet: np.ndarray  # internal terrain-contact sensors of the feet, in plan.feet order
+    body: np.ndarray  # the same for every other link, in plan order
 
 
 def yaw_quat(yaw: float) -> list[float]:
@@ -220,13 +222,16 @@ def _sensors(spec: mujoco.MjSpec, plan: BodyPlan) -> None:
             ray = spec.add_sensor(name=s.name, type=mujoco.mjtSensor.mjSENS_RANGEFINDER,
                                   objtype=mujoco.mjtObj.mjOBJ_SITE, objname=_site_for(spec, s))
             ray.intprm[0] = 1 << mujoco.mjtRayDataField.mjRAYDATA_DIST.value  # distance only
-    for foot in plan.feet:
-        # A site sphere far larger than the link: every contact of the link is inside.
-        site = f"site{CONTACT_PREFIX}{foot}"
-        spec.body(foot).add_site(name=site, type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                                 size=[1.0, 0.0, 0.0], rgba=[0.0, 0.0, 0.0, 0.0], group=5)
-        spec.add_sensor(name=f"{CONTACT_PREFIX}{foot}", type=mujoco.mjtSensor.mjSENS_TOUCH,
-                        objtype=mujoco.mjtObj.mjOBJ_SITE, objname=site)
+    for link in plan.links:
+        # Contacts of this link's geoms with the world body's (the terrain's): "found" is
+        # their number, so > 0 means the link touches the ground or an obstacle.
+        c = spec.add_sensor(name=f"{CONTACT_PREFIX}{link.name}",
+                            type=mujoco.mjtSensor.mjSENS_CONTACT,
+                            objtype=mujoco.mjtObj.mjOBJ_BODY, objname=link.name,
+                            reftype=mujoco.mjtObj.mjOBJ_BODY, refname="world")
+        c.intprm[0] = 1 << mujoco.mjtConDataField.mjCONDATA_FOUND.value
+        c.intprm[1] = 0  # no reduction: any matching contact
+        c.intprm[2] = 1  # one contact is enough to say "touching"
 
 
 def sensor_index(model: mujoco.MjModel, plan: BodyPlan) -> SensorIndex:
@@ -237,4 +242,6 @@ def sensor_index(model: mujoco.MjModel, plan: BodyPlan) -> SensorIndex:
         control=np.array([addr(s.name) for s in plan.control_sensors()], dtype=np.int64),
         cheat=np.array([addr(s.name) for s in plan.cheat_sensors()], dtype=np.int64),
         feet=np.array([addr(f"{CONTACT_PREFIX}{f}") for f in plan.feet], dtype=np.int64),
+        body=np.array([addr(f"{CONTACT_PREFIX}{lk.name}") for lk in plan.links
+                       if lk.name not in plan.feet], dtype=np.int64),
     )
