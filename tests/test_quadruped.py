@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from evobots.config import build_config
-from evobots.controllers.base import Constant, Controller, Schedule
+from evobots.controllers.base import Constant, Schedule
 from evobots.controllers.sine import FeedbackSine, SineGait
 from evobots.errors import UserError
 from evobots.evaluation import ProcessPool
@@ -38,27 +38,10 @@ def task_for(*sets: str, preset: str = "quadruped-sine", seed: int = 0):
     return build_task(cfg)
 
 
-class SensorConstant(Controller):
+class SensorConstant(Constant):
     """Constant targets through the closed-loop path (it claims to read the sensors)."""
 
     reads_sensors = True
-
-    def __init__(self, targets: np.ndarray) -> None:
-        self.targets = np.asarray(targets, dtype=np.float64)
-
-    @property
-    def n(self) -> int:
-        return len(self.targets)
-
-    @property
-    def n_outputs(self) -> int:
-        return int(self.targets.shape[1])
-
-    def __call__(self, t: float, sensors: np.ndarray) -> np.ndarray:
-        return self.targets.copy()
-
-    def take(self, rows: np.ndarray) -> SensorConstant:
-        return SensorConstant(self.targets[rows])
 
 
 # ------------------------------------------------------------------------------ labels

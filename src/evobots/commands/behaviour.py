@@ -10,11 +10,11 @@ naming the column, exit status 2.
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
 from ..errors import UserError
+from .argtypes import whole
 
 
 def register(sub: Any) -> None:
@@ -36,26 +36,9 @@ def register(sub: Any) -> None:
                    help="draw the field and the robot's path, one panel per light")
     p.add_argument("--expand", action="store_true",
                    help="print the expanded block sequence the robot runs")
-    p.add_argument("--seed", type=_seed, default=0,
+    p.add_argument("--seed", type=whole(0), default=0,
                    help="seed of the random blocks (scout-rom B08, B09)")
     p.set_defaults(func=cmd_behaviour)
-    # A bad option value is one line (argparse would add the usage), exit status 2.
-    p.error = _one_line_error
-
-
-def _one_line_error(message: str) -> NoReturn:
-    print(f"evobots: error: behaviour: {message}", file=sys.stderr)
-    raise SystemExit(2)
-
-
-def _seed(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"{v}: must be >= 0")
-    return v
 
 
 def _check_picture_name(path: Path) -> None:

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UserError
+from .argtypes import whole
 
 
 def register(sub: Any) -> None:
@@ -18,7 +19,7 @@ def register(sub: Any) -> None:
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config key, e.g. --set ga.population=50 (repeatable)")
     p.add_argument("--seed", type=int, help="run seed (overrides the config's)")
-    p.add_argument("--workers", type=_positive, help="evaluation processes (default 1)")
+    p.add_argument("--workers", type=whole(1), help="evaluation processes (default 1)")
     p.add_argument("--out", type=Path, help="run directory (default runs/<preset>-<time>)")
     p.add_argument("--force", action="store_true", help="overwrite an existing run in --out")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -26,7 +27,7 @@ def register(sub: Any) -> None:
 
     p = sub.add_parser("resume", help="continue a killed or stopped run exactly")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
-    p.add_argument("--workers", type=_positive)
+    p.add_argument("--workers", type=whole(1))
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_resume)
 
@@ -54,16 +55,6 @@ def register(sub: Any) -> None:
     p.add_argument("--format", required=True, dest="fmt")
     p.add_argument("--out", type=Path)
     p.set_defaults(func=cmd_export)
-
-
-def _positive(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"{v}: must be >= 1")
-    return v
 
 
 # ------------------------------------------------------------------------- run / resume

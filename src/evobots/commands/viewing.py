@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UserError
+from .argtypes import seconds
 
 
 def register(sub: Any) -> None:
@@ -22,7 +23,7 @@ def register(sub: Any) -> None:
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
     p.add_argument("--video", type=Path, metavar="FILE",
                    help="video file, .mp4 or .gif (default RUN_DIR/replay.mp4)")
-    p.add_argument("--seconds", type=_seconds, metavar="S",
+    p.add_argument("--seconds", type=seconds(3600), metavar="S",
                    help="simulated seconds (default: the task's evaluation time)")
     p.add_argument("--width", type=_pixels, default=640)
     p.add_argument("--height", type=_pixels, default=480)
@@ -30,19 +31,9 @@ def register(sub: Any) -> None:
 
     p = sub.add_parser("view", help="play a run's champion in MuJoCo's viewer (needs a display)")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
-    p.add_argument("--seconds", type=_seconds, metavar="S",
+    p.add_argument("--seconds", type=seconds(3600), metavar="S",
                    help="simulated seconds (default: the task's evaluation time)")
     p.set_defaults(func=cmd_view)
-
-
-def _seconds(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not 0 < v <= 3600:
-        raise argparse.ArgumentTypeError(f"{text}: must be in (0, 3600]")
-    return v
 
 
 def _pixels(text: str) -> int:

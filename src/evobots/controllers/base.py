@@ -74,7 +74,7 @@ class Constant(Controller):
         return np.repeat(self.targets[:, None, :], len(times), axis=1)
 
     def take(self, rows: np.ndarray) -> Constant:
-        return Constant(self.targets[rows])
+        return type(self)(self.targets[rows])
 
 
 class Schedule(Controller):

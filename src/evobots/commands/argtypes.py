@@ -1,0 +1,36 @@
+"""Argument types for the CLI: numbers with bounds, refused in one line by argparse."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+
+
+def whole(low: int) -> Callable[[str], int]:
+    """A whole number >= ``low``."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        if v < low:
+            raise argparse.ArgumentTypeError(f"{v}: must be >= {low}")
+        return v
+
+    return parse
+
+
+def seconds(high: float) -> Callable[[str], float]:
+    """A duration in seconds, in (0, ``high``]."""
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not 0 < v <= high:
+            raise argparse.ArgumentTypeError(f"{text}: must be in (0, {high:g}]")
+        return v
+
+    return parse
