@@ -54,7 +54,6 @@ from evobots.tasks.onemax import OneMax
 TARGET_SPEEDUP = 20.0
 
 
-
 @dataclass(frozen=True)
 class Setting:
     bits: int

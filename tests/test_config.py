@@ -19,10 +19,18 @@ from .conftest import cli
         (["--set", "ga.selection=best"], "must be one of roulette, tournament, truncation, rank"),
         (["--set", "ga.crossover=three_point"], "ga.crossover = 'three_point'"),
         (["--set", "ga.generation_gap=0"], "ga.generation_gap = 0: must be in (0, 1]"),
-        (["--set", "ga.colour=red"], "ga.colour: unknown key"),
-        (["--set", "nonsense=1"], "nonsense: unknown key"),
+        (["--set", "ga.colour=red"], "ga.colour = 'red': unknown key (allowed: crossover,"),
+        (["--set", "nonsense=1"], "nonsense = 1: unknown key"),
+        (["--set", "nosection.key=1"], "nosection: unknown key (allowed: description, ga,"),
         (["--set", "onemax.bits=many"], "onemax.bits = 'many'"),
         (["--set", "ga.elitism=500"], "ga.elitism = 500: must be smaller than ga.population"),
+        (["--set", "ga.generation_gap=0.001"], "ga.generation_gap = 0.001: replaces nobody"),
+        (["--set", "ga.stagnation=-1"], "ga.stagnation = -1: must be >= 0"),
+        (["--set", "ga.scaling=sigma"], "ga.scaling = 'sigma': must be one of none, linear"),
+        (["--set", "ga.scaling_c=0.5"], "ga.scaling_c = 0.5: must be in [1, 100]"),
+        (["--set", "ga.tournament_size=0"], "ga.tournament_size = 0: must be >= 1"),
+        (["--set", "ga.target_fitness=lots"], "ga.target_fitness = 'lots'"),
+        (["--set", "ga.mutations_per_generation=1.5"], "ga.mutations_per_generation = 1.5"),
         (["--set", "ga.population"], "expected key=value"),
         (["--seed", "-3"], "seed = -3: must be in [0,"),
     ],
@@ -61,6 +69,36 @@ def test_config_file_errors_name_the_file(tmp_path):
     notask.write_text("[ga]\npopulation = 10\n")
     r = cli("run", str(notask))
     assert r.returncode == 2 and "task: required" in r.stderr
+
+
+def test_x_squared_initial_must_fit_in_its_bits(tmp_path):
+    bad = tmp_path / "x.toml"
+    bad.write_text('task = "x-squared"\n[x_squared]\nbits = 8\ninitial = [200, 300]\n')
+    r = cli("run", str(bad), "--out", str(tmp_path / "r"))
+    assert r.returncode == 2 and not (tmp_path / "r").exists()
+    assert r.stderr.strip() == (f"evobots: error: {bad}: x_squared.initial[1] = 300: "
+                                "must be in [0, 255] (8 bits)")
+
+
+def test_ga_keys_are_the_issues_shared_list():
+    """Every task and preset shares these [ga] keys and choices; renaming one breaks them."""
+    from typing import get_args
+
+    from evobots.algorithms import GASettings
+
+    fields = GASettings.model_fields
+    assert set(fields) == {
+        "population", "generations", "crossover_rate", "crossover", "mutation_rate",
+        "mutations_per_generation", "selection", "tournament_size", "scaling", "scaling_c",
+        "generation_gap", "elitism", "target_fitness", "stagnation",
+        "mutation_probability",  # DEAP's mutpb, for the benchmark's like-for-like settings
+    }
+    choices = {k: set(get_args(fields[k].annotation)) for k in ("crossover", "selection",
+                                                              "scaling")}
+    assert choices == {"crossover": {"one_point", "two_point", "uniform"},
+                       "selection": {"roulette", "tournament", "truncation", "rank"},
+                       "scaling": {"none", "linear"}}
+    assert fields["scaling_c"].default == 2.0
 
 
 def test_set_values_are_parsed_as_toml():

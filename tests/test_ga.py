@@ -70,6 +70,9 @@ def test_elitism_never_loses_the_best(selection):
             assert ga.fitness.max() >= best
             best = ga.fitness.max()
             assert ga.best_fitness == pytest.approx(best)
+            # The best genome itself survives, not only its score.
+            assert (ga.population == ga.best_genome).all(axis=1).any()
+            assert noisy_fitness(ga.best_genome[None])[0] == pytest.approx(best)
 
 
 def test_without_elitism_the_best_can_be_lost():
@@ -121,6 +124,10 @@ def test_termination_target_and_stagnation():
     while not ga.done:
         ga.tell(np.zeros(len(ga.ask())))
     assert ga.generation + 1 == 7
+    # A target reached in the very last generation is still the reason given.
+    ga = GA(BitSpace(10), settings(generations=1, target_fitness=0), np.random.default_rng(0))
+    ga.tell(np.zeros(len(ga.ask())))
+    assert ga.done and ga.stop_reason() == "target_fitness"
 
 
 def test_reevaluate_asks_for_the_whole_population():

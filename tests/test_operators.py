@@ -28,15 +28,17 @@ def test_crossover_conserves_genes_position_wise(space, kind, rng):
     assert swapped[a != b].any() and same[a != b].any()
 
 
-def test_one_point_reproduces_the_seed_example():
-    """200 x 86 cut after the first bit gives 72 and 214, as in seed 000's table."""
+def test_one_point_reproduces_the_seed_example(rng):
+    """200 x 86 gives exactly the children of the 7 cut points; cut 1 is the seed's 72, 214."""
     from evobots.genomes import bits_to_int, int_to_bits
 
-    a, b = int_to_bits([200], 8), int_to_bits([86], 8)
-    mask = np.zeros((1, 8), dtype=bool)
-    mask[0, :1] = True
-    c1, c2 = np.where(mask, b, a), np.where(mask, a, b)
-    assert sorted(bits_to_int(np.concatenate([c1, c2])).tolist()) == [72, 214]
+    a, b = np.repeat(int_to_bits([200], 8), 3000, axis=0), np.repeat(int_to_bits([86], 8), 3000,
+                                                                     axis=0)
+    c1, c2 = ops.crossover(rng, a, b, "one_point", 1.0)
+    pairs = set(zip(bits_to_int(c1).tolist(), bits_to_int(c2).tolist(), strict=True))
+    pa, pb = "11001000", "01010110"
+    expected = {(int(pa[:c] + pb[c:], 2), int(pb[:c] + pa[c:], 2)) for c in range(1, 8)}
+    assert pairs == expected and (214, 72) in pairs
 
 
 def test_crossover_rate_is_the_chance_a_pair_crosses(rng):
@@ -79,6 +81,10 @@ def test_empirical_mutation_rate_matches(space, rate, rng):
     n = pop.size
     # Within 5 standard errors of the configured per-gene rate.
     assert abs(changed - rate) < 5 * np.sqrt(rate * (1 - rate) / n) + 1e-9
+    # Spread evenly over the genes: no column's count strays beyond 5 binomial s.d.
+    per_col = (out != pop).sum(axis=0)
+    rows = len(pop)
+    assert np.abs(per_col - rows * rate).max() < 5 * np.sqrt(rows * rate * (1 - rate)) + 1
 
 
 def test_mutation_probability_limits_which_individuals_mutate(rng):

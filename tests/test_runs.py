@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import pickle
+import re
 import signal
 import subprocess
 import sys
@@ -12,6 +13,13 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
+
+from evobots.config import build_config
+from evobots.evaluation import Serial
+from evobots.problem import rng_for
+from evobots.runs import Runner
+from evobots.runs.runner import GA_STREAM, run_seed_sequences
 
 from .conftest import EVOBOTS, ROOT, cli, evolve, read_history
 
@@ -42,8 +50,106 @@ def test_same_history_with_one_and_two_workers(tmp_path):
         r = cli("run", "onemax", "--seed", "3", "--set", "ga.generations=40", "--out", str(out),
                 "--workers", str(w), "--quiet")
         assert r.returncode == 0, r.stderr
-        hist.append(read_history(out / "history.csv"))
-    assert len(hist[0]) == 40 and hist[0] == hist[1]
+        hist.append(_outputs(out))
+    assert len(hist[0][0]) == 40 and hist[0] == hist[1]  # history, fitness.f64 and best.json
+
+
+def _outputs(run_dir: Path) -> tuple[list[dict[str, str]], bytes, dict]:
+    """Everything a run leaves that must not depend on workers or kills (wall time aside)."""
+    best = json.loads((run_dir / "best.json").read_text())
+    best.pop("wall_s")
+    return read_history(run_dir / "history.csv"), (run_dir / "fitness.f64").read_bytes(), best
+
+
+# Noisy OneMax: every evaluation draws from its own key, so a wrong key, a shared stream or
+# an order-dependent draw anywhere would change the history. A partial generation gap makes
+# survivors, origins and the best-so-far part of the state too.
+NOISY = ["ga.generations=12", "onemax.bits=64", "ga.population=30", "onemax.noise=0.7",
+         "ga.generation_gap=0.6", "ga.elitism=2"]
+
+
+def _noisy_run(run_dir: Path, workers: int = 1) -> Runner:
+    config, _ = build_config("onemax", NOISY, seed=21)
+    return Runner.create(config, run_dir, preset="onemax", workers=workers)
+
+
+@pytest.fixture(scope="module")
+def noisy_reference(tmp_path_factory) -> tuple:
+    run_dir = tmp_path_factory.mktemp("noisy") / "ref"
+    _noisy_run(run_dir).run()
+    return _outputs(run_dir)
+
+
+def test_noisy_evaluations_do_not_depend_on_the_worker_count(tmp_path, noisy_reference):
+    _noisy_run(tmp_path / "w2", workers=2).run()
+    assert _outputs(tmp_path / "w2") == noisy_reference
+    history = noisy_reference[0]
+    assert any(not float(r["best"]).is_integer() for r in history)  # the noise is there
+
+
+CRASH_POINTS = ["before_first_generation", "fitness_append", "history_append",
+                "checkpoint_write", "after_last_generation"]
+
+
+@pytest.mark.parametrize("point", CRASH_POINTS)
+def test_resume_after_a_kill_at_each_write(point, tmp_path, noisy_reference):
+    """The files exactly as a SIGKILL leaves them at each point of a generation's writes.
+
+    A generation appends fitness.f64, then history.csv, then writes .checkpoint.tmp and
+    renames it over checkpoint. To stand for a kill inside generation k, the generation is
+    run whole and what the kill would have prevented is undone.
+    """
+    run_dir = tmp_path / "run"
+    runner = _noisy_run(run_dir)
+    store, evaluate = runner.store, Serial(runner.task).evaluate
+    if point == "after_last_generation":
+        while not runner.ga.done:
+            runner.step(evaluate)
+        (run_dir / "fitness.png").write_bytes(b"\x89PNG half")  # killed while plotting
+    else:
+        for _ in range(0 if point == "before_first_generation" else 5):
+            runner.step(evaluate)
+        old_ck = store.checkpoint.read_bytes() if store.checkpoint.exists() else None
+        old_hist, old_fit = store.history.read_bytes(), store.fitness_log.read_bytes()
+        runner.step(evaluate)
+        new_ck = store.checkpoint.read_bytes()
+        new_hist, new_fit = store.history.read_bytes(), store.fitness_log.read_bytes()
+        if old_ck is None:
+            store.checkpoint.unlink()
+        else:
+            store.checkpoint.write_bytes(old_ck)
+        if point in ("before_first_generation", "fitness_append"):
+            store.fitness_log.write_bytes(new_fit[: len(old_fit) + 13])  # half a value
+            store.history.write_bytes(old_hist)
+        elif point == "history_append":
+            store.history.write_bytes(new_hist[: (len(old_hist) + len(new_hist)) // 2])
+        else:
+            (run_dir / ".checkpoint.tmp").write_bytes(new_ck[: len(new_ck) // 2])
+    del runner  # the killed process is gone; a new one resumes
+    Runner.open(run_dir, resume=True).run()
+    assert _outputs(run_dir) == noisy_reference
+    assert (run_dir / "fitness.png").stat().st_size > 1000
+
+
+def test_every_random_stream_is_distinct():
+    """The GA, generation 0 and every individual's evaluation draw from separate streams.
+
+    (A short SeedSequence entropy list is zero-padded, so naive lists such as [seed, s] and
+    [seed, s, 0] silently give the same stream.)
+    """
+    def first(seq: np.random.SeedSequence | np.random.Generator) -> tuple[int, ...]:
+        gen = seq if isinstance(seq, np.random.Generator) else np.random.default_rng(seq)
+        return tuple(gen.integers(0, 2**63, size=4).tolist())
+
+    for seed in (0, 7, 2**40 + 3):
+        ga_seq, initial_seq = run_seed_sequences(seed)
+        streams = [first(ga_seq), first(initial_seq)]
+        for gen, idx, stream in [(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1), (GA_STREAM, 0, 0),
+                                 (GA_STREAM, 0, 1), (0, GA_STREAM, 0), (5, 3, 0)]:
+            streams.append(first(rng_for((seed, gen, idx), stream)))
+        assert len(set(streams)) == len(streams), seed
+        assert first(rng_for((seed, 5, 3), 0)) == first(rng_for((seed, 5, 3), 0))
+    assert first(rng_for((0, 1, 2))) != first(rng_for((1, 1, 2)))
 
 
 def test_different_seeds_differ(tmp_path):
@@ -116,6 +222,11 @@ def test_existing_run_is_not_overwritten_without_force(tmp_path):
     assert r.returncode == 2 and "already holds a run" in r.stderr
     r = cli("run", "onemax", "--set", "ga.generations=3", "--out", str(out), "--quiet", "--force")
     assert r.returncode == 0 and len(read_history(out / "history.csv")) == 3
+    # Starting over leaves nothing of the old run that could pass for the new one's results.
+    config, _ = build_config("onemax", ["ga.generations=3"])
+    Runner.create(config, out, preset="onemax", force=True)
+    assert not (out / "best.json").exists() and not (out / "fitness.png").exists()
+    assert not (out / "checkpoint").exists() and len(read_history(out / "history.csv")) == 0
 
 
 def test_show_plot_presets_and_bad_dirs(tmp_path):
@@ -138,10 +249,17 @@ def test_show_plot_presets_and_bad_dirs(tmp_path):
 
 
 def test_progress_bar_and_quiet(tmp_path):
-    env = {**os.environ, "EVOBOTS_PROGRESS": "1", "COLUMNS": "120"}
+    env = {**os.environ, "EVOBOTS_PROGRESS": "1", "COLUMNS": "160"}
     r = subprocess.run([*EVOBOTS, "run", "onemax", "--set", "ga.generations=5", "--out",
                         str(tmp_path / "p")], capture_output=True, text=True, cwd=ROOT, env=env)
-    assert r.returncode == 0 and "evals/s" in r.stdout + r.stderr
+    bar = r.stdout + r.stderr
+    assert r.returncode == 0
+    assert re.search(r"gen 5/5 .*best \d+  mean [\d.]+  [\d,]+ evals/s ETA \d+:\d\d:\d\d", bar)
+    # Without a terminal: a plain line every ~10% of the run, with the same fields.
+    r = cli("run", "onemax", "--set", "ga.generations=5", "--out", str(tmp_path / "n"))
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 0 and len(lines) == 5
+    assert re.fullmatch(r"gen 5/5  best \d+  mean [\d.]+  [\d,]+ evals/s  ETA \d+ s", lines[-1])
     r = cli("run", "onemax", "--set", "ga.generations=5", "--out", str(tmp_path / "q"), "--quiet")
     assert r.returncode == 0 and r.stderr == ""
 

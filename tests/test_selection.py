@@ -97,3 +97,23 @@ def test_tournament_size_one_is_uniform_and_large_is_greedy(rng):
     assert c1.min() > 4500
     big = select(rng, f, 1000, "tournament", tournament_size=60)
     assert np.mean(big == 9) > 0.99
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("scaling", ["none", "linear"])
+def test_non_finite_fitness_ranks_worst_with_every_method(method, scaling, rng):
+    f = np.array([np.nan, 1.0, -np.inf, 3.0, np.inf, 2.0, np.nan, 5.0, 4.0, 6.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        idx = select(rng, f, 20000, method, scaling=scaling)
+    counts = np.bincount(idx, minlength=f.size)
+    bad = ~np.isfinite(f)
+    # Non-finite counts as the worst finite fitness (1 here): never picked more than the
+    # individual of fitness 2, and left out by truncation, which keeps the top half.
+    assert counts[bad].max() <= counts[5] * 1.1 + 50
+    if method == "truncation":
+        assert counts[bad].sum() == 0
+    assert counts[9] >= 0.9 * counts.max()  # the best finite one is picked most
+    # All non-finite: every method falls back to something valid.
+    idx = select(rng, np.full(5, np.nan), 100, method, scaling=scaling)
+    assert idx.min() >= 0 and idx.max() < 5

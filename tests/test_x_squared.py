@@ -12,21 +12,19 @@ SEEDS = range(60)
 
 
 def test_inbreeding_story_gets_stuck_below_255():
-    finals = []
+    finals, clones = [], 0
     for s in SEEDS:
         ga = evolve("x-squared-inbreeding", seed=s)
         finals.append(int(bits_to_int(ga.best_genome[None])[0]))
+        clones += ga.space.diversity(ga.population) == 0.0
+        assert ga.stop_reason() == "stagnation"  # "until the fitness no longer rises"
     finals = np.array(finals)
-    # Crossover alone cannot create the ones that 200 and 86 both lack: never 255...
+    # Crossover alone cannot create the ones that 200 and 86 both lack (their OR is 222)...
     assert finals.max() <= 222 and (finals != 255).all()
-    # ...and the population converges on a local optimum (clones), not on a spread.
+    # ...yet it does recombine them: most runs end above the better parent, 200...
     assert np.mean(finals > 200) > 0.4
-
-
-def test_inbreeding_population_collapses_to_clones():
-    ga = evolve("x-squared-inbreeding", seed=4)
-    assert ga.space.diversity(ga.population) < 0.2
-    assert ga.stop_reason() in ("stagnation", "generations")
+    # ...and the population of 4 collapses onto clones of one local optimum.
+    assert clones >= 0.95 * len(SEEDS)
 
 
 def test_larger_population_with_mutation_finds_255():

@@ -205,7 +205,9 @@ def describe_error(err: ValidationError, model: type[BaseModel]) -> tuple[str, s
     if typ == "extra_forbidden":
         allowed = _section_keys(model, loc[:-1])
         hint = f" (allowed: {', '.join(allowed)})" if allowed else ""
-        return key, f"{key}: unknown key{hint}"
+        given = e.get("input")
+        named = key if isinstance(given, dict) else f"{key} = {_fmt_value(given)}"
+        return key, f"{named}: unknown key{hint}"
     if typ == "missing":
         return key, f"{key}: required key is missing"
     value = _fmt_value(e.get("input"))

@@ -1,6 +1,7 @@
 """Ask/tell optimisers over genome spaces; they know nothing of robots."""
 
 from .ga import GA, GASettings
-from .selection import linear_scaling, ranks, roulette_weights, select
+from .selection import linear_scaling, ranks, roulette_weights, sanitise, select
 
-__all__ = ["GA", "GASettings", "linear_scaling", "ranks", "roulette_weights", "select"]
+__all__ = ["GA", "GASettings", "linear_scaling", "ranks", "roulette_weights", "sanitise",
+           "select"]

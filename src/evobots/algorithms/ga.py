@@ -25,7 +25,7 @@ from pydantic import Field, model_validator
 
 from ..genomes import GenomeSpace
 from ..settings import Section
-from .selection import SelectionKind, select
+from .selection import SelectionKind, sanitise, select
 
 
 class GASettings(Section):
@@ -50,11 +50,17 @@ class GASettings(Section):
     stagnation: int | None = Field(None, ge=0)
 
     @model_validator(mode="after")
-    def _elitism_fits(self) -> GASettings:
+    def _consistent(self) -> GASettings:
         if self.elitism >= self.population:
             raise ValueError(
                 f"ga.elitism = {self.elitism}: must be smaller than ga.population "
                 f"({self.population})"
+            )
+        if round(self.generation_gap * self.population) < 1:
+            # Otherwise every parent survives and no child is ever bred: a run that stands still.
+            raise ValueError(
+                f"ga.generation_gap = {self.generation_gap}: replaces nobody in a population "
+                f"of {self.population}; must be > {0.5 / self.population:.4g}"
             )
         return self
 
@@ -107,7 +113,7 @@ class GA:
         f = np.asarray(fitness, dtype=np.float64).reshape(-1)
         if f.size != len(p["asked"]):
             raise ValueError(f"expected {len(p['asked'])} fitness values, got {f.size}")
-        f = _sanitise(f)
+        f = sanitise(f)  # an exploded simulation ranks worst, never poisons the statistics
         gen = self.generation + 1
         pop, fit, origin = p["population"], p["fitness"].copy(), p["origin"].copy()
         fit[p["asked_rows"]] = f
@@ -126,11 +132,12 @@ class GA:
 
     # ------------------------------------------------------------------ termination
     def stop_reason(self) -> str | None:
-        """Why the run should stop now, or None to go on."""
-        if self.generation + 1 >= self.s.generations:
-            return "generations"
+        """Why the run should stop now, or None to go on (reaching the target is reported
+        even when it happens in the last generation)."""
         if self.s.target_fitness is not None and self.best_fitness >= self.s.target_fitness:
             return "target_fitness"
+        if self.generation + 1 >= self.s.generations:
+            return "generations"
         if self.s.stagnation and self.generation - self.last_improvement >= self.s.stagnation:
             return "stagnation"
         return None
@@ -244,15 +251,3 @@ class GA:
         self.last_improvement = int(st["last_improvement"])
         self.rng.bit_generator.state = st["rng"]
         self._pending = st.get("pending")
-
-
-def _sanitise(f: np.ndarray) -> np.ndarray:
-    """Non-finite fitness (an exploded simulation) ranks as the worst finite value."""
-    bad = ~np.isfinite(f)
-    if not bad.any():
-        return f
-    good = f[~bad]
-    floor = float(good.min()) if good.size else 0.0
-    out = f.copy()
-    out[bad] = floor
-    return out

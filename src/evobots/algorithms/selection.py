@@ -1,7 +1,8 @@
 """Parent selection and Goldberg linear fitness scaling, vectorised.
 
-Every method accepts any finite fitness: negative values and all-equal populations work
-and never divide by zero. Higher fitness is better.
+Every method accepts any fitness: negative values and all-equal populations work and never
+divide by zero, and non-finite values (NaN, ±inf: an exploded simulation) rank as the worst.
+Higher fitness is better.
 """
 
 from __future__ import annotations
@@ -14,6 +15,18 @@ SelectionKind = Literal["roulette", "tournament", "truncation", "rank"]
 
 #: Truncation selection breeds from this top fraction of the population.
 TRUNCATION_FRACTION = 0.5
+
+
+def sanitise(fitness: np.ndarray) -> np.ndarray:
+    """Non-finite fitness replaced by the worst finite value (0 when none is finite)."""
+    f = np.asarray(fitness, dtype=np.float64)
+    bad = ~np.isfinite(f)
+    if not bad.any():
+        return f
+    good = f[~bad]
+    out = f.copy()
+    out[bad] = float(good.min()) if good.size else 0.0
+    return out
 
 
 def linear_scaling(fitness: np.ndarray, c: float = 2.0) -> np.ndarray:
@@ -82,8 +95,12 @@ def select(
     scaling: Literal["none", "linear"] = "none",
     scaling_c: float = 2.0,
 ) -> np.ndarray:
-    """Indices of ``n`` selected parents (with replacement)."""
-    f = np.asarray(fitness, dtype=np.float64)
+    """Indices of ``n`` selected parents (with replacement).
+
+    ``scaling`` only matters to roulette: the other methods depend on the order of the
+    fitness values alone, which linear scaling keeps.
+    """
+    f = sanitise(fitness)
     size = f.size
     if n <= 0:
         return np.zeros(0, dtype=np.int64)

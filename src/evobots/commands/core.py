@@ -1,4 +1,4 @@
-"""Core commands: run, resume, presets, show, plot, export."""
+"""Core commands: run, resume, presets, show, table, plot, export."""
 
 from __future__ import annotations
 
@@ -79,14 +79,12 @@ def cmd_resume(args: argparse.Namespace) -> int:
 
 def _execute(runner: Any, quiet: bool) -> int:
     total = runner.config.ga.generations
-    start = time.perf_counter()
-    done0 = runner.ga.generation + 1
-    evals0 = runner.ga.evaluations
-    if quiet or not sys.stderr.isatty() and not _force_progress():
-        progress = None if quiet else _plain_progress(total)
-        result = runner.run(progress)
+    if quiet:
+        result = runner.run()
+    elif sys.stderr.isatty() or _force_progress():
+        result = _run_with_bar(runner, total)
     else:
-        result = _run_with_bar(runner, total, done0, evals0, start)
+        result = runner.run(_plain_progress(runner, total))
     print(f"run: {result.run_dir}")
     print(f"best fitness {_num(result.best_fitness)} after {result.generations} generations, "
           f"{result.evaluations} evaluations ({result.stop_reason})")
@@ -104,20 +102,39 @@ def _force_progress() -> bool:
     return os.environ.get("EVOBOTS_PROGRESS") == "1"
 
 
-def _plain_progress(total: int) -> Any:
+class _Speed:
+    """Evaluations per second and the time left, counted from this process's start (a
+    resumed run's earlier generations are not part of its speed)."""
+
+    def __init__(self, runner: Any, total: int) -> None:
+        self.t0 = time.perf_counter()
+        self.gen0 = runner.ga.generation + 1
+        self.evals0 = runner.ga.evaluations
+        self.total = total
+
+    def __call__(self, row: dict[str, Any]) -> tuple[float, float]:
+        elapsed = max(time.perf_counter() - self.t0, 1e-9)
+        done = int(row["generation"]) + 1 - self.gen0
+        eta = elapsed / max(done, 1) * (self.total - int(row["generation"]) - 1)
+        return (row["evaluations"] - self.evals0) / elapsed, eta
+
+
+def _plain_progress(runner: Any, total: int) -> Any:
     """Without a terminal, one short line every ~10% of the run."""
     step = max(1, total // 10)
+    speed = _Speed(runner, total)
 
     def report(row: dict[str, Any]) -> None:
         g = int(row["generation"])
         if g % step == 0 or g + 1 == total:
-            print(f"gen {g + 1}/{total}  best {_num(row['best'])}  mean {_num(row['mean'])}",
-                  file=sys.stderr, flush=True)
+            rate, eta = speed(row)
+            print(f"gen {g + 1}/{total}  best {_num(row['best'])}  mean {_num(row['mean'])}  "
+                  f"{rate:,.0f} evals/s  ETA {eta:.0f} s", file=sys.stderr, flush=True)
 
     return report
 
 
-def _run_with_bar(runner: Any, total: int, done0: int, evals0: int, start: float) -> Any:
+def _run_with_bar(runner: Any, total: int) -> Any:
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -126,19 +143,21 @@ def _run_with_bar(runner: Any, total: int, done0: int, evals0: int, start: float
         TimeRemainingColumn,
     )
 
+    speed = _Speed(runner, total)
     with Progress(
         TextColumn("[bold]gen"),
         MofNCompleteColumn(),
         BarColumn(),
         TextColumn("best {task.fields[best]}  mean {task.fields[mean]}  {task.fields[rate]}"),
+        TextColumn("ETA"),
         TimeRemainingColumn(),
         transient=False,
     ) as bar:
-        tid = bar.add_task("run", total=total, completed=done0, best="-", mean="-", rate="")
+        tid = bar.add_task("run", total=total, completed=speed.gen0, best="-", mean="-",
+                           rate="")
 
         def report(row: dict[str, Any]) -> None:
-            el = max(time.perf_counter() - start, 1e-9)
-            rate = (row["evaluations"] - evals0) / el
+            rate, _ = speed(row)
             bar.update(tid, completed=int(row["generation"]) + 1, best=_num(row["best"]),
                        mean=_num(row["mean"]), rate=f"{rate:,.0f} evals/s")
 
@@ -219,13 +238,9 @@ def cmd_plot(args: argparse.Namespace) -> int:
     rows = store.read_history()
     if not rows:
         raise UserError(f"{args.run_dir}: nothing to plot yet")
-    import numpy as np
-
-    log = np.fromfile(store.fitness_log, dtype="<f8") if store.fitness_log.exists() else None
-    if log is None:
-        log = np.zeros(0)
-    per = len(log) // len(rows)
-    individuals = [log[i * per : (i + 1) * per] for i in range(len(rows))] if per else []
+    # Every generation logs the whole population, so the log splits into equal parts.
+    size = store.fitness_log.stat().st_size // 8 if store.fitness_log.exists() else 0
+    individuals = store.read_fitness_log([size // len(rows)] * len(rows))
     out = plot_fitness(rows, individuals, args.out or store.fitness_png, title=str(args.run_dir))
     print(out)
     return 0

@@ -75,7 +75,8 @@ class GenomeSpace(ABC):
 
     @abstractmethod
     def diversity(self, pop: np.ndarray) -> float:
-        """A population diversity measure in [0, 1]: 0 when all genomes are equal."""
+        """A population diversity measure: 0 when all genomes are equal, about 1 (at most a
+        small multiple of 1) for a random population."""
 
     def to_json(self, genome: np.ndarray) -> list[Any]:
         """A JSON-able form of one genome."""

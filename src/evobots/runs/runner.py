@@ -1,8 +1,8 @@
 """The run loop: ask, evaluate, tell, record, checkpoint; and exact resume.
 
-The GA's randomness comes from ``SeedSequence([seed, GA_STREAM])`` and every evaluation's
-from its key, so a run is a pure function of its config: the worker count and any number of
-kill/resume cycles leave the history unchanged (wall time aside).
+The GA's randomness comes from the run seed (see :func:`run_seed_sequences`) and every
+evaluation's from its key, so a run is a pure function of its config: the worker count and
+any number of kill/resume cycles leave the history unchanged (wall time aside).
 """
 
 from __future__ import annotations
@@ -41,13 +41,23 @@ def build_task(config: BaseConfig) -> Task:
     return get_task_class(config.task)(config, config.seed)
 
 
+def run_seed_sequences(seed: int) -> tuple[np.random.SeedSequence, np.random.SeedSequence]:
+    """The seeds of the GA's own stream and of generation 0's sampling.
+
+    They go in ``spawn_key``, not in the entropy list: SeedSequence pads a short entropy list
+    with zeros, so ``[seed, s]``, ``[seed, s, 0]`` and the evaluation key
+    ``[seed, s, 0, 0]`` of :func:`evobots.problem.rng_for` would all be one and the same
+    stream.
+    """
+    return (np.random.SeedSequence(seed, spawn_key=(GA_STREAM,)),
+            np.random.SeedSequence(seed, spawn_key=(GA_STREAM, 0)))
+
+
 def make_ga(config: BaseConfig, task: Task) -> GA:
-    rng = np.random.default_rng(np.random.SeedSequence([config.seed, GA_STREAM]))
-    initial = task.initial_population(
-        np.random.default_rng(np.random.SeedSequence([config.seed, GA_STREAM, 0])),
-        config.ga.population,
-    )
-    return GA(task.space, config.ga, rng, reevaluate=task.dynamic, initial=initial)
+    ga_seed, initial_seed = run_seed_sequences(config.seed)
+    initial = task.initial_population(np.random.default_rng(initial_seed), config.ga.population)
+    return GA(task.space, config.ga, np.random.default_rng(ga_seed), reevaluate=task.dynamic,
+              initial=initial)
 
 
 @dataclass
@@ -87,10 +97,11 @@ class Runner:
                 f"{run_dir}: already holds a run; resume it with `evobots resume {run_dir}`, "
                 "or pass --force to start over"
             )
+        runner = cls(config, run_dir, workers, preset)  # a bad task config fails before any I/O
         run_dir.mkdir(parents=True, exist_ok=True)
-        runner = cls(config, run_dir, workers, preset)
-        if store.checkpoint.exists():
-            store.checkpoint.unlink()
+        # --force: nothing of the old run may outlive it (a stale best.json reads "finished").
+        for old in (store.checkpoint, store.best, store.fitness_png):
+            old.unlink(missing_ok=True)
         header = f"# evobots run config (fully resolved); preset: {preset}\n"
         atomic_write_text(store.config, header + to_toml(config))
         store.start_files()
@@ -120,14 +131,15 @@ class Runner:
 
     # ---------------------------------------------------------------- loop
     def run(self, progress: Progress | None = None) -> RunResult:
-        evaluator = make_evaluator(self.task, self.workers)
-        try:
-            while not self.ga.done:
-                self.step(evaluator.evaluate)
-                if progress:
-                    progress(self.rows[-1])
-        finally:
-            evaluator.close()
+        if not self.ga.done:  # a finished run only rewrites its outputs: no workers needed
+            evaluator = make_evaluator(self.task, self.workers)
+            try:
+                while not self.ga.done:
+                    self.step(evaluator.evaluate)
+                    if progress:
+                        progress(self.rows[-1])
+            finally:
+                evaluator.close()
         self.stop_reason = self.ga.stop_reason() or "generations"
         outputs = self.finish()
         return RunResult(self.store.root, self.ga.best_fitness, self.ga.generation + 1,
@@ -155,11 +167,10 @@ class Runner:
         }
         self.rows.append(row)
         self.store.append_generation(row, fit)
-        n_values = sum(self.config.ga.population for _ in self.rows)
         self.store.save_checkpoint({
             "ga": self.ga.state(),
             "rows": self.rows,
-            "n_values": n_values,
+            "n_values": self.config.ga.population * len(self.rows),
             "stop_reason": self.ga.stop_reason(),
         })
 

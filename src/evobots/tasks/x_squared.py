@@ -11,7 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field, model_validator
 
 from ..genomes import BitSpace, bits_to_int, int_to_bits
 from ..genomes.operators import crossover
@@ -24,13 +24,14 @@ class XSquaredSection(Section):
     #: Numbers that make up generation 0 (cycled to fill the population); empty = random.
     initial: list[int] = Field(default_factory=list)
 
-    @field_validator("initial")
-    @classmethod
-    def _non_negative(cls, v: list[int]) -> list[int]:
-        for i, x in enumerate(v):
-            if x < 0:
-                raise ValueError(f"x_squared.initial[{i}] = {x}: must be >= 0")
-        return v
+    @model_validator(mode="after")
+    def _initial_fits(self) -> XSquaredSection:
+        limit = (1 << self.bits) - 1
+        for i, x in enumerate(self.initial):
+            if not 0 <= x <= limit:
+                raise ValueError(f"x_squared.initial[{i}] = {x}: must be in [0, {limit}] "
+                                 f"({self.bits} bits)")
+        return self
 
 
 class XSquaredSettings(Section):
@@ -49,13 +50,6 @@ class XSquared(Task):
         s = self.settings.x_squared
         if not s.initial:
             return self.space.sample(rng, n)
-        limit = (1 << s.bits) - 1
-        for i, x in enumerate(s.initial):
-            if x > limit:
-                from ..errors import UserError
-
-                raise UserError(f"x_squared.initial[{i}] = {x}: must fit in {s.bits} bits "
-                                f"(<= {limit})")
         parents = int_to_bits(s.initial[:n], s.bits)
         rows = [parents]
         have = len(parents)
@@ -63,7 +57,7 @@ class XSquared(Task):
         while have < n:
             a = parents[i % len(parents)][None]
             b = parents[(i + 1) % len(parents)][None]
-            c1, c2 = one_point_children(rng, a, b)
+            c1, c2 = crossover(rng, a, b, "one_point", 1.0)  # a certain one-point cross
             kids = np.concatenate([c1, c2])[: n - have]
             rows.append(kids)
             have += len(kids)
@@ -77,9 +71,3 @@ class XSquared(Task):
     def decode(self, genome: np.ndarray) -> dict[str, Any]:
         x = int(bits_to_int(genome[None])[0])
         return {"x": x, "bits": "".join(map(str, genome.tolist())), "x_squared": x * x}
-
-
-def one_point_children(rng: np.random.Generator, a: np.ndarray, b: np.ndarray
-                       ) -> tuple[np.ndarray, np.ndarray]:
-    """Two children of parents a and b by one certain one-point crossover."""
-    return crossover(rng, a, b, "one_point", 1.0)
