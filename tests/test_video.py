@@ -112,6 +112,29 @@ def test_tracking_camera_keeps_the_body_centred_while_a_fixed_one_does_not():
     assert left or np.linalg.norm(seen[-1] - seen[0]) > 0.3 * W
 
 
+def test_tracked_videos_mark_the_start_and_the_way_from_it():
+    moving = box_replay(seconds=1.0, vx=1.0)
+    fixed = Replay(moving.model, moving.qpos, fps=moving.fps, track_body=None)
+    renderer = open_renderer(moving.model, W, H)
+    try:
+        tracked = list(iter_frames(moving, renderer, [15, 29]))
+        plain = list(iter_frames(fixed, renderer, [15, 29]))
+    finally:
+        renderer.close()
+
+    def yellow(im: np.ndarray) -> int:
+        rgb = im.astype(int)
+        return int(((rgb[..., 0] > 180) & (rgb[..., 1] > 140) & (rgb[..., 2] < 90)).sum())
+
+    def white(im: np.ndarray) -> int:
+        return int((im.min(axis=2) > 215).sum())
+
+    # The box slid ~0.4 m from its start: the disc and the line to it are in the picture.
+    assert all(yellow(im) > 20 and white(im) > 5 for im in tracked)
+    # Nothing is drawn for a camera that does not follow a body.
+    assert all(yellow(im) == 0 and white(im) == 0 for im in plain)
+
+
 def test_still_frame_and_bad_replays(tmp_path):
     from evobots.report.video import render_still
 
@@ -135,6 +158,14 @@ def test_without_ffmpeg_the_video_is_a_gif(tmp_path, monkeypatch):
     assert paths == [tmp_path / "c.png", tmp_path / "c.gif"]
     frames = iio.imread(paths[1], index=None)
     assert len(frames) == 9  # 18 frames at 30 fps, GIFs keep every 2nd (15 fps)
+    from PIL import Image
+
+    with Image.open(paths[1]) as gif:  # it plays in real time: 9 frames of 1/15 s
+        delays = []
+        for i in range(gif.n_frames):
+            gif.seek(i)
+            delays.append(gif.info["duration"])
+    assert sum(delays) == 600 and set(delays) <= {60, 70}, delays
     assert np.abs(frames[0].astype(int) - frames[-1]).mean() > 1
 
 
@@ -191,20 +222,23 @@ RENDER_SCRIPT = textwrap.dedent("""
 """)
 
 
-@pytest.mark.parametrize("extra, backend", [
-    ({}, "egl"),
+@pytest.mark.parametrize("extra, backend, how", [
+    ({}, "egl", "auto"),
     # No Mesa DRI driver for EGL's software device: OSMesa is next.
-    ({"LIBGL_DRIVERS_PATH": "/nonexistent"}, "osmesa"),
+    ({"LIBGL_DRIVERS_PATH": "/nonexistent"}, "osmesa", "auto"),
+    # PyOpenGL's variable alone would leave mujoco on GLFW: MUJOCO_GL must follow it.
+    ({"PYOPENGL_PLATFORM": "osmesa"}, "osmesa", "pyopengl"),
 ])
-def test_headless_backend_is_chosen_automatically_and_renders(extra, backend):
+def test_headless_backend_is_chosen_automatically_and_renders(extra, backend, how):
     proc = _python(RENDER_SCRIPT, _headless_env(**extra))
     assert proc.returncode == 0, proc.stderr
-    chosen, how, red = proc.stdout.split()
-    assert (chosen, how) == (backend, "auto")
+    chosen, chosen_how, red = proc.stdout.split()
+    assert (chosen, chosen_how) == (backend, how)
     assert int(red) > 100
 
 
-def test_choice_rules():
+def test_choice_rules(monkeypatch):
+    monkeypatch.setattr(_gl, "CHOICE", _gl.CHOICE)  # configure() below must not leak
     def choose(env, egl="ok", osmesa=True, **kw):
         return _gl.choose(env, platform="linux", egl=lambda e: egl, osmesa=lambda e: osmesa,
                           **kw)
@@ -212,7 +246,11 @@ def test_choice_rules():
     assert choose({"MUJOCO_GL": "OSMesa "}) == _gl.GLChoice("osmesa", "user")
     assert choose({"DISPLAY": ":0"}) == _gl.GLChoice(None, "display")
     assert choose({}, mujoco_loaded=True) == _gl.GLChoice(None, "late")
-    assert choose({"PYOPENGL_PLATFORM": "osmesa"}) == _gl.GLChoice("osmesa", "user")
+    assert choose({"PYOPENGL_PLATFORM": "osmesa"}) == _gl.GLChoice("osmesa", "pyopengl")
+    # A value mujoco would refuse at import (it raises) gives way to the automatic choice.
+    assert choose({"MUJOCO_GL": "eg"}) == _gl.GLChoice("egl", "auto", refused="eg")
+    assert choose({"MUJOCO_GL": "eg", "DISPLAY": ":0"}) == _gl.GLChoice(None, "display", "eg")
+    assert choose({"MUJOCO_GL": "disable"}) == _gl.GLChoice("disable", "user")
     assert choose({}) == _gl.GLChoice("egl", "auto")
     assert choose({}, egl="partial") == _gl.GLChoice("osmesa", "auto")
     assert choose({}, egl="partial", osmesa=False) == _gl.GLChoice("egl", "guess")
@@ -220,6 +258,28 @@ def test_choice_rules():
     assert _gl.choose({}, platform="darwin") == _gl.GLChoice(None, "display")
     env: dict[str, str] = {"MUJOCO_GL": "egl"}
     assert _gl.configure(env).how == "user" and env == {"MUJOCO_GL": "egl"}
+
+
+REFUSED_SCRIPT = textwrap.dedent("""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, {root!r})
+    import mujoco  # would raise RuntimeError on MUJOCO_GL=eg without evobots' fix
+    from tests.test_video import box_replay
+    from evobots.report.video import champion_media
+    r = box_replay(seconds=0.2)
+    print(champion_media(r, Path({out!r}), quiet=True, width=64, height=48))
+    print(champion_media(r, Path({out!r}), "again", quiet=True, width=64, height=48))
+""")
+
+
+def test_a_mujoco_gl_typo_does_not_stop_mujoco_and_is_said_once(tmp_path):
+    code = "import evobots\n" + REFUSED_SCRIPT.format(root=str(ROOT), out=str(tmp_path))
+    proc = _python(code, _headless_env(MUJOCO_GL="eg"))
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.count(".mp4") == 2, proc.stdout
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "MUJOCO_GL=eg is not a MuJoCo backend" in lines[0], proc.stderr
 
 
 # ------------------------------------------------------------------------- commands
@@ -285,6 +345,29 @@ def test_replay_and_view_errors_are_one_line(slide_run, tmp_path, capsys, monkey
     assert cli.main(["view", str(slide_run)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "no display" in err and "evobots replay" in err
+
+    # A display that GLFW cannot open (no X server on :8173): one line, not GLFW's noise and
+    # an exit from C inside MuJoCo's viewer.
+    monkeypatch.setenv("DISPLAY", ":8173")
+    assert cli.main(["view", str(slide_run)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "cannot open a window on display :8173" in err, err
+    monkeypatch.delenv("DISPLAY")
+
+    # A bad run dir is named first, display or not.
+    assert cli.main(["view", str(tmp_path / "nope")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "no such run directory" in err
+
+    # An output that cannot be written fails at once, before the simulation.
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    for argv in (["replay", str(slide_run), "--video", str(blocker / "r.mp4")],
+                 ["replay", str(slide_run), "--video", str(tmp_path / "d.mp4")]):
+        (tmp_path / "d.mp4").mkdir(exist_ok=True)
+        assert cli.main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and err.startswith("evobots: error: --video"), err
 
     x = tmp_path / "x"
     assert cli.main(["run", "x-squared", "--out", str(x), "--quiet",

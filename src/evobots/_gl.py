@@ -14,7 +14,10 @@ not set ``MUJOCO_GL`` and there is no display, it picks
 
 It is cheap and never raises: no subprocess, no mujoco import, only ``dlopen`` of the small
 glvnd stubs (``libOSMesa``, which drags in LLVM, only when EGL is missing) and a few
-``stat`` calls. A user-set ``MUJOCO_GL`` (or ``PYOPENGL_PLATFORM``) always wins.
+``stat`` calls. A user-set ``MUJOCO_GL`` (or ``PYOPENGL_PLATFORM``) always wins, unless
+mujoco would refuse it: ``import mujoco`` raises on a value it does not know (a typo such as
+``MUJOCO_GL=eg``), which would stop every simulation, not only rendering. Such a value is
+replaced by the automatic choice above, and the renderer says so in one line.
 """
 
 from __future__ import annotations
@@ -27,6 +30,12 @@ from collections.abc import Callable, Mapping, MutableMapping
 from dataclasses import dataclass
 from pathlib import Path
 
+#: MUJOCO_GL values mujoco's ``gl_context`` accepts on Linux (anything else makes ``import
+#: mujoco`` raise); the "off" spellings turn rendering off.
+MUJOCO_GL_OFF = ("disable", "disabled", "off", "false", "0")
+MUJOCO_GL_VALID = (*MUJOCO_GL_OFF, "enable", "enabled", "on", "true", "1", "glfw", "glx",
+                   "egl", "osmesa")
+
 #: Debian packages for each headless backend (the ones ``.ci/run`` installs).
 EGL_PACKAGES = "libegl1 libegl-mesa0 libopengl0 libgl1-mesa-dri"
 OSMESA_PACKAGES = "libosmesa6"
@@ -38,10 +47,12 @@ class GLChoice:
 
     #: The MUJOCO_GL value in effect after configure (None: mujoco's own default, GLFW).
     backend: str | None
-    #: "user" (MUJOCO_GL was set), "display", "auto" (we picked it), "guess" (egl without a
-    #: known-good driver), "none" (no headless GL found), "late" (mujoco was imported first)
-    #: or "error" (the probe itself failed).
+    #: "user" (MUJOCO_GL was set), "pyopengl" (taken from PYOPENGL_PLATFORM), "display",
+    #: "auto" (we picked it), "guess" (egl without a known-good driver), "none" (no headless
+    #: GL found), "late" (mujoco was imported first) or "error" (the probe itself failed).
     how: str
+    #: A MUJOCO_GL value mujoco would have refused, replaced by this choice (None: none was).
+    refused: str | None = None
 
 
 #: Set by :func:`configure` when ``evobots`` is imported.
@@ -134,16 +145,30 @@ def choose(
     osmesa: Callable[[Mapping[str, str]], bool] = osmesa_available,
 ) -> GLChoice:
     """The backend for this environment (pure apart from the two library probes)."""
-    user = env.get("MUJOCO_GL", "").strip()
+    user = env.get("MUJOCO_GL", "").strip().lower()
+    if mujoco_loaded:  # too late to change anything (and mujoco accepted the value)
+        return GLChoice(user or None, "user" if user else "late")
+    refused = None
+    if user in MUJOCO_GL_VALID:
+        return GLChoice(user, "user")
     if user:
-        return GLChoice(user.lower(), "user")
-    if mujoco_loaded:
-        return GLChoice(None, "late")
+        refused = env["MUJOCO_GL"]
+    choice = _automatic(env, platform, egl, osmesa)
+    return GLChoice(choice.backend, choice.how, refused) if refused else choice
+
+
+def _automatic(
+    env: Mapping[str, str],
+    platform: str,
+    egl: Callable[[Mapping[str, str]], str],
+    osmesa: Callable[[Mapping[str, str]], bool],
+) -> GLChoice:
     if has_display(env, platform):
         return GLChoice(None, "display")
     platform_gl = env.get("PYOPENGL_PLATFORM", "").strip().lower()
     if platform_gl in ("egl", "osmesa"):
-        return GLChoice(platform_gl, "user")
+        # PyOpenGL's setting alone leaves mujoco on GLFW: MUJOCO_GL must say the same.
+        return GLChoice(platform_gl, "pyopengl")
     status = egl(env)
     if status == "ok":
         return GLChoice("egl", "auto")
@@ -160,24 +185,49 @@ def configure(env: MutableMapping[str, str] | None = None) -> GLChoice:
     target = os.environ if env is None else env
     try:
         choice = choose(target, mujoco_loaded="mujoco" in sys.modules)
-        if choice.how in ("auto", "guess") and choice.backend:
+        if choice.how in ("auto", "guess", "pyopengl") and choice.backend:
             target["MUJOCO_GL"] = choice.backend
+        elif choice.refused is not None:
+            # Unset, mujoco picks GLFW as it would with no MUJOCO_GL at all.
+            target.pop("MUJOCO_GL", None)
     except Exception:  # a broken probe must never break `import evobots`
         choice = GLChoice(target.get("MUJOCO_GL") or None, "error")
     CHOICE = choice
     return choice
 
 
+def refused_note(choice: GLChoice | None = None) -> str | None:
+    """One sentence when :func:`configure` replaced a MUJOCO_GL value mujoco refuses."""
+    choice = choice or CHOICE
+    if choice is None or choice.refused is None:
+        return None
+    used = f"MUJOCO_GL={choice.backend}" if choice.backend else "mujoco's default (GLFW)"
+    return (f"MUJOCO_GL={choice.refused} is not a MuJoCo backend (egl, osmesa or glfw); "
+            f"used {used} instead")
+
+
 def install_hint(choice: GLChoice | None = None) -> str:
     """One sentence: why offscreen rendering is unavailable and what to install."""
     choice = choice or CHOICE or GLChoice(os.environ.get("MUJOCO_GL") or None, "error")
-    fix = (f"install EGL (apt-get install {EGL_PACKAGES}) or OSMesa "
-           f"(apt-get install {OSMESA_PACKAGES}) and/or set MUJOCO_GL=egl or MUJOCO_GL=osmesa")
+    install = (f"install EGL (apt-get install {EGL_PACKAGES}) or OSMesa "
+               f"(apt-get install {OSMESA_PACKAGES})")
     if choice.how == "late":
         return ("mujoco was imported before evobots, so no headless GL backend was chosen; "
                 "set MUJOCO_GL=egl (or osmesa), or import evobots first")
-    if choice.how == "user":
-        return f"MUJOCO_GL={choice.backend} does not work here; {fix}"
+    if choice.how in ("user", "pyopengl"):
+        if choice.backend in MUJOCO_GL_OFF:
+            return (f"MUJOCO_GL={choice.backend} turns MuJoCo's rendering off; unset it, "
+                    f"or set MUJOCO_GL=egl or MUJOCO_GL=osmesa")
+        if choice.backend in ("glfw", "glx", "enable", "enabled", "on", "true", "1"):
+            return (f"MUJOCO_GL={choice.backend} needs a working display; unset MUJOCO_GL to "
+                    f"render headless, and if that fails, {install}")
+        other = "osmesa" if choice.backend == "egl" else "egl"
+        return (f"MUJOCO_GL={choice.backend} cannot make an OpenGL context here; {install}, "
+                f"or try MUJOCO_GL={other}")
     if choice.how == "display":
-        return f"GLFW could not create an OpenGL context on this display; {fix}"
-    return f"no OpenGL for headless rendering (MUJOCO_GL={choice.backend or 'unset'}); {fix}"
+        return (f"GLFW could not create an OpenGL context on this display; {install} and "
+                f"set MUJOCO_GL=egl or MUJOCO_GL=osmesa")
+    if choice.how == "guess":
+        return f"libEGL loads but found no driver to render headless with; {install}"
+    return (f"no OpenGL for headless rendering (MUJOCO_GL={choice.backend or 'unset'}); "
+            f"{install}, or set MUJOCO_GL=egl or MUJOCO_GL=osmesa")

@@ -46,11 +46,14 @@ def _check_picture_name(path: Path) -> None:
     a suffix matplotlib would quietly write ``FILE.png``.)"""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
+    from ..report.video import writable_file
+
     kinds = FigureCanvasAgg.get_supported_filetypes()
     suffix = path.suffix.lower().lstrip(".")
     if suffix not in kinds:
         got = f"cannot write '.{suffix}' pictures" if suffix else "no file suffix"
         raise UserError(f"--png {path}: {got}; use .png (or .svg, .pdf, .jpg)")
+    writable_file(path, "--png")
 
 
 def parse_light(text: str) -> tuple[float, float]:
@@ -127,7 +130,7 @@ def cmd_behaviour(args: argparse.Namespace) -> int:
         try:
             out = plot_paths(arena, idx, rollout.xy, fit, args.png,
                              title=f"{format_behaviour(tree)}  ({blocks.name})")
-        except (OSError, ValueError) as e:  # unwritable path, unknown image suffix
-            raise UserError(f"--png {args.png}: {e}") from None
+        except (OSError, ValueError) as e:  # the disk filled up, the folder went away
+            raise UserError(f"--png {args.png}: cannot write the picture ({e})") from None
         print(f"picture: {out}")
     return 0

@@ -38,10 +38,12 @@ def cmd_export_model(args: argparse.Namespace) -> int:
                         "to export")
     if runner.ga.best_genome is None:
         raise UserError(f"{args.run_dir}: the run has no champion yet")
+    from ..report.video import writable_file
+
     out = args.out or args.run_dir / f"champion{SUFFIX[args.fmt]}"
     try:
+        writable_file(out, "--out")
         text = model_text(runner.champion(), args.fmt)
-        out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(text)
     except OSError as e:
         raise UserError(f"--out {out}: cannot write ({e.strerror})") from None

@@ -1,9 +1,10 @@
 """Seeing a run's champion: ``evobots replay`` (a video file) and ``evobots view`` (a window).
 
 Both re-simulate the champion with the task's ``replay(champion, seconds, fps)``, which
-physics tasks provide. Exit status: 0 done; 2 bad input, a task that cannot replay, or
-``view`` without a display (nothing was shown, so it is not a success); 1 when ``replay``
-found no OpenGL to render with (its one line says what to install).
+physics tasks provide. Both check what they can (the run, the output file, the display)
+before simulating. Exit status: 0 done; 2 bad input, a task that cannot replay, or ``view``
+without a display GLFW can open (nothing was shown, so it is not a success); 1 when
+``replay`` found no OpenGL to render with (its one line says what to install).
 """
 
 from __future__ import annotations
@@ -46,29 +47,40 @@ def _pixels(text: str) -> int:
     return v
 
 
-def load_replay(run_dir: Path, seconds: float | None) -> Any:
-    """The champion's :class:`~evobots.sim.replay.Replay` for a finished (or running) run."""
+def open_replayable(run_dir: Path) -> Any:
+    """The :class:`~evobots.runs.Runner` of a run whose champion can be replayed; checks
+    only files and the task, so it is quick and fails before any simulation."""
     from ..runs import Runner
 
     runner = Runner.open(run_dir)
-    task = runner.task
-    replay = getattr(task, "replay", None)
-    if not callable(replay):
+    if not callable(getattr(runner.task, "replay", None)):
+        runner.task.close()
         raise UserError(f"{run_dir}: task {runner.config.task} is not a physics simulation; "
                         "it has nothing to replay")
     if runner.ga.best_genome is None:
-        raise UserError(f"{run_dir}: the run has no champion yet")
+        runner.task.close()
+        raise UserError(f"{run_dir}: the run has no champion yet (no generation finished)")
+    return runner
+
+
+def load_replay(run_dir: Path, seconds: float | None, runner: Any = None) -> Any:
+    """The champion's :class:`~evobots.sim.replay.Replay` for a finished (or running) run."""
+    runner = runner or open_replayable(run_dir)
     try:
-        return replay(runner.champion(), seconds=seconds)
+        return runner.task.replay(runner.champion(), seconds=seconds)
     finally:
-        task.close()
+        runner.task.close()
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from ..report.video import render_video, video_path
+    from ..report.video import render_video, video_path, writable_file
 
-    out = args.video or (args.run_dir / "replay.mp4")
-    video_path(out)  # a bad suffix fails before the simulation runs
+    # A bad name or folder fails before the simulation runs.
+    video = args.video or (args.run_dir / "replay.mp4")
+    try:
+        out = writable_file(video_path(video), "--video")
+    except UserError as e:
+        raise UserError(str(e) if str(e).startswith("--video") else f"--video {e}") from None
     replay = load_replay(args.run_dir, args.seconds)
     written = render_video(replay, out, width=args.width, height=args.height)
     if written is None:
@@ -80,12 +92,36 @@ def cmd_replay(args: argparse.Namespace) -> int:
 def cmd_view(args: argparse.Namespace) -> int:
     from .._gl import has_display
 
-    if not has_display(os.environ):
-        raise UserError(f"no display: `evobots view` opens a window; write a video instead "
-                        f"with `evobots replay {args.run_dir}`")
-    replay = load_replay(args.run_dir, args.seconds)
-    play(replay)
+    runner = open_replayable(args.run_dir)  # a bad run dir says so, display or not
+    try:
+        if not has_display(os.environ):
+            raise UserError(f"no display: `evobots view` opens a window; write a video "
+                            f"instead with `evobots replay {args.run_dir}`")
+        _check_window(args.run_dir)
+    except UserError:
+        runner.task.close()
+        raise
+    play(load_replay(args.run_dir, args.seconds, runner))
     return 0
+
+
+def _check_window(run_dir: Path) -> None:
+    """Refuse in one line when GLFW cannot start on this display: MuJoCo's viewer would
+    otherwise print GLFW's warnings and end the process from C, with no message of ours."""
+    import warnings
+
+    try:
+        import glfw
+    except Exception as e:  # ImportError, or glfw's own OSError without its library
+        raise UserError(f"cannot open MuJoCo's viewer: GLFW is unavailable ({e})"
+                        .splitlines()[0]) from None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # glfw reports "Failed to open display" as warnings
+        ok = glfw.init()
+    if not ok:
+        where = os.environ.get("WAYLAND_DISPLAY") or os.environ.get("DISPLAY") or "?"
+        raise UserError(f"cannot open a window on display {where}; write a video instead "
+                        f"with `evobots replay {run_dir}`")
 
 
 def play(replay: Any) -> None:

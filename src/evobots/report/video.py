@@ -8,7 +8,10 @@ to install and returns nothing instead of raising, so a run still finishes witho
 
 The camera follows ``replay.track_body`` (MuJoCo's tracking camera, which keeps the body's
 subtree centre of mass in the middle of the picture) at a distance fitted to the size of
-that body's subtree; without a tracked body it frames the whole model.
+that body's subtree; without a tracked body it frames the whole model. A tracking camera
+keeps the robot still in the picture, so each frame also marks the start on the floor (a
+yellow disc) and the way from it to the robot (a white line): the distance walked shows
+at a glance, and a gait that goes nowhere looks like one.
 """
 
 from __future__ import annotations
@@ -49,6 +52,8 @@ class NoGL(RuntimeError):
 #: Set after the first failed context: MuJoCo can abort the process if asked again after
 #: a failed ``mjr_makeContext``, so one failure holds for the rest of the process.
 _gl_failed: str | None = None
+#: Whether the one line about a refused MUJOCO_GL value was printed (once per process).
+_refused_told = False
 
 
 @dataclass(frozen=True)
@@ -94,7 +99,11 @@ def open_renderer(model: Any, width: int, height: int) -> Any:
     (Mesa's llvmpipe, the headless case) antialiasing and the shadow map are capped at
     :data:`SOFTWARE_SAMPLES` and :data:`SOFTWARE_SHADOW`.
     """
-    global _gl_failed
+    global _gl_failed, _refused_told
+    note = _gl.refused_note()
+    if note and not _refused_told:
+        print(f"evobots: {note}", file=sys.stderr, flush=True)
+        _refused_told = True
     if _gl_failed is None and _gl.CHOICE is not None and _gl.CHOICE.how == "none":
         # Nothing to try: GLFW without a display only prints noise before failing.
         _gl_failed = _gl.install_hint()
@@ -198,6 +207,38 @@ def make_camera(replay: Replay, data: Any, view: View = DEFAULT_VIEW) -> Any:
     return cam
 
 
+#: The start marker: a disc of this radius (m) and colour, and the line's width (pixels).
+START_RADIUS = 0.05
+START_RGBA = (1.0, 0.85, 0.1, 0.9)
+TRAIL_RGBA = (1.0, 1.0, 1.0, 0.9)
+TRAIL_WIDTH = 3.0
+
+
+def _floor_height(model: Any, data: Any) -> float:
+    """Height of the ground plane (the first plane geom), 0 without one."""
+    import mujoco
+
+    planes = np.flatnonzero(np.asarray(model.geom_type) == mujoco.mjtGeom.mjGEOM_PLANE)
+    return float(data.geom_xpos[planes[0], 2]) if len(planes) else 0.0
+
+
+def _mark_start(scene: Any, start: np.ndarray, now: np.ndarray) -> None:
+    """Add the start disc and the start-to-robot line (both on the floor) to ``scene``."""
+    import mujoco
+
+    if scene.ngeom + 2 > scene.maxgeom:
+        return  # a full scene keeps its own geoms
+    disc = scene.geoms[scene.ngeom]
+    mujoco.mjv_initGeom(disc, mujoco.mjtGeom.mjGEOM_CYLINDER,
+                        np.array([START_RADIUS, 0.001, 0.0]), start, np.eye(3).ravel(),
+                        np.array(START_RGBA, dtype=np.float32))
+    line = scene.geoms[scene.ngeom + 1]
+    mujoco.mjv_initGeom(line, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3),
+                        np.eye(3).ravel(), np.array(TRAIL_RGBA, dtype=np.float32))
+    mujoco.mjv_connector(line, mujoco.mjtGeom.mjGEOM_LINE, TRAIL_WIDTH, start, now)
+    scene.ngeom += 2
+
+
 def iter_frames(replay: Replay, renderer: Any, frames: Any = None,
                 view: View = DEFAULT_VIEW) -> Iterator[np.ndarray]:
     """Render the given frame indices (default all) as (height, width, 3) uint8 images."""
@@ -210,15 +251,44 @@ def iter_frames(replay: Replay, renderer: Any, frames: Any = None,
     data.qpos[:] = qpos[0]
     mujoco.mj_forward(model, data)
     cam = make_camera(replay, data, view)
+    tracked = cam.type == mujoco.mjtCamera.mjCAMERA_TRACKING
+    if tracked:
+        floor = _floor_height(model, data) + 0.002  # just above it, never inside it
+        start = np.array([*data.subtree_com[cam.trackbodyid][:2], floor])
     order = range(len(qpos)) if frames is None else frames
     for t in order:
         data.qpos[:] = qpos[t]
         mujoco.mj_forward(model, data)
         renderer.update_scene(data, camera=cam)
+        if tracked:
+            now = np.array([*data.subtree_com[cam.trackbodyid][:2], floor])
+            _mark_start(renderer.scene, start, now)
         yield renderer.render()
 
 
 # ------------------------------------------------------------------------- writers
+def writable_file(path: Path, flag: str = "") -> Path:
+    """``path`` once its folder exists and can take a new file; else a one-line UserError.
+
+    Commands call it before a long simulation so that a bad output path fails at once;
+    ``flag`` (e.g. ``--video``) names the option in the message.
+    """
+    path = Path(path)
+    name = f"{flag} {path}" if flag else str(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise UserError(f"{name}: cannot write: {path.parent} is a file, not a folder") from None
+    except OSError as e:
+        raise UserError(f"{name}: cannot create the folder {path.parent} "
+                        f"({e.strerror})") from None
+    if path.is_dir():
+        raise UserError(f"{name}: is a folder; give a file name")
+    if not os.access(path.parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise UserError(f"{name}: cannot write (permission denied)")
+    return path
+
+
 def ffmpeg_exe() -> str | None:
     """The ffmpeg binary imageio-ffmpeg would use (its bundled one, or $IMAGEIO_FFMPEG_EXE)."""
     try:
@@ -255,10 +325,18 @@ def _write_mp4(frames: Iterator[np.ndarray], path: Path, fps: int, size: tuple[i
         writer.close()
 
 
+def gif_durations(n: int, fps: float) -> list[int]:
+    """Per-frame GIF delays (ms) that keep ``fps`` on average: GIFs count in 10 ms steps,
+    so a constant 66.7 ms (15 fps) would be stored as 60 ms and play 11 % fast."""
+    ends = np.round(np.arange(n + 1) * 100.0 / fps) * 10  # frame end times, whole 10 ms
+    return [int(d) for d in np.diff(ends)]
+
+
 def _write_gif(frames: Iterator[np.ndarray], path: Path, fps: float) -> None:
     import imageio.v3 as iio
 
-    iio.imwrite(path, np.stack(list(frames)), extension=".gif", duration=1000.0 / fps, loop=0)
+    stack = np.stack(list(frames))
+    iio.imwrite(path, stack, extension=".gif", duration=gif_durations(len(stack), fps), loop=0)
 
 
 def _even(n: int) -> int:
@@ -301,15 +379,24 @@ def render_video(replay: Replay, path: Path, *, width: int = 640, height: int = 
     if gif and width > GIF_MAX_WIDTH:
         width, height = GIF_MAX_WIDTH, max(1, round(height * GIF_MAX_WIDTH / width))
     width, height = _even(width), _even(height)
+    writable_file(out)
     with _renderer_for(replay, width, height, renderer) as r:
         if r is None:
             return None
-        out.parent.mkdir(parents=True, exist_ok=True)
         frames = iter_frames(replay, r, range(0, len(replay.qpos), stride))
-        if gif:
-            _write_gif(frames, out, replay.fps / stride)
-        else:
-            _write_mp4(frames, out, replay.fps, (width, height))
+        # Written aside and renamed when complete: an interrupted render (Ctrl-C) leaves no
+        # truncated video that looks like a finished one.
+        part = out.with_name(f".{out.stem}.partial{out.suffix}")
+        try:
+            if gif:
+                _write_gif(frames, part, replay.fps / stride)
+            else:
+                _write_mp4(frames, part, replay.fps, (width, height))
+            os.replace(part, out)
+        except OSError as e:  # disk full, folder removed meanwhile; ffmpeg's broken pipe
+            raise UserError(f"{out}: writing the video failed ({e})".splitlines()[0]) from None
+        finally:
+            part.unlink(missing_ok=True)
     return out
 
 
@@ -323,12 +410,15 @@ def render_still(replay: Replay, path: Path, frame: int | None = None, *, width:
     t = n // 2 if frame is None else frame
     if not -n <= t < n:
         raise ValueError(f"frame {frame}: the replay has {n} frames")
+    path = writable_file(path)
     with _renderer_for(replay, width, height, renderer) as r:
         if r is None:
             return None
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        iio.imwrite(path, next(iter_frames(replay, r, [t % n])))
+        image = next(iter_frames(replay, r, [t % n]))
+        try:
+            iio.imwrite(path, image)
+        except OSError as e:
+            raise UserError(f"{path}: writing the picture failed ({e})".splitlines()[0]) from None
     return path
 
 
