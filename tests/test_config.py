@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from evobots.config import build_config, parse_set
+from evobots.config import build_config, load_run_config, parse_set, run_config_header
 from evobots.errors import UserError
 
-from .conftest import cli
+from .conftest import cli, read_history
 
 
 @pytest.mark.parametrize(
@@ -32,7 +32,8 @@ from .conftest import cli
         (["--set", "ga.target_fitness=lots"], "ga.target_fitness = 'lots'"),
         (["--set", "ga.mutations_per_generation=1.5"], "ga.mutations_per_generation = 1.5"),
         (["--set", "ga.population"], "expected key=value"),
-        (["--seed", "-3"], "seed = -3: must be in [0,"),
+        (["--seed", "-3"], "--seed: seed = -3: must be >= 0"),
+        (["--seed", str(2**63)], "--seed: seed = 9223372036854775808: must be in [0, 92233"),
     ],
 )
 def test_bad_values_give_one_line_and_status_2(args, needle, tmp_path):
@@ -144,3 +145,75 @@ def test_a_check_across_keys_blames_the_set_that_broke_it():
     with pytest.raises(UserError) as err:
         build_config("quadruped-sine", ["robot.knee_lower_deg=90"])
     assert str(err.value).startswith("--set: robot.knee_lower_deg = 90")
+
+
+def test_a_file_that_is_not_utf8_is_one_line(tmp_path):
+    bad = tmp_path / "b.toml"
+    bad.write_bytes(b"\xff\xfe")
+    r = cli("run", str(bad), "--out", str(tmp_path / "r"))
+    assert r.returncode == 2 and r.stdout == "" and not (tmp_path / "r").exists()
+    assert r.stderr.strip() == f"evobots: error: {bad}: not UTF-8 text"
+    run_config = tmp_path / "config.toml"  # as read back from a run directory
+    run_config.write_bytes(b'task = "onemax"\ndescription = "caf\xe9"\n')  # Latin-1
+    with pytest.raises(UserError, match=r"^.*config\.toml: not UTF-8 text$"):
+        load_run_config(run_config)
+
+
+@pytest.mark.parametrize(("preset", "item", "line"), [
+    ("light-seeker", "light.positions=[[1,2,3]]",
+     "--set: light.positions[0] = [1, 2, 3]: tuple should have at most 2 items"),
+    ("x-squared", 'x_squared.initial=["1100100x","01010110"]',
+     "--set: x_squared.initial[0] = '1100100x': must be an integer in [0, 255] or a string "
+     "of 8 bits"),
+    ("light-seeker", "field.start=[9999, 1]",
+     "--set: field.start = [9999, 1]: outside the 640x480 field"),
+    # A parent check: the default lights no longer fit in a narrower field.
+    ("light-seeker", "field.width=400",
+     "--set: light.positions[0] = [430, 150]: outside the 400x480 field"),
+    ("light-seeker", "light.bands=[1, 10]", "--set: light.bands[1] = 10: colour 10"),
+    ("x-squared-inbreeding", "x_squared.bits=4",
+     "--set: x_squared.initial[0] = 200: must be in [0, 15] (4 bits)"),
+    # A check across keys names another key than the one set.
+    ("x-squared-inbreeding", "ga.population=2",
+     "--set: ga.elitism = 2: must be smaller than ga.population (2)"),
+])
+def test_every_error_of_a_set_value_blames_set(preset, item, line):
+    with pytest.raises(UserError) as err:
+        build_config(preset, [item])
+    assert str(err.value).startswith(line), str(err.value)
+
+
+def test_errors_of_the_file_are_not_blamed_on_an_unrelated_set(tmp_path):
+    f = tmp_path / "ls.toml"
+    f.write_text('task = "light-seeker"\n[light]\npositions = [[10, 10], [700, 10]]\n')
+    for item in ["ga.population=10", "light.mode=fixed", "field.heading=0"]:
+        with pytest.raises(UserError) as err:
+            build_config(str(f), [item])
+        assert str(err.value).startswith(f"{f}: light.positions[1] = [700, 10]: outside")
+    with pytest.raises(UserError, match=r"^--workers: run\.workers = 2000: must be in"):
+        build_config("onemax", workers=2000)
+
+
+def test_a_run_config_keeps_its_preset_name(tmp_path):
+    import json
+
+    from evobots.runs import Runner
+
+    cfg, name = build_config("x-squared-inbreeding", ["ga.generations=5"])
+    first = Runner.create(cfg, tmp_path / "a", preset=name)
+    first.run()
+    again, again_name = build_config(str(tmp_path / "a" / "config.toml"))
+    assert again_name == "x-squared-inbreeding" and again == cfg
+    Runner.create(again, tmp_path / "b", preset=again_name).run()
+    best = [json.loads((tmp_path / d / "best.json").read_text()) for d in "ab"]
+    assert best[0]["preset"] == best[1]["preset"] == "x-squared-inbreeding"
+    history = [read_history(tmp_path / d / "history.csv") for d in "ab"]
+    assert history[0] == history[1]
+    # A file without the header is named by its stem; a header name that is no file name
+    # (it names the default run directory) is ignored.
+    plain = tmp_path / "mine.toml"
+    plain.write_text('task = "onemax"\n')
+    assert build_config(str(plain))[1] == "mine"
+    odd = tmp_path / "odd.toml"
+    odd.write_text(run_config_header("../../etc") + 'task = "onemax"\n')
+    assert build_config(str(odd))[1] == "odd"

@@ -68,3 +68,28 @@ def test_markdown_and_text_tables_are_aligned():
     col = text[0].index("Max Fitness")
     assert text[2][col:col + 11].strip() == "28.4009" and text[3][col:col + 11].strip() == "7.3819"
     assert text[3].endswith("fell, sliding")
+
+
+def test_a_sweep_table_survives_bad_runs_at_any_depth(tmp_path):
+    sweep = tmp_path / "runs"
+    _run(sweep / "a" / "good", 1)
+    _run(sweep / "b" / "damaged", 2)
+    (sweep / "b" / "damaged" / "best.json").write_text("{not json")
+    # Killed before its first generation: a header-only history.
+    _run(sweep / "c", 3)
+    history = sweep / "c" / "history.csv"
+    history.write_text(history.read_text().splitlines()[0] + "\n")
+    (sweep / "c" / "best.json").unlink()
+
+    r = cli("table", str(sweep), "--format", "csv")
+    assert r.returncode == 0, r.stderr
+    rows = {row["run"]: row for row in csv.DictReader(io.StringIO(r.stdout))}
+    assert set(rows) == {"a/good", "b/damaged", "c"}
+    assert rows["a/good"]["note"] == "" and float(rows["a/good"]["fitness"]) == 65025
+    assert rows["b/damaged"]["note"] == "unreadable best.json"
+    assert rows["c"]["note"] == "no generation yet" and rows["c"]["generations"] == "0"
+
+    # `show` on the damaged run: one line naming the file, exit 2.
+    r = cli("show", str(sweep / "b" / "damaged"))
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert "best.json: unreadable" in r.stderr

@@ -268,3 +268,68 @@ def test_module_entry_point_matches_console_script():
     exe = Path(sys.executable).with_name("evobots")
     r = subprocess.run([str(exe), "presets"], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0 and "onemax" in r.stdout
+
+
+def test_a_run_being_written_is_locked_against_a_second_writer(tmp_path):
+    from evobots.runs import RunStore
+
+    out = tmp_path / "r"
+    assert cli("run", "x-squared", "--seed", "1", "--out", str(out), "--quiet").returncode == 0
+    def files():
+        return {p.name: p.read_bytes() for p in out.iterdir() if p.is_file() and p.name != ".lock"}
+
+    before = files()
+    held = RunStore(out).lock()  # as a run still going on would hold it
+    try:
+        for args in (["resume", str(out)], ["run", "x-squared", "--out", str(out), "--force"]):
+            r = cli(*args)
+            assert r.returncode == 2, r.stderr
+            assert len(r.stderr.strip().splitlines()) == 1
+            assert f"pid {os.getpid()}" in r.stderr and "is writing this run" in r.stderr
+        # Read-only commands still work, and the refused writers changed nothing.
+        assert cli("show", str(out)).returncode == 0
+        assert files() == before
+    finally:
+        held.close()
+    assert cli("resume", str(out), "--quiet").returncode == 0
+
+
+@pytest.mark.parametrize("args", [
+    ["run", "x-squared", "--out", "{file}"],
+    ["run", "x-squared", "--out", "{file}/sub"],
+    ["plot", "{run}", "--out", "{file}/f.png"],
+    ["plot", "{run}", "--out", "{tmp}/f.xyz"],
+    ["export", "{lsrun}", "--format", "lasm", "--out", "{file}/b.lasm"],
+])
+def test_outputs_that_cannot_be_written_are_one_line(tmp_path, args):
+    run = tmp_path / "run"
+    assert cli("run", "x-squared", "--out", str(run), "--quiet").returncode == 0
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    lsrun = tmp_path / "ls"
+    if "{lsrun}" in args:
+        r = cli("run", "light-seeker", "--set", "ga.generations=2", "--out", str(lsrun),
+                "--quiet")
+        assert r.returncode == 0, r.stderr
+    argv = [a.format(file=afile, run=run, tmp=tmp_path, lsrun=lsrun) for a in args]
+    r = cli(*argv)
+    assert r.returncode == 2, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "--out" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_ctrl_c_names_the_run_and_outputs_wait_for_best_json(tmp_path):
+    out = tmp_path / "r"
+    proc = subprocess.Popen(
+        [*EVOBOTS, "run", "onemax", "--set", "ga.generations=100000", "--set",
+         "onemax.bits=2000", "--out", str(out), "--quiet"],
+        cwd=ROOT, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while time.time() < deadline and not (out / "checkpoint").exists():
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    assert err.strip() == f"evobots: interrupted; `evobots resume {out}` continues the run"
+    r = cli("show", str(out))
+    assert r.returncode == 0 and "unfinished" in r.stdout

@@ -50,7 +50,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"evobots: error: {e}", file=sys.stderr)
         return e.exit_code
     except KeyboardInterrupt:
-        print("evobots: interrupted; `evobots resume RUN_DIR` continues a run", file=sys.stderr)
+        # run/resume record their directory in args.active_run once it exists.
+        where = getattr(args, "active_run", None) or "RUN_DIR"
+        print(f"evobots: interrupted; `evobots resume {where}` continues the run",
+              file=sys.stderr)
         return 130
     except BrokenPipeError:
         # The reader went away (`evobots presets | head`): not an error of ours. Point stdout

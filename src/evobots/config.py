@@ -3,15 +3,24 @@
 A config is one TOML document: top-level ``task``, ``seed`` and ``description``, the shared
 ``[ga]`` and ``[run]`` sections, and the task's own sections (``[light]``, ``[onemax]``...).
 Every error becomes one line naming where it came from, the key, the value and what is
-allowed, e.g. ``--set: ga.crossover_rate = 1.7: must be in [0, 1]``.
+allowed, e.g. ``--set: ga.crossover_rate = 1.7: must be in [0, 1]``. List items are named
+with their position in brackets (``light.positions[0]``). An error is blamed on ``--set``
+(``--seed``, ``--workers``) when the key it set is the error's key, a parent of it or a
+child of it (a check across the keys of a section), else on the preset or file.
+
+A run directory's ``config.toml`` starts with :func:`run_config_header`, which keeps the
+name of the preset it was made from, so ``evobots run DIR/config.toml`` repeats the run
+under the same preset name.
 """
 
 from __future__ import annotations
 
+import re
 import tomllib
+from collections.abc import Iterable, Mapping
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import tomli_w
 from annotated_types import Ge, Gt, Le, Lt
@@ -46,15 +55,17 @@ def _model_name(task: str) -> str:
 
 
 def config_model(task: str) -> type[BaseConfig]:
-    """The full config model of a task: the base sections plus the task's own."""
+    """The full config model of a task: the base sections plus the task's own.
+
+    The task's settings are a base class (not copied fields) so that their model validators,
+    checks across the task's sections, run here too. Listed first, so that the base keys
+    come first in the fields (and in a written config.toml).
+    """
     if task not in _MODELS:
         settings = get_task_class(task).Settings
-        fields: dict[str, Any] = {
-            name: (f.annotation, f) for name, f in settings.model_fields.items()
-        }
-        model = create_model(
-            _model_name(task), __base__=BaseConfig, __module__=__name__, **fields
-        )
+        model = cast(type[BaseConfig], create_model(
+            _model_name(task), __base__=(settings, BaseConfig), __module__=__name__
+        ))
         _MODELS[task] = model
         globals()[_model_name(task)] = model
     return _MODELS[task]
@@ -92,14 +103,52 @@ def parse_toml(text: str, source: str) -> dict[str, Any]:
         raise UserError(f"{source}: invalid TOML: {e}") from None
 
 
+def read_text(path: Path) -> str:
+    """A config file's text; unreadable or non-UTF-8 files are one-line errors."""
+    try:
+        return path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError:
+        raise UserError(f"{path}: not UTF-8 text") from None
+    except OSError as e:
+        raise UserError(f"{path}: cannot read: {e.strerror or e}") from None
+
+
+_HEADER = "# evobots run config (fully resolved); preset: "
+#: What a preset name from a header may look like (it names the default run directory).
+_PRESET_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
+
+
+def run_config_header(preset: str) -> str:
+    """The first line of a run directory's config.toml."""
+    return f"{_HEADER}{preset}\n"
+
+
+def preset_from_header(text: str) -> str | None:
+    """The preset name kept by :func:`run_config_header`, or None (not a run's config)."""
+    first = text.split("\n", 1)[0].rstrip("\r")
+    if not first.startswith(_HEADER):
+        return None
+    name = first[len(_HEADER):].strip()
+    return name if _PRESET_NAME.fullmatch(name) else None
+
+
 def load_source(spec: str) -> tuple[dict[str, Any], str]:
     """The raw dict of a preset name or a config file path, and a name for error messages."""
+    data, source, _ = _load_source(spec)
+    return data, source
+
+
+def _load_source(spec: str) -> tuple[dict[str, Any], str, str]:
+    """(raw dict, name for error messages, preset name for the run)."""
     path = Path(spec)
     if spec.endswith(".toml") or path.is_file():
         if not path.is_file():
             raise UserError(f"{spec}: no such config file")
-        return parse_toml(path.read_text(), str(path)), str(path)
-    return parse_toml(preset_text(spec), f"preset {spec}"), f"preset {spec}"
+        text = read_text(path)
+        # A run's own config.toml repeats that run: keep its preset's name, not "config".
+        name = preset_from_header(text) or path.stem
+        return parse_toml(text, str(path)), str(path), name
+    return parse_toml(preset_text(spec), f"preset {spec}"), f"preset {spec}", spec
 
 
 # ---------------------------------------------------------------------------- overrides
@@ -142,7 +191,11 @@ def _field_info(model: type[BaseModel], loc: tuple[Any, ...]) -> Any:
     return info
 
 
-def _allowed(model: type[BaseModel], loc: tuple[Any, ...]) -> str | None:
+#: A bound this large is a storage limit (int64), not a choice worth quoting to the user.
+_HUGE = 2**53
+
+
+def _allowed(model: type[BaseModel], loc: tuple[Any, ...], too_low: bool) -> str | None:
     info = _field_info(model, loc)
     if info is None:
         return None
@@ -158,6 +211,10 @@ def _allowed(model: type[BaseModel], loc: tuple[Any, ...]) -> str | None:
             hi = m.le
         elif isinstance(m, Lt):
             hi, hi_open = m.lt, True
+    if too_low and hi is not None and abs(hi) >= _HUGE:
+        hi = None
+    if not too_low and lo is not None and abs(lo) >= _HUGE:
+        lo = None
     if lo is not None and hi is not None:
         left, right = "(" if lo_open else "[", ")" if hi_open else "]"
         return f"must be in {left}{_num(lo)}, {_num(hi)}{right}"
@@ -193,14 +250,26 @@ def _fmt_value(v: Any) -> str:
 _TYPE_TAGS = {"int", "float", "str", "bool", "none", "list", "dict"}
 
 
+def format_key(loc: Iterable[str | int]) -> str:
+    """``("light", "positions", 0)`` -> ``light.positions[0]``."""
+    out = ""
+    for p in loc:
+        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+    return out
+
+
 def describe_error(err: ValidationError, model: type[BaseModel]) -> tuple[str, str]:
-    """(key, one-line message) for the first error of a validation failure."""
+    """(key, one-line message) for the first error of a validation failure.
+
+    The key is where pydantic found the error: for a model validator (a check across keys)
+    that is its section, and the message names the keys themselves.
+    """
     e = err.errors()[0]
     # Drop pydantic's union/literal branch tags (``literal['a']``, ``float``) from the location.
     loc = tuple(
         p for p in e["loc"] if not (isinstance(p, str) and ("[" in p or p in _TYPE_TAGS))
     )
-    key = ".".join(str(p) for p in loc)
+    key = format_key(loc)
     typ = e["type"]
     if typ == "extra_forbidden":
         allowed = _section_keys(model, loc[:-1])
@@ -212,7 +281,7 @@ def describe_error(err: ValidationError, model: type[BaseModel]) -> tuple[str, s
         return key, f"{key}: required key is missing"
     value = _fmt_value(e.get("input"))
     if typ in {"greater_than", "greater_than_equal", "less_than", "less_than_equal"}:
-        msg = _allowed(model, loc) or e["msg"]
+        msg = _allowed(model, loc, too_low=typ.startswith("greater")) or e["msg"]
     elif typ == "literal_error":
         msg = "must be one of " + e["ctx"]["expected"].replace("'", "").replace(" or ", ", ")
     elif typ == "value_error":
@@ -233,23 +302,47 @@ def build_config(
 
     ``name`` is the preset name or the file's stem, used for the default run directory.
     """
-    data, source = load_source(spec)
-    name = Path(spec).stem if source != f"preset {spec}" else spec
-    set_keys: set[str] = set()
+    data, source, name = _load_source(spec)
+    # Each key given on the command line, and the option that gave it (the last one wins).
+    set_keys: dict[str, str] = {}
     for item in sets or []:
         path, value = parse_set(item)
         apply_set(data, path, value)
-        set_keys.add(".".join(path))
+        set_keys[".".join(path)] = "--set"
     if seed is not None:
         data["seed"] = seed
-        set_keys.add("seed")
+        set_keys["seed"] = "--seed"
     if workers is not None:
         data.setdefault("run", {})["workers"] = workers
-        set_keys.add("run.workers")
+        set_keys["run.workers"] = "--workers"
     return validate(data, source, set_keys), name
 
 
-def validate(data: dict[str, Any], source: str, set_keys: set[str] | None = None) -> BaseConfig:
+#: A dotted key named in a message (``ga.population``, ``light.positions[1]``).
+_NAMED_KEY = re.compile(r"(?<![\w.])[a-z_][a-z0-9_]*(?:\.[a-z_][a-z0-9_]*)+(?:\[\d+\])*")
+
+
+def _key_parts(key: str) -> tuple[str, ...]:
+    """``light.positions[0]`` -> ``("light", "positions", "[0]")``: comparable prefixes."""
+    return tuple(p for p in re.split(r"\.|(?=\[)", key) if p)
+
+
+def blame(keys: Iterable[str], set_keys: Mapping[str, str]) -> str | None:
+    """The option (``--set``...) that set one of ``keys``, a parent or a child of one."""
+    wanted = [_key_parts(k) for k in keys if k]
+    for key, option in reversed(list(set_keys.items())):
+        mine = _key_parts(key)
+        for k in wanted:
+            n = min(len(k), len(mine))
+            if k[:n] == mine[:n]:
+                return option
+    return None
+
+
+def validate(data: dict[str, Any], source: str,
+             set_keys: Mapping[str, str] | None = None) -> BaseConfig:
+    """Validate a raw config. ``set_keys`` maps keys given on the command line to the option
+    that gave them (``--set``...): errors in them are blamed on it, the rest on ``source``."""
     task = data.get("task")
     if task is None:
         names = ", ".join(task_names())
@@ -261,9 +354,8 @@ def validate(data: dict[str, Any], source: str, set_keys: set[str] | None = None
         return model.model_validate(data)
     except ValidationError as err:
         key, msg = describe_error(err, model)
-        # A check across keys reports the section; blame --set when it set a key inside it.
-        touched = set_keys and any(k == key or k.startswith(f"{key}.") for k in set_keys)
-        where = "--set" if touched else source
+        # A check across keys reports its section and names the keys in its message.
+        where = blame([key, *_NAMED_KEY.findall(msg)], set_keys or {}) or source
         raise UserError(f"{where}: {msg}") from None
 
 
@@ -275,4 +367,4 @@ def to_toml(config: BaseConfig) -> str:
 def load_run_config(path: Path) -> BaseConfig:
     if not path.is_file():
         raise UserError(f"{path}: no such file (is this a run directory?)")
-    return validate(parse_toml(path.read_text(), str(path)), str(path))
+    return validate(parse_toml(read_text(path), str(path)), str(path))

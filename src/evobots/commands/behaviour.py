@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UserError
+from ..files import picture_file
 from .argtypes import whole
 
 
@@ -39,21 +40,6 @@ def register(sub: Any) -> None:
     p.add_argument("--seed", type=whole(0), default=0,
                    help="seed of the random blocks (scout-rom B08, B09)")
     p.set_defaults(func=cmd_behaviour)
-
-
-def _check_picture_name(path: Path) -> None:
-    """Refuse a picture name matplotlib cannot write, before the simulation runs. (Without
-    a suffix matplotlib would quietly write ``FILE.png``.)"""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    from ..report.video import writable_file
-
-    kinds = FigureCanvasAgg.get_supported_filetypes()
-    suffix = path.suffix.lower().lstrip(".")
-    if suffix not in kinds:
-        got = f"cannot write '.{suffix}' pictures" if suffix else "no file suffix"
-        raise UserError(f"--png {path}: {got}; use .png (or .svg, .pdf, .jpg)")
-    writable_file(path, "--png")
 
 
 def parse_light(text: str) -> tuple[float, float]:
@@ -89,7 +75,7 @@ def cmd_behaviour(args: argparse.Namespace) -> int:
     blocks = get_block_set(args.blocks)
     tree = parse(args.string, blocks)
     if args.png is not None:
-        _check_picture_name(args.png)
+        picture_file(args.png, "--png")
     seq = expand(tree)
     lights = [parse_light(t) for t in args.lights] or list(DEFAULT_POSITIONS)
     world = make_world(FieldSection.model_validate({}), LightSection.model_validate({}))

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UserError
+from ..files import picture_file, writable_file
 from .argtypes import whole
 
 
@@ -65,6 +66,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     config, name = build_config(args.spec, args.sets, args.seed, args.workers)
     out = args.out or default_run_dir(name)
     runner = Runner.create(config, out, preset=name, force=args.force)
+    args.active_run = out
     return _execute(runner, args.quiet)
 
 
@@ -72,6 +74,7 @@ def cmd_resume(args: argparse.Namespace) -> int:
     from ..runs import Runner
 
     runner = Runner.open(args.run_dir, workers=args.workers, resume=True)
+    args.active_run = args.run_dir
     if runner.ga.done:
         print(f"{args.run_dir}: the run had already finished; rewriting its outputs")
     return _execute(runner, args.quiet)
@@ -84,7 +87,7 @@ def _execute(runner: Any, quiet: bool) -> int:
     elif sys.stderr.isatty() or _force_progress():
         result = _run_with_bar(runner, total)
     else:
-        result = runner.run(_plain_progress(runner, total))
+        result = runner.run(_plain_progress(runner, total), quiet=False)
     print(f"run: {result.run_dir}")
     print(f"best fitness {_num(result.best_fitness)} after {result.generations} generations, "
           f"{result.evaluations} evaluations ({result.stop_reason})")
@@ -161,7 +164,7 @@ def _run_with_bar(runner: Any, total: int) -> Any:
             bar.update(tid, completed=int(row["generation"]) + 1, best=_num(row["best"]),
                        mean=_num(row["mean"]), rate=f"{rate:,.0f} evals/s")
 
-        return runner.run(report)
+        return runner.run(report, quiet=False)
 
 
 def _num(x: float) -> str:
@@ -225,7 +228,11 @@ def _brief(value: object, limit: int = 110) -> str:
 def cmd_table(args: argparse.Namespace) -> int:
     from ..runs.results import find_runs, format_table, summarise
 
-    rows = [summarise(d) for d in find_runs(args.run_dirs)]
+    rows = []
+    for target in args.run_dirs:
+        # Inside a folder of runs, name each run by its path below that folder.
+        root = None if (Path(target) / "history.csv").exists() else Path(target)
+        rows += [summarise(d, root) for d in find_runs([target])]
     sys.stdout.write(format_table(rows, args.fmt))
     return 0
 
@@ -241,7 +248,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
     # Every generation logs the whole population, so the log splits into equal parts.
     size = store.fitness_log.stat().st_size // 8 if store.fitness_log.exists() else 0
     individuals = store.read_fitness_log([size // len(rows)] * len(rows))
-    out = plot_fitness(rows, individuals, args.out or store.fitness_png, title=str(args.run_dir))
+    target = picture_file(args.out, "--out") if args.out else store.fitness_png
+    out = plot_fitness(rows, individuals, target, title=str(args.run_dir))
     print(out)
     return 0
 
@@ -256,7 +264,7 @@ def cmd_export(args: argparse.Namespace) -> int:
         raise UserError(f"--format {args.fmt}: task {runner.config.task} exports {allowed}")
     if runner.ga.best_genome is None:
         raise UserError(f"{args.run_dir}: the run has no champion yet")
-    out = args.out or (args.run_dir / f"best.{args.fmt}")
+    out = writable_file(args.out, "--out") if args.out else args.run_dir / f"best.{args.fmt}"
     path = task.export(runner.champion(), args.fmt, out)
     print(path)
     return 0

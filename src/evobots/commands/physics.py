@@ -38,7 +38,7 @@ def cmd_export_model(args: argparse.Namespace) -> int:
                         "to export")
     if runner.ga.best_genome is None:
         raise UserError(f"{args.run_dir}: the run has no champion yet")
-    from ..report.video import writable_file
+    from ..files import writable_file
 
     out = args.out or args.run_dir / f"champion{SUFFIX[args.fmt]}"
     try:

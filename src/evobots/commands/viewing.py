@@ -73,7 +73,8 @@ def load_replay(run_dir: Path, seconds: float | None, runner: Any = None) -> Any
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from ..report.video import render_video, video_path, writable_file
+    from ..files import writable_file
+    from ..report.video import render_video, video_path
 
     # A bad name or folder fails before the simulation runs.
     video = args.video or (args.run_dir / "replay.mp4")

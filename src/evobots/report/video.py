@@ -31,6 +31,7 @@ import numpy as np
 
 from .. import _gl
 from ..errors import UserError
+from ..files import writable_file
 from ..sim.replay import Replay
 
 #: Output video formats; ``.mp4`` turns into ``.gif`` when no ffmpeg is found.
@@ -267,28 +268,6 @@ def iter_frames(replay: Replay, renderer: Any, frames: Any = None,
 
 
 # ------------------------------------------------------------------------- writers
-def writable_file(path: Path, flag: str = "") -> Path:
-    """``path`` once its folder exists and can take a new file; else a one-line UserError.
-
-    Commands call it before a long simulation so that a bad output path fails at once;
-    ``flag`` (e.g. ``--video``) names the option in the message.
-    """
-    path = Path(path)
-    name = f"{flag} {path}" if flag else str(path)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except FileExistsError:
-        raise UserError(f"{name}: cannot write: {path.parent} is a file, not a folder") from None
-    except OSError as e:
-        raise UserError(f"{name}: cannot create the folder {path.parent} "
-                        f"({e.strerror})") from None
-    if path.is_dir():
-        raise UserError(f"{name}: is a folder; give a file name")
-    if not os.access(path.parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
-        raise UserError(f"{name}: cannot write (permission denied)")
-    return path
-
-
 def ffmpeg_exe() -> str | None:
     """The ffmpeg binary imageio-ffmpeg would use (its bundled one, or $IMAGEIO_FFMPEG_EXE)."""
     try:

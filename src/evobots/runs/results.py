@@ -36,14 +36,15 @@ class RunRow:
 
 
 def find_runs(paths: Iterable[Path]) -> list[Path]:
-    """Run directories among ``paths``; a folder of runs (a sweep) stands for its runs."""
+    """Run directories among ``paths``; a folder of runs (a sweep, or ``runs/``) stands for
+    every run below it, at any depth."""
     found: list[Path] = []
     for p in paths:
         p = Path(p)
         if (p / "history.csv").exists():
             found.append(p)
         elif p.is_dir():
-            inner = sorted(q for q in p.iterdir() if (q / "history.csv").exists())
+            inner = sorted(h.parent for h in p.rglob("history.csv"))
             if not inner:
                 raise UserError(f"{p}: not a run directory, and holds no runs")
             found += inner
@@ -52,26 +53,39 @@ def find_runs(paths: Iterable[Path]) -> list[Path]:
     return found
 
 
-def summarise(run_dir: Path) -> RunRow:
-    """The table row of one run, from its history and (when finished) its best.json."""
+def summarise(run_dir: Path, root: Path | None = None) -> RunRow:
+    """The table row of one run, from its history and (when finished) its best.json.
+
+    A run that cannot be summarised fully (no generation yet, a damaged best.json) still
+    gets its row, with the reason as its note: one bad run must not hide a sweep's table.
+    """
     store = RunStore(run_dir)
     rows = store.read_history()
+    config = _config(run_dir)
+    name = str(Path(run_dir).relative_to(root)) if root else Path(run_dir).name
+    best: dict[str, Any] = {}
+    note = ""
     if not rows:
-        raise UserError(f"{run_dir}: the run has not finished a generation yet")
-    best: dict[str, Any] = store.read_best() if store.best.exists() else {}
-    info = best.get("info") or {}
-    if not best:
+        note = "no generation yet"
+    elif not store.best.exists():
         note = "unfinished"
     else:
-        note = ", ".join(info.get("labels") or [])
-    config = _config(run_dir)
+        try:
+            best = store.read_best()
+        except UserError:
+            note = "unreadable best.json"
+        else:
+            note = ", ".join((best.get("info") or {}).get("labels") or [])
+    fitness = best.get("fitness")
+    if not isinstance(fitness, int | float):
+        fitness = max((r["best"] for r in rows), default=math.nan)
     return RunRow(
-        run=Path(run_dir).name,
+        run=name,
         preset=str(best.get("preset") or config.get("task", "?")),
         seed=best.get("seed", config.get("seed")),
         generations=len(rows),
-        evaluations=int(rows[-1]["evaluations"]),
-        fitness=float(best["fitness"]) if best else max(r["best"] for r in rows),
+        evaluations=int(rows[-1]["evaluations"]) if rows else 0,
+        fitness=float(fitness),
         note=note,
     )
 
@@ -81,7 +95,7 @@ def _config(run_dir: Path) -> dict[str, Any]:
 
     try:
         return tomllib.loads((Path(run_dir) / "config.toml").read_text())
-    except (OSError, tomllib.TOMLDecodeError):
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
         return {}
 
 

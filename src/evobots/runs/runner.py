@@ -17,9 +17,10 @@ from typing import Any
 import numpy as np
 
 from ..algorithms import GA
-from ..config import BaseConfig, load_run_config, to_toml
+from ..config import BaseConfig, load_run_config, run_config_header, to_toml
 from ..errors import UserError
 from ..evaluation import make_evaluator
+from ..files import writable_folder
 from ..problem import Champion, Task, eval_keys
 from ..tasks import get_task_class
 from .store import RunStore, atomic_write_text
@@ -63,6 +64,7 @@ def make_ga(config: BaseConfig, task: Task) -> GA:
 @dataclass
 class RunResult:
     run_dir: Path
+    #: The champion's fitness (for a moving target, the final population's best).
     best_fitness: float
     generations: int
     evaluations: int
@@ -86,6 +88,8 @@ class Runner:
         self.ga = make_ga(config, self.task)
         self.rows: list[dict[str, Any]] = []
         self.stop_reason: str | None = None
+        #: The run directory's lock while this runner may write to it (see RunStore.lock).
+        self._lock: Any = None
 
     # ---------------------------------------------------------------- lifecycle
     @classmethod
@@ -98,11 +102,12 @@ class Runner:
                 "or pass --force to start over"
             )
         runner = cls(config, run_dir, workers, preset)  # a bad task config fails before any I/O
-        run_dir.mkdir(parents=True, exist_ok=True)
+        writable_folder(run_dir, f"--out {run_dir}")
+        runner._lock = store.lock()
         # --force: nothing of the old run may outlive it (a stale best.json reads "finished").
         for old in (store.checkpoint, store.best, store.fitness_png):
             old.unlink(missing_ok=True)
-        header = f"# evobots run config (fully resolved); preset: {preset}\n"
+        header = run_config_header(preset)
         atomic_write_text(store.config, header + to_toml(config))
         store.start_files()
         return runner
@@ -117,6 +122,8 @@ class Runner:
         config = load_run_config(store.config)
         preset = _preset_from_header(store.config)
         runner = cls(config, run_dir, workers, preset)
+        if resume:
+            runner._lock = store.lock()
         state = store.load_checkpoint()
         if state is None:
             if resume:
@@ -130,7 +137,8 @@ class Runner:
         return runner
 
     # ---------------------------------------------------------------- loop
-    def run(self, progress: Progress | None = None) -> RunResult:
+    def run(self, progress: Progress | None = None, quiet: bool = True) -> RunResult:
+        """Evolve to the end, then write the outputs (``quiet=False``: say what is slow)."""
         if not self.ga.done:  # a finished run only rewrites its outputs: no workers needed
             evaluator = make_evaluator(self.task, self.workers)
             try:
@@ -141,8 +149,8 @@ class Runner:
             finally:
                 evaluator.close()
         self.stop_reason = self.ga.stop_reason() or "generations"
-        outputs = self.finish()
-        return RunResult(self.store.root, self.ga.best_fitness, self.ga.generation + 1,
+        outputs, champ = self.finish(quiet)
+        return RunResult(self.store.root, champ.fitness, self.ga.generation + 1,
                          self.ga.evaluations, self.stop_reason, outputs)
 
     def step(self, evaluate: Callable[..., Any]) -> None:
@@ -198,7 +206,8 @@ class Runner:
         info = res.info[0] if res.info else {}
         return Champion(genome, fitness, gen, idx, key, info)
 
-    def finish(self, quiet: bool = True) -> list[Path]:
+    def finish(self, quiet: bool = True) -> tuple[list[Path], Champion]:
+        """Write fitness.png, the task's outputs and best.json; returns them and the champion."""
         from ..report.plots import plot_fitness
 
         champ = self.champion()
@@ -218,21 +227,21 @@ class Runner:
             "stop_reason": self.stop_reason,
             "wall_s": round(sum(r["wall_s"] for r in self.rows), 3),
         }
-        self.store.write_best(best)
-        outputs = [self.store.best]
         sizes = [self.config.ga.population] * len(self.rows)
         plot_fitness(self.rows, self.store.read_fitness_log(sizes), self.store.fitness_png,
                      title=f"{self.preset} (seed {self.config.seed})")
-        outputs.append(self.store.fitness_png)
+        outputs = [self.store.fitness_png]
         outputs += self.task.write_outputs(self.store.root, champ, quiet=quiet)
-        return outputs
+        # best.json last: it marks the run finished, so a run killed while its video renders
+        # is still unfinished, and `evobots resume` writes the outputs again.
+        self.store.write_best(best)
+        return [self.store.best, *outputs], champ
 
 
 def _preset_from_header(path: Path) -> str | None:
-    first = path.read_text().splitlines()[:1]
-    if first and "preset:" in first[0]:
-        return first[0].split("preset:", 1)[1].strip()
-    return None
+    from ..config import preset_from_header, read_text
+
+    return preset_from_header(read_text(path))
 
 
 def _jsonable(v: Any) -> Any:

@@ -90,6 +90,33 @@ class RunStore:
     def exists(self) -> bool:
         return self.checkpoint.exists() or self.config.exists()
 
+    def lock(self) -> Any:
+        """Claim the run for this process until it exits: a second writer (a `resume` while
+        the run goes on, a `run --force` into it) would interleave appends and corrupt it.
+
+        Returns the open lock file, which holds the lock while it stays open. Where
+        ``fcntl`` does not exist (Windows) runs are not locked.
+        """
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - Windows
+            return None
+        f = open(self.root / ".lock", "a+")  # kept open: it holds the lock
+        try:
+            fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.seek(0)
+            pid = f.read().strip()
+            f.close()
+            who = f" (pid {pid})" if pid else ""
+            raise UserError(f"{self.root}: another evobots process{who} is writing this run; "
+                            "wait for it to finish or stop it first") from None
+        f.seek(0)
+        f.truncate()
+        f.write(str(os.getpid()))
+        f.flush()
+        return f
+
     # ---------------------------------------------------------------- appends
     def start_files(self) -> None:
         self.root.mkdir(parents=True, exist_ok=True)
@@ -152,7 +179,15 @@ class RunStore:
     def read_best(self) -> dict[str, Any]:
         if not self.best.exists():
             raise UserError(f"{self.root}: no best.json yet (has the run finished a generation?)")
-        return json.loads(self.best.read_text())
+        try:
+            data = json.loads(self.best.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
+            raise UserError(f"{self.best}: unreadable ({e}); `evobots resume {self.root}` "
+                            "writes it again") from None
+        if not isinstance(data, dict):
+            raise UserError(f"{self.best}: not a champion record; `evobots resume {self.root}` "
+                            "writes it again")
+        return data
 
     def write_best(self, data: dict[str, Any]) -> None:
         atomic_write_text(self.best, json.dumps(data, indent=2) + "\n")

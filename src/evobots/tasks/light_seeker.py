@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any, ClassVar, Literal
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from ..controllers.block_program import BlockProgram
 from ..controllers.blocks import (
@@ -32,7 +32,6 @@ from ..controllers.blocks import (
     format_sequence,
     get_block_set,
 )
-from ..errors import UserError
 from ..genomes import PAD, IntSpace
 from ..problem import Champion, EvalResult, Task, rng_for
 from ..settings import Section
@@ -81,6 +80,11 @@ class FieldSection(Section):
     #: Start heading in degrees, counter-clockwise from east (90 = facing up).
     heading: float = Field(90.0, ge=-360.0, le=360.0)
 
+    @model_validator(mode="after")
+    def _start_inside(self) -> FieldSection:
+        check_inside(self, [self.start], "field.start", indexed=False)
+        return self
+
 
 class BehaviourSection(Section):
     """``[behaviour]``: the block alphabet and the string length."""
@@ -90,6 +94,13 @@ class BehaviourSection(Section):
     length: int = Field(6, ge=1, le=64)
     #: Set below ``length`` to let strings vary in length between the two.
     min_length: int | None = Field(None, ge=1, le=64)
+
+    @model_validator(mode="after")
+    def _min_not_above_length(self) -> BehaviourSection:
+        if self.min_length is not None and self.min_length > self.length:
+            raise ValueError(f"behaviour.min_length = {self.min_length}: must be <= "
+                             f"behaviour.length = {self.length}")
+        return self
 
 
 class OutputSection(Section):
@@ -104,17 +115,26 @@ class LightSeekerSettings(Section):
     behaviour: BehaviourSection = Field(default_factory=BehaviourSection)  # type: ignore[arg-type]
     output: OutputSection = Field(default_factory=OutputSection)
 
+    @model_validator(mode="after")
+    def _lights_inside(self) -> LightSeekerSettings:
+        check_inside(self.field, self.light.positions, "light.positions")
+        return self
+
 
 def make_world(field: FieldSection, light: LightSection) -> World:
     return World(width=field.width, height=field.height, bands=tuple(light.bands),
                  radius=light.radius, start=field.start, heading_deg=field.heading)
 
 
-def check_inside(world: World, positions: list[tuple[float, float]], key: str) -> None:
+def check_inside(field: FieldSection, positions: list[tuple[float, float]], key: str,
+                 indexed: bool = True) -> None:
+    """A config check (ValueError, so that config validation names where it came from)."""
     for i, (x, y) in enumerate(positions):
-        if not (0 <= x < world.width and 0 <= y < world.height):
-            raise UserError(f"{key}[{i}] = [{x:g}, {y:g}]: outside the "
-                            f"{world.width}x{world.height} field")
+        if not (0 <= x < field.width and 0 <= y < field.height):
+            name = f"{key}[{i}]" if indexed else key
+            raise ValueError(f"{name} = [{x:g}, {y:g}]: outside the {field.width}x"
+                             f"{field.height} field (0 <= x < field.width, "
+                             "0 <= y < field.height)")
 
 
 def run_strings(blocks: BlockSet, arena: Arena, sequences: np.ndarray, light_index: np.ndarray,
@@ -136,13 +156,8 @@ class LightSeeker(Task):
     def __init__(self, settings: Any, seed: int) -> None:
         super().__init__(settings, seed)
         b = settings.behaviour
-        if b.min_length is not None and b.min_length > b.length:
-            raise UserError(f"behaviour.min_length = {b.min_length}: must be <= "
-                            f"behaviour.length ({b.length})")
         self.blocks = get_block_set(b.blocks)
         self.world = make_world(settings.field, settings.light)
-        check_inside(self.world, [tuple(settings.field.start)], "field.start")
-        check_inside(self.world, list(settings.light.positions), "light.positions")
         self.mode = settings.light.mode
         # A moving light changes every genome's fitness between generations.
         self.dynamic = self.mode == "cycle"  # type: ignore[misc]

@@ -3,7 +3,8 @@
 ``x_squared.initial`` seeds generation 0 with given parents; the rest of generation 0 are
 their children by one-point crossover, as in the seed's table (200 and 86 give 72 and 214).
 ``[200, 86]`` with crossover only and a population of 4 replays the seed's inbreeding story:
-the ones of 11001000 and 01010110 can never make 255 (at best 11011110 = 222).
+the ones of 11001000 and 01010110 can never make 255 (at best 11011110 = 222). The parents
+may be given as numbers or, as the seed writes them, as bit strings: ``["11001000", "01010110"]``.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from ..genomes import BitSpace, bits_to_int, int_to_bits
 from ..genomes.operators import crossover
@@ -22,15 +23,36 @@ from ..settings import Section
 class XSquaredSection(Section):
     bits: int = Field(8, ge=1, le=62)
     #: Numbers that make up generation 0 (cycled to fill the population); empty = random.
+    #: Each is an integer or a string of ``bits`` 0s and 1s ("11001000" = 200).
     initial: list[int] = Field(default_factory=list)
+
+    @field_validator("initial", mode="before")
+    @classmethod
+    def _bit_strings(cls, v: Any, info: ValidationInfo) -> Any:
+        bits = info.data.get("bits")
+        if not isinstance(v, list) or bits is None:  # pydantic reports a bad list or bits
+            return v
+        out = []
+        for i, x in enumerate(v):
+            if isinstance(x, str):
+                if len(x) != bits or set(x) - {"0", "1"}:
+                    raise ValueError(f"x_squared.initial[{i}] = {x!r}: must be an integer in "
+                                     f"[0, {(1 << bits) - 1}] or a string of {bits} bits "
+                                     "(0 or 1)")
+                x = int(x, 2)
+            out.append(x)
+        return out
 
     @model_validator(mode="after")
     def _initial_fits(self) -> XSquaredSection:
         limit = (1 << self.bits) - 1
         for i, x in enumerate(self.initial):
             if not 0 <= x <= limit:
+                # 11001000 written without quotes is a (decimal) integer, not bits.
+                hint = (f"; as bits, write it as a string: \"{x}\""
+                        if len(str(x)) == self.bits and set(str(x)) <= {"0", "1"} else "")
                 raise ValueError(f"x_squared.initial[{i}] = {x}: must be in [0, {limit}] "
-                                 f"({self.bits} bits)")
+                                 f"({self.bits} bits){hint}")
         return self
 
 
