@@ -124,17 +124,24 @@ def test_limits_on_depth_and_size():
     # As deep as allowed parses (count 1 keeps it small).
     ok = parse_behaviour("{" * MAX_DEPTH + "B1" + "}1" * MAX_DEPTH)
     assert expand(ok) == [1]
-    with pytest.raises(BehaviourError, match=f"expands to 1998 blocks, more than "
-                                             f"{MAX_EXPANDED}"):
+    with pytest.raises(BehaviourError, match=r"^\{\{B1\}999\}2 expands to 1998 blocks; at most "
+                                             f"{MAX_EXPANDED} are allowed"):
         parse_behaviour("{{B1}999}2")
     ok = parse_behaviour("{{B1}10}100")
     assert expanded_length(ok) == 1000 <= MAX_EXPANDED
-    with pytest.raises(BehaviourError, match=f"more than {MAX_EXPANDED}: the limit is passed "
-                                             f"at column {2 * MAX_EXPANDED + 1}$"):
+    # A long behaviour is quoted cut short, so the message stays one short line.
+    with pytest.raises(BehaviourError, match=r"^(B1){18}B\.\.\. expands to "
+                                             f"{MAX_EXPANDED + 1} blocks; at most {MAX_EXPANDED} "
+                                             rf"are allowed \(column {2 * MAX_EXPANDED + 1}\)$"):
         parse_behaviour("B1" * (MAX_EXPANDED + 1))
     # 1 + 999 blocks fit; B3, at column 11, is the 1001st.
-    with pytest.raises(BehaviourError, match="1002 blocks.* at column 11$"):
+    with pytest.raises(BehaviourError, match=r"1002 blocks.*\(column 11\)$"):
         parse_behaviour("B1 {B2}999B3B4")
+    # Newlines (any whitespace) in a quoted behaviour become spaces: still one line.
+    with pytest.raises(BehaviourError) as e:
+        parse_behaviour("B1\n{B2}999\u2028B3")
+    assert str(e.value) == (f"B1 {{B2}}999 B3 expands to 1001 blocks; at most {MAX_EXPANDED} "
+                            "are allowed (column 12)")
 
 
 def test_huge_counts_and_numbers_are_refused_at_once():
@@ -143,8 +150,12 @@ def test_huge_counts_and_numbers_are_refused_at_once():
     huge = "{" * MAX_DEPTH + "B1" + f"}}{MAX_REPEAT}" * MAX_DEPTH
     with pytest.raises(BehaviourError) as e:
         parse_behaviour(huge)
-    assert str(e.value) == ("behaviour expands to over a million blocks, more than "
-                            f"{MAX_EXPANDED}: the limit is passed at column 1")
+    assert str(e.value) == (f"{huge[:37]}... expands to over a million blocks; at most "
+                            f"{MAX_EXPANDED} are allowed (column 1)")
+    with pytest.raises(BehaviourError) as e:
+        parse_behaviour("{{{B1}999}999}999")
+    assert str(e.value) == ("{{{B1}999}999}999 expands to over a million blocks; at most "
+                            f"{MAX_EXPANDED} are allowed (column 1)")
     with pytest.raises(BehaviourError, match=f"repeat count 999999999... must be in "
                                              f"1..{MAX_REPEAT} at column 5$"):
         parse_behaviour("{B1}" + "9" * 10_000)  # beyond int()'s 4300-digit limit
@@ -207,7 +218,7 @@ def test_format_parse_round_trip(tree):
     assert parse_behaviour(loose) == tree
 
 
-_COLUMN = re.compile(r" at column (\d+)")
+_COLUMN = re.compile(r"(?: at column |\(column )(\d+)")
 
 
 def _check_clean(text: str) -> None:

@@ -539,7 +539,7 @@ def test_cli_behaviour_expand_and_png(tmp_path):
     (["B1", "--png", "p"], "--png p: no file suffix"),
     ([], "the following arguments are required: STRING"),
     (["{B1}1000"], "repeat count 1000 must be in 1..999 at column 5"),
-    (["B1" * 1001], "more than 1000: the limit is passed at column 2001"),
+    (["B1" * 1001], "at most 1000 are allowed (column 2001)"),
     (["B1\x1b"], "unexpected '\\x1b' at column 3"),
 ])
 def test_cli_behaviour_errors_are_one_line_status_2(args, message):

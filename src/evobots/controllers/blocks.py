@@ -288,6 +288,16 @@ def _show(ch: str) -> str:
     return repr(ch)
 
 
+#: Longer behaviours are cut to this many characters (and "...") when an error quotes them.
+QUOTE_MAX = 40
+
+
+def _quote(text: str) -> str:
+    """``text`` for an error message: one line (newlines are spaces) and at most QUOTE_MAX long."""
+    flat = " ".join(text.split())
+    return flat if len(flat) <= QUOTE_MAX else flat[:QUOTE_MAX - 3] + "..."
+
+
 class _Parser:
     def __init__(self, text: str, blocks: BlockSet | None) -> None:
         self.text = text
@@ -396,8 +406,8 @@ def parse_behaviour(text: str, blocks: BlockSet | None = None) -> Behaviour:
                 break
         # Nested counts multiply (999 ** 32 is 96 digits): say "over a million" instead.
         size = f"{n}" if n <= 10**6 else "over a million"
-        raise BehaviourError(f"behaviour expands to {size} blocks, more than {MAX_EXPANDED}: "
-                             f"the limit is passed at column {col}", col)
+        raise BehaviourError(f"{_quote(text)} expands to {size} blocks; at most {MAX_EXPANDED} "
+                             f"are allowed (column {col})", col)
     return tree
 
 

@@ -80,6 +80,7 @@ def build_spec(plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions) -> muj
     _visuals(spec)
     terrain_geoms = _terrain(spec, terrain)
     _robot(spec, plan, terrain_geoms)
+    _sun(spec, plan)
     _actuators(spec, plan)
     _sensors(spec, plan)
     return spec
@@ -112,8 +113,35 @@ def _visuals(spec: mujoco.MjSpec) -> None:
                      rgb1=[0.55, 0.7, 0.85], rgb2=[0.95, 0.97, 1.0])
     spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
     spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
-    spec.worldbody.add_light(name="sun", pos=[0.0, 0.0, 4.0], dir=[0.3, 0.2, -1.0],
-                             castshadow=True)
+
+
+#: The sun shines along this direction, from this height above the robot.
+SUN_DIR = (0.3, 0.2, -1.0)
+SUN_HEIGHT = 4.0
+
+
+def _sun(spec: mujoco.MjSpec, plan: BodyPlan) -> None:
+    """A directional light that follows the robot's centre of mass (its direction fixed).
+
+    Directional, not spot: a spot light's shadow map spreads over its whole cone and, on big
+    (stairs) floors, left the software renderer's shadows speckled; a directional one renders
+    cleanly. Its shadow map covers a square around the light's axis, so the axis is
+    aimed at the robot and follows it: away from that square the floor shadows itself in
+    speckles (shadow acne), and a robot that walked out of it would lose its shadow. A light
+    never touches the physics.
+    """
+    root = next(link for link in plan.links if link.parent is None)
+    d = np.array(SUN_DIR)
+    offset = d * (SUN_HEIGHT / d[2])  # from the robot up the beam to SUN_HEIGHT
+    # The root body's frame may be turned (link.quat): give pos and dir in that frame.
+    inv = np.zeros(4)
+    mujoco.mju_negQuat(inv, np.array(root.quat, dtype=float))
+    pos, direction = np.zeros(3), np.zeros(3)
+    mujoco.mju_rotVecQuat(pos, offset, inv)
+    mujoco.mju_rotVecQuat(direction, d, inv)
+    spec.body(root.name).add_light(name="sun", pos=pos.tolist(), dir=direction.tolist(),
+                                   type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+                                   mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, castshadow=True)
 
 
 def _terrain(spec: mujoco.MjSpec, terrain: Terrain) -> list[str]:
