@@ -108,10 +108,6 @@ class BlockProgram:
         self.best = np.full(n, -np.inf)
         self.target = np.zeros(n)
 
-    def current(self) -> np.ndarray:
-        """Index of the block each robot is running (``len(blocks)`` once it has finished)."""
-        return self.seq[self.rows, self.ptr]
-
     def command(self, step: int, reading: np.ndarray,
                 heading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         b = self.seq[self.rows, self.ptr]

@@ -190,6 +190,3 @@ class Arena:
 
     def lights(self, index: np.ndarray) -> np.ndarray:
         return np.asarray(self.positions, dtype=np.float64)[np.asarray(index, dtype=np.int64)]
-
-    def drop_cache(self) -> None:
-        self._fields = None

@@ -18,12 +18,14 @@ half length of the straight part), a box's ``size`` is its half extents, a spher
 
 from __future__ import annotations
 
+import functools
 import json
 import math
-from dataclasses import asdict, dataclass, field, fields, is_dataclass
-from typing import Any, Literal
+from dataclasses import dataclass, field
+from typing import Any, Literal, cast
 
 import numpy as np
+from pydantic import TypeAdapter
 
 GeomKind = Literal["box", "capsule", "cylinder", "sphere"]
 SensorKind = Literal["joint_angle", "touch", "range"]
@@ -370,55 +372,22 @@ class BodyPlan:
 
     # ------------------------------------------------------------------ JSON
     def to_dict(self) -> dict[str, Any]:
-        return _plain(asdict(self))
+        return cast(dict[str, Any], _adapter().dump_python(self, mode="json"))
 
     def to_json(self, indent: int | None = 1) -> str:
         return json.dumps(self.to_dict(), indent=indent)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> BodyPlan:
-        return _build(cls, data)
+        """A plan from :meth:`to_dict` output; pydantic rebuilds the nested dataclasses and
+        their checks run (a ``pydantic.ValidationError``, a ``ValueError``, names the part)."""
+        return _adapter().validate_python(data)
 
     @classmethod
     def from_json(cls, text: str) -> BodyPlan:
         return cls.from_dict(json.loads(text))
 
 
-def _plain(v: Any) -> Any:
-    if isinstance(v, dict):
-        return {k: _plain(x) for k, x in v.items()}
-    if isinstance(v, list | tuple):
-        return [_plain(x) for x in v]
-    return v
-
-
-#: Fields that hold nested dataclasses, per owning class (``Actuator.joint`` is a name, not a
-#: :class:`Joint`, so the map cannot be by field name alone).
-_NESTED: dict[tuple[str, str], type] = {
-    ("BodyPlan", "links"): Link, ("BodyPlan", "actuators"): Actuator,
-    ("BodyPlan", "sensors"): Sensor, ("Link", "geoms"): Geom, ("Link", "joint"): Joint,
-}
-
-
-def _build(cls: type, data: dict[str, Any]) -> Any:
-    if not isinstance(data, dict):
-        raise ValueError(f"{cls.__name__}: expected an object, got {type(data).__name__}")
-    kwargs: dict[str, Any] = {}
-    for f in fields(cls):
-        if f.name not in data:
-            continue
-        v = data[f.name]
-        sub = _NESTED.get((cls.__name__, f.name))
-        if sub is not None and is_dataclass(sub):
-            if f.name == "joint":
-                v = None if v is None else _build(sub, v)
-            else:
-                v = tuple(_build(sub, x) for x in v)
-        elif isinstance(v, list):
-            v = _tuples(v)
-        kwargs[f.name] = v
-    return cls(**kwargs)
-
-
-def _tuples(v: Any) -> Any:
-    return tuple(_tuples(x) for x in v) if isinstance(v, list) else v
+@functools.cache
+def _adapter() -> TypeAdapter[BodyPlan]:
+    return TypeAdapter(BodyPlan)

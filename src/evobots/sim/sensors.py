@@ -15,11 +15,11 @@ by the fitness and never reach the controller.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from .plan import BodyPlan, Sensor
+from .plan import BodyPlan
 
 #: Newtons of summed normal force above which a touch sensor reads 1 (filters solver noise).
 TOUCH_THRESHOLD = 1e-3
@@ -34,6 +34,16 @@ class SensorLayout:
     #: Per sensor: (offset, scale) for joint angles, max range for rays, unused for touch.
     offset: np.ndarray
     scale: np.ndarray
+    #: Masks of each kind, made once: process() runs every control step.
+    _joint: np.ndarray = field(init=False, repr=False)
+    _touch: np.ndarray = field(init=False, repr=False)
+    _ray: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        kinds = np.asarray(self.kinds)
+        object.__setattr__(self, "_joint", kinds == "joint_angle")
+        object.__setattr__(self, "_touch", kinds == "touch")
+        object.__setattr__(self, "_ray", kinds == "range")
 
     @classmethod
     def from_plan(cls, plan: BodyPlan) -> SensorLayout:
@@ -56,10 +66,7 @@ class SensorLayout:
         """Raw readings (..., S) of the control sensors, in plan order, to controller units."""
         raw = np.asarray(raw, dtype=np.float64)
         out = np.empty_like(raw)
-        kinds = np.asarray(self.kinds)
-        j = kinds == "joint_angle"
-        t = kinds == "touch"
-        r = kinds == "range"
+        j, t, r = self._joint, self._touch, self._ray
         out[..., j] = (raw[..., j] - self.offset[j]) / self.scale[j]
         out[..., t] = raw[..., t] > TOUCH_THRESHOLD
         dist = raw[..., r]
@@ -69,16 +76,3 @@ class SensorLayout:
     def index(self, name: str) -> int:
         return self.names.index(name)
 
-
-def touched(raw: np.ndarray) -> np.ndarray:
-    """Touch readings (normal force) to booleans."""
-    return np.asarray(raw) > TOUCH_THRESHOLD
-
-
-def describe(sensor: Sensor) -> str:
-    """A one-line description for docs and ``decode`` output."""
-    if sensor.kind == "joint_angle":
-        return f"{sensor.name}: angle of {sensor.target}, -1..1 over its range"
-    if sensor.kind == "touch":
-        return f"{sensor.name}: touch on {sensor.target}, 0/1"
-    return f"{sensor.name}: ray from {sensor.target}, distance/{sensor.max_range:g} m, 0..1"

@@ -23,7 +23,7 @@ Kinds (thesis section 3.2.1):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -118,9 +118,6 @@ class TerrainSpec:
         boxes = corridor_walls(self.width, self.length, self.wall_height) + random_boxes(
             rng, self.boxes, (-0.5, self.length), (-half_w, half_w), self)
         return Terrain("corridor", boxes, floor_size=max(20.0, self.length + 2))
-
-    def with_(self, **changes: object) -> TerrainSpec:
-        return replace(self, **changes)  # type: ignore[arg-type]
 
 
 # --------------------------------------------------------------------------- builders

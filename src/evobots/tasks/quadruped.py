@@ -18,7 +18,6 @@ direction or along ``fitness.heading_deg``. The anti-cheat sensor on the back ze
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 from typing import Any, ClassVar, Literal
 
@@ -32,7 +31,14 @@ from ..genomes import RealSpace
 from ..problem import Champion, EvalResult, Task, rng_for
 from ..robots.quadruped import JOINTS, QuadrupedOptions, quadruped_plan
 from ..settings import Section
-from ..sim.backend import Backend, PhysicsOptions, Trajectory, World, get_backend
+from ..sim.backend import (
+    Backend,
+    PhysicsOptions,
+    Trajectory,
+    World,
+    available_cores,
+    get_backend,
+)
 from ..sim.labels import LABELS, LabelThresholds, displacement, labels_from, measure
 from ..sim.plan import BodyPlan
 from ..sim.replay import Replay
@@ -229,7 +235,7 @@ class QuadrupedTask(Task):
     def backend(self) -> Backend:
         if self._backend is None:
             threads = self.settings.physics.threads or max(
-                1, _cores() // max(1, self.settings.run.workers))
+                1, available_cores() // max(1, self.settings.run.workers))
             self._backend = get_backend(self.settings.physics.backend, threads=threads)
         return self._backend
 
@@ -287,16 +293,16 @@ class QuadrupedTask(Task):
         return self.backend.simulate(worlds, ctrl, self.settings.physics.seconds)
 
     def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
-        trajs = self.simulate(genomes, keys)
-        scored = [self.score(t) for t in trajs]
-        return EvalResult(np.array([f for f, _ in scored]), [info for _, info in scored])
+        return self._scored(self.simulate(genomes, keys))
 
     def evaluate_controller(self, controller: Controller,
                             keys: np.ndarray | None = None) -> EvalResult:
         """Score a hand-made controller batch (tests, baselines)."""
         if keys is None:
             keys = np.zeros((controller.n, 3), dtype=np.int64)
-        trajs = self.simulate(np.zeros((controller.n, 0)), keys, controller)
+        return self._scored(self.simulate(np.zeros((controller.n, 0)), keys, controller))
+
+    def _scored(self, trajs: list[Trajectory]) -> EvalResult:
         scored = [self.score(t) for t in trajs]
         return EvalResult(np.array([f for f, _ in scored]), [info for _, info in scored])
 
@@ -347,15 +353,10 @@ class QuadrupedTask(Task):
     def write_outputs(self, run_dir: Path, champion: Champion, quiet: bool = False) -> list[Path]:
         robot = run_dir / "robot.json"
         robot.write_text(self.plan.to_json() + "\n")
-        outputs = [robot]
-        try:
-            from ..report.video import champion_media
-        except ImportError:  # rendering not installed in this build
-            if not quiet:
-                print("no champion video: evobots.report.video is not available")
-            return outputs
-        return outputs + champion_media(self.replay(champion), run_dir, basename="champion",
-                                        quiet=quiet)
+        from ..report.video import champion_media
+
+        return [robot, *champion_media(self.replay(champion), run_dir, basename="champion",
+                                       quiet=quiet)]
 
     def model_text(self, champion: Champion, fmt: str) -> str:
         """The champion's robot and terrain as a model file (MJCF)."""
@@ -399,9 +400,3 @@ class QuadrupedSine(QuadrupedTask):
     def decode(self, genome: np.ndarray) -> dict[str, Any]:
         return self.genome.describe(genome, JOINTS)
 
-
-def _cores() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:
-        return os.cpu_count() or 1

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import os
 import sys
 from collections.abc import Iterator
 from typing import ClassVar
@@ -28,8 +27,9 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from ..backend import Backend, PhysicsOptions, Policy, Trajectory, World
+from ..backend import Backend, PhysicsOptions, Policy, Trajectory, World, available_cores
 from ..plan import BodyPlan
+from ..sensors import TOUCH_THRESHOLD
 from ..terrain import Terrain
 from .build import build_spec
 from .world import MujocoWorld, compile_world, settle
@@ -54,17 +54,12 @@ def route_warnings() -> None:
 route_warnings()
 
 
-def default_threads() -> int:
-    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
-               else (os.cpu_count() or 1))
-
-
 class MujocoBackend(Backend):
     name = "mujoco"
     formats: ClassVar[tuple[str, ...]] = ("mjcf",)
 
     def __init__(self, threads: int | None = None) -> None:
-        self.threads = max(1, threads or default_threads())
+        self.threads = max(1, threads or available_cores())
         self._rollout: mj_rollout.Rollout | None = None
         # Per-thread MjData of recently used models. The model is kept alongside so that its
         # id cannot be reused by a new model while the entry lives; a few entries suffice
@@ -81,7 +76,7 @@ class MujocoBackend(Backend):
         if fmt != "mjcf":
             raise ValueError(f"format {fmt!r}: the MuJoCo backend writes {', '.join(self.formats)}")
         spec = build_spec(plan, terrain, physics)
-        world = compile_world(plan, terrain, physics)
+        world = compile_world(plan, terrain, physics, spec)
         m = world.model
         d = mujoco.MjData(m)
         mujoco.mj_setState(m, d, world.init_state, mujoco.mjtState.mjSTATE_FULLPHYSICS.value)
@@ -322,7 +317,8 @@ def _trajectory(world: MujocoWorld, states: np.ndarray, sensordata: np.ndarray,
         foot_contact=sensordata[:, idx.feet] > 0.5,  # contacts found: 0, 1, ...
         body_contact=np.asarray((sensordata[:, idx.body] > 0.5).any(axis=1)) if len(idx.body)
         else np.zeros(len(states), dtype=bool),
-        cheat=np.asarray((sensordata[:, idx.cheat] > 1e-3).any(axis=1)) if len(idx.cheat)
+        cheat=np.asarray((sensordata[:, idx.cheat] > TOUCH_THRESHOLD).any(axis=1))
+        if len(idx.cheat)
         else np.zeros(len(states), dtype=bool),
         targets=np.asarray(targets, dtype=np.float64),
         joint_speed=np.abs(qvel[:, world.hinge_dofs]).max(axis=1) if len(world.hinge_dofs)

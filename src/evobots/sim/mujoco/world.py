@@ -80,8 +80,10 @@ class MujocoWorld(World):
         data.qacc_warmstart[:] = self.init_warmstart
 
 
-def compile_world(plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions) -> MujocoWorld:
-    spec = build_spec(plan, terrain, physics)
+def compile_world(plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions,
+                  spec: mujoco.MjSpec | None = None) -> MujocoWorld:
+    """Compile (``spec``: the already built spec of this plan and terrain) and settle."""
+    spec = spec or build_spec(plan, terrain, physics)
     model = spec.compile()
     mid = np.array([plan.joint(a.joint).mid for a in plan.actuators])
     half = np.array([plan.joint(a.joint).half_range for a in plan.actuators])
