@@ -364,7 +364,9 @@ def to_toml(config: BaseConfig) -> str:
     return tomli_w.dumps(config.model_dump(mode="json", exclude_none=True))
 
 
-def load_run_config(path: Path) -> BaseConfig:
+def load_run_config(path: Path) -> tuple[BaseConfig, str | None]:
+    """A run directory's config, and the preset name its header keeps (None without one)."""
     if not path.is_file():
         raise UserError(f"{path}: no such file (is this a run directory?)")
-    return validate(parse_toml(read_text(path), str(path)), str(path))
+    text = read_text(path)
+    return validate(parse_toml(text, str(path)), str(path)), preset_from_header(text)

@@ -231,8 +231,7 @@ def cmd_table(args: argparse.Namespace) -> int:
     rows = []
     for target in args.run_dirs:
         # Inside a folder of runs, name each run by its path below that folder.
-        root = None if (Path(target) / "history.csv").exists() else Path(target)
-        rows += [summarise(d, root) for d in find_runs([target])]
+        rows += [summarise(d, None if d == target else target) for d in find_runs([target])]
     sys.stdout.write(format_table(rows, args.fmt))
     return 0
 
@@ -262,9 +261,20 @@ def cmd_export(args: argparse.Namespace) -> int:
     if args.fmt not in task.export_formats:
         allowed = ", ".join(task.export_formats) or "none"
         raise UserError(f"--format {args.fmt}: task {runner.config.task} exports {allowed}")
-    if runner.ga.best_genome is None:
-        raise UserError(f"{args.run_dir}: the run has no champion yet")
-    out = writable_file(args.out, "--out") if args.out else args.run_dir / f"best.{args.fmt}"
-    path = task.export(runner.champion(), args.fmt, out)
-    print(path)
+    print(export_champion(runner, args.fmt, args.out, f"best.{args.fmt}"))
     return 0
+
+
+def export_champion(runner: Any, fmt: str, out: Path | None, default_name: str) -> Path:
+    """Write the champion of an opened run in ``fmt`` (a format its task exports) to ``out``
+    (default ``RUN_DIR/default_name``); returns the file written."""
+    try:
+        if runner.ga.best_genome is None:
+            raise UserError(f"{runner.store.root}: the run has no champion yet")
+        out = writable_file(out, "--out") if out else runner.store.root / default_name
+        try:
+            return Path(runner.task.export(runner.champion(), fmt, out))
+        except OSError as e:
+            raise UserError(f"--out {out}: cannot write ({e.strerror})") from None
+    finally:
+        runner.task.close()

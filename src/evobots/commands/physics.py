@@ -29,25 +29,11 @@ def register(sub: Any) -> None:
 
 def cmd_export_model(args: argparse.Namespace) -> int:
     from ..runs import Runner
+    from .core import export_champion
 
     runner = Runner.open(args.run_dir)
-    task = runner.task
-    model_text = getattr(task, "model_text", None)
-    if model_text is None:
+    if args.fmt not in runner.task.export_formats:
         raise UserError(f"{args.run_dir}: task {runner.config.task} has no physics model "
                         "to export")
-    if runner.ga.best_genome is None:
-        raise UserError(f"{args.run_dir}: the run has no champion yet")
-    from ..files import writable_file
-
-    out = args.out or args.run_dir / f"champion{SUFFIX[args.fmt]}"
-    try:
-        writable_file(out, "--out")
-        text = model_text(runner.champion(), args.fmt)
-        out.write_text(text)
-    except OSError as e:
-        raise UserError(f"--out {out}: cannot write ({e.strerror})") from None
-    finally:
-        task.close()
-    print(out)
+    print(export_champion(runner, args.fmt, args.out, f"champion{SUFFIX[args.fmt]}"))
     return 0

@@ -119,8 +119,7 @@ class Runner:
         store = RunStore(run_dir)
         if not run_dir.is_dir():
             raise UserError(f"{run_dir}: no such run directory")
-        config = load_run_config(store.config)
-        preset = _preset_from_header(store.config)
+        config, preset = load_run_config(store.config)
         runner = cls(config, run_dir, workers, preset)
         if resume:
             runner._lock = store.lock()
@@ -236,12 +235,6 @@ class Runner:
         # is still unfinished, and `evobots resume` writes the outputs again.
         self.store.write_best(best)
         return [self.store.best, *outputs], champ
-
-
-def _preset_from_header(path: Path) -> str | None:
-    from ..config import preset_from_header, read_text
-
-    return preset_from_header(read_text(path))
 
 
 def _jsonable(v: Any) -> Any:

@@ -206,15 +206,20 @@ class LightSeeker(Task):
         fit, _ = run_strings(self.blocks, self.arena, genomes, light_index, rnd)
         return fit
 
+    def on_lights(self, genomes: np.ndarray, keys: np.ndarray, lights: np.ndarray,
+                  record: bool = False) -> tuple[np.ndarray, Rollout]:
+        """Each genome (with its key's random numbers) on each of the light positions
+        ``lights``, in one batch: (n, L) fitness and the rollout, rows genome-major."""
+        n, p = len(genomes), len(lights)
+        rnd = self._randoms(keys, genomes.shape[1])
+        fit, rollout = run_strings(
+            self.blocks, self.arena, np.repeat(genomes, p, axis=0), np.tile(lights, n),
+            None if rnd is None else np.repeat(rnd, p, axis=0), record=record)
+        return fit.reshape(n, p), rollout
+
     def score_all(self, genomes: np.ndarray, keys: np.ndarray) -> np.ndarray:
         """(n, P) fitness of each genome on every light position, in one batch."""
-        n, p = len(genomes), len(self.arena.positions)
-        rep = np.repeat(genomes, p, axis=0)
-        idx = np.tile(np.arange(p), n)
-        rnd = self._randoms(keys, genomes.shape[1])
-        rnd_rep = None if rnd is None else np.repeat(rnd, p, axis=0)
-        fit, _ = run_strings(self.blocks, self.arena, rep, idx, rnd_rep)
-        return fit.reshape(n, p)
+        return self.on_lights(genomes, keys, np.arange(len(self.arena.positions)))[0]
 
     def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
         genomes = np.asarray(genomes)
@@ -238,12 +243,10 @@ class LightSeeker(Task):
     def write_outputs(self, run_dir: Path, champion: Champion, quiet: bool = False) -> list[Path]:
         from ..report.paths import plot_paths, write_path_gif
 
-        genome = champion.genome[None]
         idx = np.asarray(self.panels())
-        rep = np.repeat(genome, len(idx), axis=0)
-        keys = np.repeat(champion.key[None], len(idx), axis=0)
-        rnd = self._randoms(keys, genome.shape[1])
-        fit, rollout = run_strings(self.blocks, self.arena, rep, idx, rnd, record=True)
+        per, rollout = self.on_lights(champion.genome[None], champion.key[None], idx,
+                                      record=True)
+        fit = per[0]
         text = self.behaviour(champion.genome)
         assert rollout.xy is not None
         outputs = [plot_paths(
