@@ -33,6 +33,7 @@ from ..robots.quadruped import JOINTS, QuadrupedOptions, quadruped_plan
 from ..settings import Section
 from ..sim.backend import (
     Backend,
+    Integrator,
     PhysicsOptions,
     Trajectory,
     World,
@@ -42,25 +43,28 @@ from ..sim.backend import (
 from ..sim.labels import LABELS, LabelThresholds, displacement, labels_from, measure
 from ..sim.plan import BodyPlan
 from ..sim.replay import Replay
-from ..sim.terrain import Terrain, TerrainSpec
+from ..sim.terrain import Terrain, TerrainKind, TerrainSpec
 
 #: Random stream of terrain layouts (apart from anything else seeded by a key or the run).
 TERRAIN_STREAM = 0x7E22
+# The config sections take their defaults from the engine-side dataclasses, so every number
+# is written (and documented) once.
+_PHYSICS, _ROBOT, _TERRAIN = PhysicsOptions(), QuadrupedOptions(), TerrainSpec()
 
 
 class PhysicsSection(Section):
     """``[physics]``: engine and evaluation timing."""
 
     backend: Literal["mujoco"] = "mujoco"
-    timestep: float = Field(0.002, gt=0, le=0.02)
+    timestep: float = Field(_PHYSICS.timestep, gt=0, le=0.02)
     control_hz: float = Field(50.0, gt=0, le=1000)
     seconds: float = Field(7.0, gt=0, le=600)
-    settle: float = Field(0.5, ge=0, le=10)
-    integrator: Literal["euler", "implicitfast", "implicit", "rk4"] = "implicitfast"
-    cone: Literal["pyramidal", "elliptic"] = "pyramidal"
-    iterations: int = Field(50, ge=1, le=1000)
+    settle: float = Field(_PHYSICS.settle, ge=0, le=10)
+    integrator: Integrator = _PHYSICS.integrator
+    cone: Literal["pyramidal", "elliptic"] = _PHYSICS.cone
+    iterations: int = Field(_PHYSICS.iterations, ge=1, le=1000)
     #: false lets targets outside the joint range reach the servos (for stress tests).
-    clamp_ctrl: bool = True
+    clamp_ctrl: bool = _PHYSICS.clamp_ctrl
     #: Simulation threads per worker process; 0 = the CPU cores divided by run.workers.
     threads: int = Field(0, ge=0, le=256)
 
@@ -84,20 +88,20 @@ class RobotSection(Section):
     """``[robot]``: the quadruped's servos, joint limits and friction (see
     :mod:`evobots.robots.quadruped` for where each default comes from)."""
 
-    stall_torque: float = Field(1.5, gt=0, le=1000)
-    no_load_speed: float = Field(6.0, gt=0, le=1000)
-    kp: float = Field(9.0, gt=0, le=1e7)
-    armature: float = Field(0.003, ge=0, le=10)
-    hip_limit_deg: float = Field(45.0, gt=0, le=180)
-    knee_lower_deg: float = Field(0.0, ge=-180, le=180)
-    knee_upper_deg: float = Field(90.0, ge=-180, le=180)
-    spine_limit_deg: float = Field(30.0, gt=0, le=180)
+    stall_torque: float = Field(_ROBOT.stall_torque, gt=0, le=1000)
+    no_load_speed: float = Field(_ROBOT.no_load_speed, gt=0, le=1000)
+    kp: float = Field(_ROBOT.kp, gt=0, le=1e7)
+    armature: float = Field(_ROBOT.armature, ge=0, le=10)
+    hip_limit_deg: float = Field(_ROBOT.hip_limit_deg, gt=0, le=180)
+    knee_lower_deg: float = Field(_ROBOT.knee_lower_deg, ge=-180, le=180)
+    knee_upper_deg: float = Field(_ROBOT.knee_upper_deg, ge=-180, le=180)
+    spine_limit_deg: float = Field(_ROBOT.spine_limit_deg, gt=0, le=180)
     #: Front knees bend the other way from the rear ones (the default, front-back symmetric).
-    mirror_front_knees: bool = True
-    foot_friction: float = Field(0.9, ge=0, le=10)
+    mirror_front_knees: bool = _ROBOT.mirror_front_knees
+    foot_friction: float = Field(_ROBOT.foot_friction, ge=0, le=10)
     #: Set for anisotropic feet: the friction for sliding sideways (along the foot's axis).
-    foot_friction_lateral: float | None = Field(None, ge=0, le=10)
-    body_friction: float = Field(0.35, ge=0, le=10)
+    foot_friction_lateral: float | None = Field(_ROBOT.foot_friction_lateral, ge=0, le=10)
+    body_friction: float = Field(_ROBOT.body_friction, ge=0, le=10)
 
     @model_validator(mode="after")
     def _knee_range(self) -> RobotSection:
@@ -113,21 +117,21 @@ class RobotSection(Section):
 class TerrainSection(Section):
     """``[terrain]``: the world (see :mod:`evobots.sim.terrain`)."""
 
-    kind: Literal["flat", "stairs", "room", "corridor", "pile"] = "flat"
+    kind: TerrainKind = _TERRAIN.kind
     #: Random kinds: one layout for the whole run ("run", the thesis default) or a new one
     #: for every individual ("individual", from its evaluation key).
     layout: Literal["run", "individual"] = "run"
-    stairs_start: float = Field(1.0, gt=0, le=50)
-    steps: int = Field(5, ge=1, le=50)
-    rise: float = Field(0.025, gt=0, le=1)
-    tread: float = Field(0.2, gt=0, le=10)
-    room_size: float = Field(5.0, gt=0.5, le=100)
-    boxes: int = Field(20, ge=0, le=500)
-    box_size: tuple[float, float] = (0.1, 0.4)
-    box_height: tuple[float, float] = (0.02, 0.15)
-    free_radius: float = Field(0.75, ge=0, le=50)
-    corridor_width: float = Field(1.0, gt=0.2, le=20)
-    corridor_length: float = Field(6.0, gt=2, le=100)
+    stairs_start: float = Field(_TERRAIN.start, gt=0, le=50)
+    steps: int = Field(_TERRAIN.steps, ge=1, le=50)
+    rise: float = Field(_TERRAIN.rise, gt=0, le=1)
+    tread: float = Field(_TERRAIN.tread, gt=0, le=10)
+    room_size: float = Field(_TERRAIN.size, gt=0.5, le=100)
+    boxes: int = Field(_TERRAIN.boxes, ge=0, le=500)
+    box_size: tuple[float, float] = _TERRAIN.box_size
+    box_height: tuple[float, float] = _TERRAIN.box_height
+    free_radius: float = Field(_TERRAIN.free_radius, ge=0, le=50)
+    corridor_width: float = Field(_TERRAIN.width, gt=0.2, le=20)
+    corridor_length: float = Field(_TERRAIN.length, gt=2, le=100)
 
     @field_validator("box_size", "box_height")
     @classmethod
