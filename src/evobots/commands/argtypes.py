@@ -6,14 +6,16 @@ import argparse
 from collections.abc import Callable
 
 
-def whole(low: int) -> Callable[[str], int]:
-    """A whole number >= ``low``."""
+def whole(low: int, high: int | None = None) -> Callable[[str], int]:
+    """A whole number >= ``low`` (and <= ``high`` when given)."""
 
     def parse(text: str) -> int:
         try:
             v = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        if high is not None and not low <= v <= high:
+            raise argparse.ArgumentTypeError(f"{v}: must be in [{low}, {high}]")
         if v < low:
             raise argparse.ArgumentTypeError(f"{v}: must be >= {low}")
         return v

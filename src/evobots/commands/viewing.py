@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UserError
-from .argtypes import seconds
+from .argtypes import seconds, whole
 
 
 def register(sub: Any) -> None:
@@ -26,8 +26,8 @@ def register(sub: Any) -> None:
                    help="video file, .mp4 or .gif (default RUN_DIR/replay.mp4)")
     p.add_argument("--seconds", type=seconds(3600), metavar="S",
                    help="simulated seconds (default: the task's evaluation time)")
-    p.add_argument("--width", type=_pixels, default=640)
-    p.add_argument("--height", type=_pixels, default=480)
+    p.add_argument("--width", type=whole(16, 4096), default=640)
+    p.add_argument("--height", type=whole(16, 4096), default=480)
     p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("view", help="play a run's champion in MuJoCo's viewer (needs a display)")
@@ -35,16 +35,6 @@ def register(sub: Any) -> None:
     p.add_argument("--seconds", type=seconds(3600), metavar="S",
                    help="simulated seconds (default: the task's evaluation time)")
     p.set_defaults(func=cmd_view)
-
-
-def _pixels(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if not 16 <= v <= 4096:
-        raise argparse.ArgumentTypeError(f"{v}: must be in [16, 4096]")
-    return v
 
 
 def open_replayable(run_dir: Path) -> Any:
