@@ -48,7 +48,7 @@ from evobots.algorithms.selection import ranks
 from evobots.config import BaseConfig, build_config
 from evobots.evaluation import Serial
 from evobots.problem import eval_keys
-from evobots.runs.runner import Runner, make_ga
+from evobots.runs.runner import Runner, history_row, make_ga
 from evobots.tasks.onemax import OneMax
 
 TARGET_SPEEDUP = 20.0
@@ -138,18 +138,7 @@ def run_evobots(config: BaseConfig) -> Trace:
         genomes = ga.ask()
         keys = eval_keys(config.seed, ga.generation + 1, len(genomes))
         ga.tell(evaluator.evaluate(genomes, keys).fitness)
-        fit, pop = ga.fitness, ga.population
-        assert fit is not None and pop is not None
-        row = {
-            "generation": ga.generation,
-            "evaluations": ga.evaluations,
-            "best": float(fit.max()),
-            "mean": float(fit.mean()),
-            "min": float(fit.min()),
-            "std": float(fit.std()),
-            "diversity": round(ga.space.diversity(pop), 12),
-            "best_ever": float(ga.best_fitness),
-        }
+        row = history_row(ga, 0.0)
         stamps.append(time.perf_counter())
         best.append(row["best"])
     evaluator.close()

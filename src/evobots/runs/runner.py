@@ -61,6 +61,23 @@ def make_ga(config: BaseConfig, task: Task) -> GA:
               initial=initial)
 
 
+def history_row(ga: GA, wall: float) -> dict[str, Any]:
+    """The history.csv row of the generation ``ga`` has just been told."""
+    fit = ga.fitness
+    assert fit is not None and ga.population is not None
+    return {
+        "generation": ga.generation,
+        "evaluations": ga.evaluations,
+        "best": float(fit.max()),
+        "mean": float(fit.mean()),
+        "min": float(fit.min()),
+        "std": float(fit.std()),
+        "diversity": round(ga.space.diversity(ga.population), 12),
+        "best_ever": float(ga.best_fitness),
+        "wall_s": round(wall, 6),
+    }
+
+
 @dataclass
 class RunResult:
     run_dir: Path
@@ -158,22 +175,10 @@ class Runner:
         keys = eval_keys(self.config.seed, self.ga.generation + 1, len(genomes))
         result = evaluate(genomes, keys)
         self.ga.tell(result.fitness)
-        wall = time.perf_counter() - t0
-        fit = self.ga.fitness
-        assert fit is not None and self.ga.population is not None
-        row = {
-            "generation": self.ga.generation,
-            "evaluations": self.ga.evaluations,
-            "best": float(fit.max()),
-            "mean": float(fit.mean()),
-            "min": float(fit.min()),
-            "std": float(fit.std()),
-            "diversity": round(self.ga.space.diversity(self.ga.population), 12),
-            "best_ever": float(self.ga.best_fitness),
-            "wall_s": round(wall, 6),
-        }
+        row = history_row(self.ga, time.perf_counter() - t0)
         self.rows.append(row)
-        self.store.append_generation(row, fit)
+        assert self.ga.fitness is not None
+        self.store.append_generation(row, self.ga.fitness)
         self.store.save_checkpoint({
             "ga": self.ga.state(),
             "rows": self.rows,
