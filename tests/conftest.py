@@ -26,6 +26,12 @@ def cli(*args: str, cwd: Path | None = None, timeout: float = 300) -> subprocess
                           timeout=timeout, env=env)
 
 
+def make_task(preset: str, *sets: str, seed: int = 0):
+    """The task of a preset (or config file) with ``--set`` overrides, as a run builds it."""
+    cfg, _ = build_config(preset, list(sets), seed)
+    return build_task(cfg)
+
+
 def evolve(spec: str, sets: list[str] | None = None, seed: int = 0):
     """Run a whole evolution in-process (no run directory); returns the GA."""
     cfg, _ = build_config(spec, sets or [], seed)

@@ -16,19 +16,18 @@ from evobots.config import build_config
 from evobots.controllers.blocks import EXAMPLE, LIGHT_GA, SCOUT_ROM, expand, parse_behaviour
 from evobots.problem import Champion, eval_keys
 from evobots.report.lasm import lasm_program
-from evobots.runs.runner import Runner, build_task
+from evobots.runs.runner import Runner
 from evobots.sim.field2d import EGA_RGB, PATH_CODE, Arena, World, path_fitness
 from evobots.tasks.light_seeker import UNSEEN_POSITION, run_strings
 
-from .conftest import cli, read_history
+from .conftest import cli, make_task, read_history
 
 ROOT = Path(__file__).resolve().parents[1]
 START = (320.0, 240.0)
 
 
 def _task(*sets: str, seed: int = 0, preset: str = "light-seeker"):
-    cfg, _ = build_config(preset, list(sets), seed)
-    return build_task(cfg)
+    return make_task(preset, *sets, seed=seed)
 
 
 def _genes(text: str, blocks=LIGHT_GA) -> np.ndarray:

@@ -26,7 +26,7 @@ from evobots.runs.runner import build_task
 from evobots.sim.backend import Trajectory
 from evobots.sim.labels import LABELS, LabelThresholds, label
 
-from .conftest import ROOT, cli, evolve
+from .conftest import ROOT, cli, evolve, make_task
 
 J = 9
 # Any direction counts (the stairs preset's scoring) on flat ground.
@@ -34,8 +34,7 @@ ANY_DIRECTION = ["terrain.kind='flat'"]
 
 
 def task_for(*sets: str, preset: str = "quadruped-sine", seed: int = 0):
-    cfg, _ = build_config(preset, list(sets), seed=seed)
-    return build_task(cfg)
+    return make_task(preset, *sets, seed=seed)
 
 
 class SensorConstant(Constant):
