@@ -1,4 +1,5 @@
-"""Registries of named parts: optimizers, environments, controllers, evaluators and stores.
+"""Registries of named parts: optimizers, environments, controllers, evaluators, stores and
+sweep executors.
 
 An experiment is assembled from parts picked by name in its config (``optimizer = "ga"``,
 ``environment = "quadruped"``, ``[controller] kind = "sine"``). Each kind of part has one
@@ -127,10 +128,16 @@ EVALUATORS: Registry[Any] = Registry("evaluator", {
 STORES: Registry[Any] = Registry("store", {
     "dir": "evobots.runs.store:RunStore",
 })
+#: Where a sweep's runs execute (``evobots sweep --executor``), made as
+#: ``cls(address=..., workers=...)``; see ``runs/executors.py``.
+EXECUTORS: Registry[Any] = Registry("executor", {
+    "local": "evobots.runs.executors:LocalExecutor",
+    "ray": "evobots.runs.ray_executor:RayExecutor",
+})
 
 REGISTRIES: dict[str, Registry[Any]] = {r.kind: r for r in
                                         (OPTIMIZERS, ENVIRONMENTS, CONTROLLERS, EVALUATORS,
-                                         STORES)}
+                                         STORES, EXECUTORS)}
 
 
 def parts_of(names: dict[str, str]) -> dict[str, dict[str, Any]]:

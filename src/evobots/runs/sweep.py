@@ -50,11 +50,13 @@ from __future__ import annotations
 import csv
 import io
 import itertools
+import json
 import math
+import socket
 import string
 import tomllib
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
@@ -64,8 +66,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from ..config import build_config, describe_error, read_text
 from ..errors import UserError
 from .results import RunRow, summarise
-from .runner import Runner
-from .store import RunStore
+from .store import RunStore, atomic_write_text
 
 Overrides = dict[str, Any]
 
@@ -90,6 +91,19 @@ def _field(key: str) -> str:
     return key.rsplit(".", 1)[-1]
 
 
+#: What a sweep file may name in ``metrics`` (what its report compares per cell), and
+#: what each is: every one is a number of the run's best.json and of the results
+#: database's ``runs`` table.
+METRICS = {
+    "best": "the champion's fitness (runs.best_fitness)",
+    "evaluations": "evaluations the run used (runs.evaluations)",
+    "evaluations_to_success": "evaluations until the best fitness first reached "
+                              "target_fitness, empty without success (runs.evaluations_to_success)",
+    "generations": "generations the run took (runs.generations)",
+    "wall_s": "the run's evaluation time in seconds (runs.wall_s)",
+}
+
+
 class SweepFile(BaseModel):
     """The keys of a sweep TOML file."""
 
@@ -108,6 +122,17 @@ class SweepFile(BaseModel):
     table: Literal["runs", "cells"] = "runs"
     columns: dict[str, str] = Field(default_factory=dict)
     plots: list[PlotSpec] = Field(default_factory=list)
+    metrics: list[str] = Field(default_factory=lambda: ["best"])
+
+    @field_validator("metrics")
+    @classmethod
+    def _metrics(cls, v: list[str]) -> list[str]:
+        for i, m in enumerate(v):
+            if m not in METRICS:
+                raise ValueError(f"metrics[{i}] = {m!r}: must be one of {', '.join(METRICS)}")
+        if len(set(v)) != len(v):
+            raise ValueError("metrics: each metric once")
+        return v
 
     @model_validator(mode="after")
     def _lists(self) -> SweepFile:
@@ -165,10 +190,26 @@ class Cell:
     labels: dict[str, str]
     overrides: Overrides
 
+    #: The sweep's ``name`` template: the order of the labels in :attr:`cell_label`.
+    template: str = ""
+
     @property
     def group(self) -> tuple[tuple[str, str], ...]:
         """The cell's place in the grid, whatever its seed."""
         return tuple(sorted(self.labels.items()))
+
+    @property
+    def cell_label(self) -> str:
+        """The cell's name, the same for every seed: the one label's value ("Basic"), or
+        every label as ``key=value`` in the order the run name shows them
+        ("population=10, mutation_rate=0.1, crossover_rate=0.5"); "all" without axes."""
+        if not self.labels:
+            return "all"
+        if len(self.labels) == 1:
+            return next(iter(self.labels.values()))
+        named = [f for _, f, _, _ in string.Formatter().parse(self.template) if f]
+        order = sorted(self.labels, key=lambda k: named.index(k) if k in named else len(named))
+        return ", ".join(f"{k}={self.labels[k]}" for k in order)
 
 
 @dataclass
@@ -178,6 +219,8 @@ class Sweep:
     spec: SweepFile
     source: str
     label: str
+    #: The sweep file's text, as read (kept in the results database).
+    text: str = ""
 
     def seed_list(self, count: int | None = None) -> list[int]:
         seeds = self.spec.seeds
@@ -211,7 +254,8 @@ class Sweep:
             if quick:
                 over |= self.spec.quick
             for seed in self.seed_list(seeds):
-                out.append(Cell(self._name(labels, seed), seed, labels, over))
+                out.append(Cell(self._name(labels, seed), seed, labels, over,
+                                self.spec.name))
         seen: set[str] = set()
         for c in out:
             if c.name in seen:
@@ -267,16 +311,86 @@ def load_sweep(spec: str) -> Sweep:
     except ValidationError as err:
         _, msg = describe_error(err, SweepFile)
         raise UserError(f"{source}: {msg}") from None
-    return Sweep(parsed, source, label)
+    return Sweep(parsed, source, label, text)
 
 
 # ---------------------------------------------------------------------------- running
 Report = Callable[[str], None]
 
+#: The sweep's identity in a results database (see runs/db.py), kept in its folder.
+SWEEP_ID_FILE = "sweep-id.json"
+
+
+@dataclass
+class SweepResult:
+    """What a sweep did: its outputs, and the runs that failed (name -> one-line error)."""
+
+    out: Path
+    outputs: list[Path]
+    runs: int
+    failed: dict[str, str]
+    #: Runs another live driver holds (left alone).
+    elsewhere: list[str]
+    db: str
+
+
+def sweep_record(sweep: Sweep, cells: list[Cell]) -> dict[str, Any]:
+    """OUT/sweep.json: what the sweep is and which run is which cell, for reports."""
+    return {
+        "label": sweep.label,
+        "description": sweep.spec.description,
+        "source": sweep.source,
+        "base": sweep.spec.base,
+        "metrics": list(sweep.spec.metrics),
+        "cells": [{"run": c.name, "cell": c.cell_label, "labels": c.labels,
+                   "overrides": c.overrides, "seed": c.seed} for c in cells],
+    }
+
+
+def sweep_identity(out: Path, db: str | None = None) -> str:
+    """The sweep's UUID, made on its first run and kept in OUT/sweep-id.json with the
+    ``--db`` it last used (password hidden), so ``--status DIR`` finds both."""
+    import uuid
+
+    from .db import shown_url
+
+    path = out / SWEEP_ID_FILE
+    record: dict[str, Any] = {}
+    if path.exists():
+        try:
+            record = json.loads(path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+            raise UserError(f"{path}: unreadable; it names this sweep in its results "
+                            "database (remove it to start a new sweep record)") from None
+    ident = str(record.get("id") or uuid.uuid4())
+    shown = shown_url(db) if db else None
+    if record.get("id") != ident or record.get("db") != shown:
+        atomic_write_text(path, json.dumps({"id": ident, "db": shown}, indent=2) + "\n")
+    return ident
+
 
 def run_sweep(sweep: Sweep, out: Path, *, seeds: int | None = None, quick: bool = False,
-              workers: int | None = None, report: Report | None = None) -> list[Path]:
-    """Run every cell (skipping finished runs), then write the table and the plot."""
+              workers: int | None = None, report: Report | None = None,
+              executor: str = "local", address: str | None = None,
+              db: str | None = None) -> list[Path]:
+    """Run every cell (skipping finished runs), then write the table and the plot.
+    :func:`execute_sweep` does the same and also says which runs failed."""
+    return execute_sweep(sweep, out, seeds=seeds, quick=quick, workers=workers,
+                         report=report, executor=executor, address=address, db=db).outputs
+
+
+def execute_sweep(sweep: Sweep, out: Path, *, seeds: int | None = None, quick: bool = False,
+                  workers: int | None = None, report: Report | None = None,
+                  executor: str = "local", address: str | None = None,
+                  db: str | None = None) -> SweepResult:
+    """Run every cell × seed through ``executor``, recording each run in the results
+    database ``db`` (default OUT/results.db): finished runs are skipped, unfinished and
+    stale ones resumed from their checkpoints, and a run that raises is recorded failed
+    while the others go on."""
+    from ..registry import EXECUTORS, parts_of
+    from .db import Heartbeat, ResultsDB, database_url, read_run
+    from .executors import RunJob, RunOutcome, unpack_run
+
     cells = sweep.cells(seeds, quick)
     # Every cell's config is checked before the first run starts: a typo in the last axis
     # value must not cost the hours the first runs take.
@@ -284,28 +398,116 @@ def run_sweep(sweep: Sweep, out: Path, *, seeds: int | None = None, quick: bool 
     for c in cells:
         configs[c.name] = build_config(sweep.spec.base, seed=c.seed, overrides=c.overrides,
                                        overrides_from=f"{sweep.source}: run {c.name}")
+    make = EXECUTORS.get(executor)
+    url = database_url(db, out)
     say = report or (lambda text: None)
-    for i, c in enumerate(cells, 1):
-        run_dir = out / c.name
-        store = RunStore(run_dir)
-        head = f"[{i}/{len(cells)}] {c.name}"
-        if store.best.exists():
-            say(f"{head}: finished before, skipped")
-            continue
-        if store.checkpoint.exists():
-            say(f"{head}: resuming")
-            runner = Runner.open(run_dir, workers=workers, resume=True)
-        else:
-            say(f"{head}: running")
-            config, name = configs[c.name]
-            runner = Runner.create(config, run_dir, preset=name, workers=workers, force=True)
-        result = runner.run(quiet=True)
-        say(f"{head}: best fitness {result.best_fitness:.6g}")
-    return write_outputs(sweep, out, cells)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "sweep.json", json.dumps(sweep_record(sweep, cells), indent=2)
+                      + "\n")
+    results = ResultsDB(url, writer=True)
+    try:
+        sweep_id = results.ensure_sweep(
+            sweep_identity(out, db), name=sweep.label, description=sweep.spec.description,
+            source=sweep.source, spec=sweep.text or sweep.spec.model_dump_json(),
+            base=sweep.spec.base, metrics=sweep.spec.metrics, out=out)
+        ids = results.ensure_runs(sweep_id, cells)
+        states = {s.name: s for s in results.states(sweep_id)}
+        with results.begin() as conn:
+            stale_before = results.stale_before(conn)
+        host = socket.gethostname()
+        index = {c.name: i for i, c in enumerate(cells, 1)}
+        jobs: list[RunJob] = []
+        elsewhere: list[str] = []
+        for c in cells:
+            run_dir = out / c.name
+            store = RunStore(run_dir)
+            head = f"[{index[c.name]}/{len(cells)}] {c.name}"
+            state = states[c.name]
+            if store.best.exists():
+                say(f"{head}: finished before, skipped")
+                if state.status != "finished":
+                    # Finished without the database knowing (a driver killed between
+                    # best.json and its write, or a new --db): the run directory decides.
+                    results.record(ids[c.name], status="finished", error=None,
+                                   host=state.host, started=None,
+                                   finished=store.best.stat().st_mtime,
+                                   data=read_run(run_dir))
+                continue
+            if state.status == "running" and (state.heartbeat or 0) >= stale_before:
+                say(f"{head}: another sweep process ({state.host}) holds it, left alone")
+                elsewhere.append(c.name)
+                continue
+            config, preset = configs[c.name]
+            jobs.append(RunJob(name=c.name, run_dir=str(run_dir.resolve()),
+                               config=config.model_dump(mode="json"),
+                               parts=parts_of(config.parts()), preset=preset,
+                               workers=workers, resume=store.checkpoint.exists()))
+        failed: dict[str, str] = {}
+        by_name = {j.name: j for j in jobs}
+
+        def done(outcome: RunOutcome) -> None:
+            job = by_name[outcome.name]
+            head = f"[{index[job.name]}/{len(cells)}] {job.name}"
+            status, error = outcome.status, outcome.error
+            try:
+                if outcome.files is not None:
+                    unpack_run(outcome.files, Path(job.run_dir))
+                data = read_run(Path(job.run_dir))
+            except (UserError, OSError, ValueError) as e:
+                from .executors import error_line
+
+                status, error = "failed", f"cannot read the run's files: {error_line(e)}"
+                data = read_run(Path(job.run_dir))
+            if status == "finished" and data.best is None:
+                status, error = "failed", "the run ended without writing best.json"
+            results.record(ids[job.name], status=status, error=error, host=outcome.host,
+                           started=outcome.started, finished=outcome.finished, data=data)
+            heart.discard(ids[job.name])
+            if status == "failed":
+                failed[job.name] = error or "failed"
+                say(f"{head}: failed: {error}")
+            else:
+                fitness = (data.best or {}).get("fitness")
+                shown = f"{fitness:.6g}" if isinstance(fitness, int | float) else str(fitness)
+                say(f"{head}: best fitness {shown}")
+
+        runner = make(address=address, workers=workers)
+        # An executor that runs N jobs at once (``slots``) is handed N at a time, so that
+        # only runs really executing read "running"; without it, all at once.
+        slots = int(getattr(runner, "slots", 0) or 0) or max(len(jobs), 1)
+        with Heartbeat(results, warn=say) as heart:
+            try:
+                for start in range(0, len(jobs), slots):
+                    wave = []
+                    for job in jobs[start:start + slots]:
+                        head = f"[{index[job.name]}/{len(cells)}] {job.name}"
+                        if not results.claim(ids[job.name], host):
+                            say(f"{head}: another sweep process holds it, left alone")
+                            elsewhere.append(job.name)
+                            continue
+                        heart.add(ids[job.name])
+                        say(f"{head}: {'resuming' if job.resume else 'running'}")
+                        wave.append(job)
+                    if wave:
+                        runner.run(wave, done)
+            finally:
+                runner.close()
+                # Stopped (Ctrl-C, an error of the driver): what it held is pending again.
+                results.release(heart.held())
+    finally:
+        results.close()
+    outputs = write_outputs(sweep, out, cells, failed)
+    return SweepResult(out, outputs, len(cells), failed, elsewhere, url)
 
 
-def write_outputs(sweep: Sweep, out: Path, cells: list[Cell]) -> list[Path]:
+def write_outputs(sweep: Sweep, out: Path, cells: list[Cell],
+                  failed: dict[str, str] | None = None) -> list[Path]:
+    """table.md, table.csv, fitness.png and the [[plots]]; a failed run's Note is
+    "failed: <error>" and it counts in no cell's average."""
+    failed = failed or {}
     rows = [summarise(out / c.name, out) for c in cells]
+    rows = [replace(r, note=f"failed: {failed[c.name]}") if c.name in failed else r
+            for c, r in zip(cells, rows, strict=True)]
     md, text = out / "table.md", out / "table.csv"
     if sweep.spec.table == "cells":
         groups = cell_groups(cells, rows)
@@ -316,6 +518,10 @@ def write_outputs(sweep: Sweep, out: Path, cells: list[Cell]) -> list[Path]:
         text.write_text(table_csv(rows))
     plots = [plot_against(sweep, p, cell_groups(cells, rows), out) for p in sweep.spec.plots]
     return [md, text, plot_sweep(sweep, out, cells), *plots]
+
+
+def _failed(row: RunRow) -> bool:
+    return row.note.startswith("failed: ")
 
 
 @dataclass
@@ -333,7 +539,7 @@ class Group:
         there is a single seed)."""
         import numpy as np
 
-        f = np.array([r.fitness for r in self.rows], dtype=np.float64)
+        f = np.array([r.fitness for r in self.rows if not _failed(r)], dtype=np.float64)
         f = f[np.isfinite(f)]
         if len(f) == 0:
             return math.nan, math.nan, math.nan
@@ -346,9 +552,10 @@ class Group:
         return mean, mean - half, mean + half
 
     def note(self) -> str:
-        labels = sorted({lb.strip() for r in self.rows for lb in r.note.split(",")
-                         if lb.strip()})
-        return ", ".join(labels)
+        labels = sorted({lb.strip() for r in self.rows if not _failed(r)
+                         for lb in r.note.split(",") if lb.strip()})
+        n = sum(map(_failed, self.rows))
+        return ", ".join([*labels, *([f"{n} failed"] if n else [])])
 
 
 def cell_groups(cells: list[Cell], rows: list[RunRow]) -> list[Group]:

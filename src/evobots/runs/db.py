@@ -1,0 +1,526 @@
+"""The sweep results database: every run of a sweep, its status, generations and champion.
+
+One database may hold many sweeps (a team's PostgreSQL); by default each sweep directory
+has its own SQLite ``results.db``. Any SQLAlchemy URL works (``sqlite:///path``,
+``postgresql+psycopg://user@host/db``; ``postgresql://`` means psycopg 3). The schema is
+SQLAlchemy Core tables, documented in docs/results.md.
+
+One writer: only the sweep driver writes, never an evaluation worker. After each run it reads
+the run directory (history.csv, best.json) and writes the run's status, generations and
+champion in one transaction. SQLite runs in WAL mode with a busy timeout and the driver's
+transactions take the write lock up front (``BEGIN IMMEDIATE``), so ``evobots sweep
+--status`` from another process and any number of readers never meet "database is locked".
+
+Heartbeats follow Optuna's RDB storage: while a run executes, the driver stamps its row
+every :data:`HEARTBEAT_SECONDS` with the database's own clock (drivers on several machines
+share one clock that way), and a ``running`` row whose heartbeat is older than
+:data:`STALE_SECONDS` belongs to a driver that died. ``--status`` shows it as ``stale``,
+and the next ``evobots sweep`` takes it over with a compare-and-set (only a row still
+stale, or not running, is claimed) and resumes it from its checkpoint.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import socket
+import threading
+import time
+from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import sqlalchemy as sa
+from sqlalchemy import (
+    BigInteger,
+    Column,
+    Float,
+    ForeignKey,
+    Index,
+    Integer,
+    MetaData,
+    String,
+    Table,
+    Text,
+    UniqueConstraint,
+)
+from sqlalchemy.engine import Connection, Engine
+
+from ..errors import UserError
+from .store import HISTORY_COLUMNS, HistoryError, RunStore
+
+#: Seconds between two heartbeats of a running run.
+HEARTBEAT_SECONDS = 10.0
+#: A running run whose heartbeat is older than this is stale: its driver is gone. (Optuna's
+#: grace period is two intervals; three leave room for a driver busy writing a big run.)
+STALE_SECONDS = 3 * HEARTBEAT_SECONDS
+#: The statuses of a run row.
+STATUSES = ("pending", "running", "finished", "failed")
+#: The name of the default database in a sweep directory.
+DEFAULT_NAME = "results.db"
+
+metadata = MetaData()
+
+sweeps = Table(
+    "sweeps", metadata,
+    Column("id", Integer, primary_key=True, autoincrement=True),
+    # The sweep's identity: kept in OUT/sweep-id.json, so one database holds many sweeps.
+    Column("uuid", String(36), nullable=False, unique=True),
+    Column("name", String(255), nullable=False),
+    Column("description", Text, nullable=False),
+    Column("source", Text, nullable=False),
+    Column("spec", Text, nullable=False),
+    Column("base", Text, nullable=False),
+    Column("metrics", Text, nullable=False),
+    Column("out", Text, nullable=False),
+    Column("host", String(255), nullable=False),
+    Column("created", Float, nullable=False),
+    Column("updated", Float, nullable=False),
+)
+
+runs = Table(
+    "runs", metadata,
+    Column("id", Integer, primary_key=True, autoincrement=True),
+    Column("sweep_id", Integer, ForeignKey("sweeps.id", ondelete="CASCADE"), nullable=False),
+    Column("name", String(255), nullable=False),
+    Column("cell", Text, nullable=False),
+    Column("params", Text, nullable=False),
+    Column("labels", Text, nullable=False),
+    Column("seed", Integer, nullable=False),
+    Column("status", String(16), nullable=False),
+    Column("error", Text),
+    Column("started", Float),
+    Column("finished", Float),
+    Column("heartbeat", Float),
+    Column("host", String(255)),
+    Column("best_fitness", Float),
+    Column("evaluations", BigInteger),
+    Column("generations", Integer),
+    Column("evaluations_to_success", BigInteger),
+    Column("wall_s", Float),
+    Column("note", Text),
+    UniqueConstraint("sweep_id", "name", name="runs_sweep_name"),
+    Index("runs_sweep_status", "sweep_id", "status"),
+)
+
+generations = Table(
+    "generations", metadata,
+    Column("run_id", Integer, ForeignKey("runs.id", ondelete="CASCADE"), primary_key=True),
+    Column("generation", Integer, primary_key=True, autoincrement=False),
+    *(Column(c, BigInteger if c == "evaluations" else Float)
+      for c in HISTORY_COLUMNS if c != "generation"),
+)
+
+champions = Table(
+    "champions", metadata,
+    Column("run_id", Integer, ForeignKey("runs.id", ondelete="CASCADE"), primary_key=True,
+           autoincrement=False),
+    Column("genome", Text, nullable=False),
+    Column("fitness", Float),
+    Column("labels", Text, nullable=False),
+    Column("generation", Integer),
+)
+
+
+# ---------------------------------------------------------------------------- URLs
+def database_url(db: str | None, out: Path) -> str:
+    """The SQLAlchemy URL of ``--db`` (default: ``OUT/results.db``); ``postgresql://`` and
+    ``postgres://`` mean psycopg 3."""
+    if not db:
+        return f"sqlite:///{(Path(out) / DEFAULT_NAME).resolve()}"
+    try:
+        url = sa.make_url(db)
+    except sa.exc.ArgumentError:
+        raise UserError(f"--db {db}: not a database URL (sqlite:///PATH or "
+                        "postgresql://USER@HOST/DB)") from None
+    if url.drivername in ("postgresql", "postgres"):
+        url = url.set(drivername="postgresql+psycopg")
+    return url.render_as_string(hide_password=False)
+
+
+def shown_url(url: str) -> str:
+    """The URL for messages: its password hidden."""
+    return sa.make_url(url).render_as_string(hide_password=True)
+
+
+def _db_error(url: str, e: Exception) -> UserError:
+    first = (str(getattr(e, "orig", None) or e).strip().splitlines() or [type(e).__name__])[0]
+    return UserError(f"--db {shown_url(url)}: {first}")
+
+
+# ---------------------------------------------------------------------------- rows
+@dataclass
+class RunData:
+    """What the driver reads from a run directory for the database."""
+
+    generations: list[dict[str, float]]
+    best: dict[str, Any] | None
+    note: str
+
+
+@dataclass(frozen=True)
+class RunState:
+    """One row of ``runs`` as --status needs it."""
+
+    id: int
+    name: str
+    cell: str
+    seed: int
+    status: str
+    error: str | None
+    heartbeat: float | None
+    host: str | None
+    best_fitness: float | None
+
+
+def read_run(run_dir: Path) -> RunData:
+    """The run directory's generations and champion (best.json, when finished). A damaged
+    or missing history gives no generations, never an error: the run's status says more."""
+    from .results import summarise
+
+    store = RunStore(Path(run_dir))
+    try:
+        rows = store.read_history()
+    except (UserError, HistoryError, OSError):
+        rows = []
+    best = None
+    if store.best.exists():
+        try:
+            best = store.read_best()
+        except UserError:
+            best = None
+    return RunData(rows, best, summarise(Path(run_dir)).note)
+
+
+def _number(v: Any) -> float | None:
+    """A finite float, or None (best.json writes inf and nan as strings)."""
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return None
+    return f if math.isfinite(f) else None
+
+
+def _int(v: Any) -> int | None:
+    f = _number(v)
+    return None if f is None else int(f)
+
+
+def _cell_json(v: Any) -> str:
+    return json.dumps(v, sort_keys=True)
+
+
+# ---------------------------------------------------------------------------- the database
+class ResultsDB:
+    """A results database (SQLAlchemy Core). ``writer=True`` (the sweep driver) creates the
+    tables, switches SQLite to WAL and takes SQLite's write lock at the start of each
+    transaction; readers only read."""
+
+    def __init__(self, url: str, *, writer: bool = False) -> None:
+        self.url = url
+        self.writer = writer
+        self.sqlite = sa.make_url(url).get_backend_name() == "sqlite"
+        try:
+            self.engine = self._engine()
+            if writer:
+                metadata.create_all(self.engine)
+        except sa.exc.SQLAlchemyError as e:
+            raise _db_error(url, e) from None
+        except ModuleNotFoundError as e:
+            raise UserError(f"--db {shown_url(url)}: its driver is not installed "
+                            f"({e.name}); `pip install 'evobots[postgres]'`") from None
+
+    def _engine(self) -> Engine:
+        if not self.sqlite:
+            return sa.create_engine(self.url, pool_pre_ping=True)
+        path = sa.make_url(self.url).database
+        if path and path != ":memory:" and not self.writer and not Path(path).exists():
+            raise UserError(f"{path}: no results database (has the sweep started?)")
+        engine = sa.create_engine(self.url, connect_args={"timeout": 30.0})
+        begin = "BEGIN IMMEDIATE" if self.writer else "BEGIN"
+
+        @sa.event.listens_for(engine, "connect")
+        def _connect(dbapi: Any, record: Any) -> None:
+            # pysqlite's own transaction handling is off: the "begin" hook below decides.
+            dbapi.isolation_level = None
+            cur = dbapi.cursor()
+            cur.execute("PRAGMA busy_timeout = 30000")
+            cur.execute("PRAGMA foreign_keys = ON")
+            if self.writer:
+                cur.execute("PRAGMA journal_mode = WAL")
+                cur.execute("PRAGMA synchronous = NORMAL")
+            cur.close()
+
+        @sa.event.listens_for(engine, "begin")
+        def _begin(conn: Connection) -> None:
+            # A writer that began deferred and read first could not upgrade to the write
+            # lock while another connection writes (SQLITE_BUSY without waiting); taking it
+            # up front makes the busy timeout apply.
+            conn.exec_driver_sql(begin)
+
+        return engine
+
+    @contextmanager
+    def begin(self) -> Iterator[Connection]:
+        """A transaction; database errors become one line naming the URL."""
+        try:
+            with self.engine.begin() as conn:
+                yield conn
+        except sa.exc.SQLAlchemyError as e:
+            raise _db_error(self.url, e) from None
+
+    def close(self) -> None:
+        self.engine.dispose()
+
+    def now(self, conn: Connection) -> float:
+        """The database's clock (unix seconds): heartbeats of drivers on other machines are
+        compared on it, as Optuna does."""
+        name = self.engine.dialect.name
+        if name == "sqlite":
+            q = "SELECT (julianday('now') - 2440587.5) * 86400.0"
+        elif name == "postgresql":
+            q = "SELECT extract(epoch from clock_timestamp())"
+        else:
+            return time.time()
+        return float(conn.exec_driver_sql(q).scalar_one())
+
+    # ------------------------------------------------------------------ sweeps
+    def ensure_sweep(self, uuid: str, *, name: str, description: str, source: str,
+                     spec: str, base: str, metrics: Sequence[str], out: Path) -> int:
+        """The id of the sweep ``uuid``, its row made or brought up to date."""
+        values = {"name": name, "description": description, "source": source, "spec": spec,
+                  "base": base, "metrics": json.dumps(list(metrics)),
+                  "out": str(Path(out).resolve()), "host": socket.gethostname()}
+        with self.begin() as conn:
+            now = self.now(conn)
+            found = conn.execute(sa.select(sweeps.c.id).where(sweeps.c.uuid == uuid)).scalar()
+            if found is not None:
+                conn.execute(sweeps.update().where(sweeps.c.id == found)
+                             .values(**values, updated=now))
+                return int(found)
+            key = conn.execute(sweeps.insert().values(
+                uuid=uuid, created=now, updated=now, **values)).inserted_primary_key
+            assert key is not None
+            return int(key[0])
+
+    def sweep_id(self, uuid: str) -> int | None:
+        with self.begin() as conn:
+            found = conn.execute(sa.select(sweeps.c.id).where(sweeps.c.uuid == uuid)).scalar()
+        return None if found is None else int(found)
+
+    # ------------------------------------------------------------------ runs
+    def ensure_runs(self, sweep_id: int, cells: Iterable[Any]) -> dict[str, int]:
+        """Rows for the cells (``pending`` when new); returns ``{run name: run id}``."""
+        with self.begin() as conn:
+            have = dict(conn.execute(sa.select(runs.c.name, runs.c.id)
+                                     .where(runs.c.sweep_id == sweep_id)).all())
+            new = [{"sweep_id": sweep_id, "name": c.name, "cell": c.cell_label,
+                    "params": _cell_json(c.overrides), "labels": _cell_json(c.labels),
+                    "seed": c.seed, "status": "pending"} for c in cells if c.name not in have]
+            if new:
+                conn.execute(runs.insert(), new)
+                have = dict(conn.execute(sa.select(runs.c.name, runs.c.id)
+                                         .where(runs.c.sweep_id == sweep_id)).all())
+        return {str(k): int(v) for k, v in have.items()}
+
+    def states(self, sweep_id: int) -> list[RunState]:
+        """Every run of the sweep, in the order they were added."""
+        cols = [runs.c.id, runs.c.name, runs.c.cell, runs.c.seed, runs.c.status,
+                runs.c.error, runs.c.heartbeat, runs.c.host, runs.c.best_fitness]
+        with self.begin() as conn:
+            rows = conn.execute(sa.select(*cols).where(runs.c.sweep_id == sweep_id)
+                                .order_by(runs.c.id)).all()
+        return [RunState(*r) for r in rows]
+
+    def stale_before(self, conn: Connection, stale_after: float = STALE_SECONDS) -> float:
+        return self.now(conn) - stale_after
+
+    def claim(self, run_id: int, host: str, stale_after: float = STALE_SECONDS) -> bool:
+        """Mark a run running for this driver, unless another live driver has it: the
+        compare-and-set takes only a row that is not running or whose heartbeat is stale."""
+        with self.begin() as conn:
+            now = self.now(conn)
+            done = conn.execute(
+                runs.update()
+                .where(runs.c.id == run_id)
+                .where(sa.or_(runs.c.status != "running", runs.c.heartbeat.is_(None),
+                              runs.c.heartbeat < now - stale_after))
+                .values(status="running", heartbeat=now, host=host, error=None,
+                        started=time.time(), finished=None))
+            return bool(done.rowcount)
+
+    def beat(self, run_ids: Sequence[int]) -> None:
+        """Stamp the heartbeat of these running runs."""
+        if not run_ids:
+            return
+        with self.begin() as conn:
+            conn.execute(runs.update()
+                         .where(runs.c.id.in_(list(run_ids)))
+                         .where(runs.c.status == "running")
+                         .values(heartbeat=self.now(conn)))
+
+    def release(self, run_ids: Sequence[int]) -> None:
+        """Runs this driver claimed but never finished (it was stopped): pending again, so
+        that --status tells them apart from runs still executing."""
+        if not run_ids:
+            return
+        with self.begin() as conn:
+            conn.execute(runs.update()
+                         .where(runs.c.id.in_(list(run_ids)))
+                         .where(runs.c.status == "running")
+                         .values(status="pending", heartbeat=None))
+
+    def record(self, run_id: int, *, status: str, error: str | None, host: str | None,
+               started: float | None, finished: float | None, data: RunData) -> None:
+        """A run's outcome and its data (generations, champion), in one transaction."""
+        if status not in STATUSES:
+            raise ValueError(f"status {status!r}")
+        best = data.best or {}
+        last = data.generations[-1] if data.generations else {}
+        values = {
+            "status": status, "error": error, "host": host, "started": started,
+            "finished": finished, "heartbeat": None, "note": data.note,
+            "best_fitness": _number(best.get("fitness", max(
+                (r["best"] for r in data.generations), default=None))),
+            "evaluations": _int(best.get("evaluations", last.get("evaluations"))),
+            "generations": _int(best.get("generations", len(data.generations))),
+            "evaluations_to_success": _int(best.get("evaluations_to_success")),
+            "wall_s": _number(best.get("wall_s", sum(r["wall_s"] for r in data.generations))),
+        }
+        gens = [{"run_id": run_id, "generation": int(r["generation"]),
+                 **{c: (int(r[c]) if c == "evaluations" else _number(r[c]))
+                    for c in HISTORY_COLUMNS if c != "generation"}}
+                for r in data.generations]
+        with self.begin() as conn:
+            conn.execute(runs.update().where(runs.c.id == run_id).values(**values))
+            conn.execute(generations.delete().where(generations.c.run_id == run_id))
+            if gens:
+                conn.execute(generations.insert(), gens)
+            conn.execute(champions.delete().where(champions.c.run_id == run_id))
+            if data.best is not None:
+                info = best.get("info") or {}
+                conn.execute(champions.insert().values(
+                    run_id=run_id, genome=json.dumps(best.get("genome")),
+                    fitness=_number(best.get("fitness")),
+                    labels=json.dumps(list(info.get("labels") or [])),
+                    generation=_int(best.get("generation"))))
+
+    def status(self, sweep_id: int, stale_after: float = STALE_SECONDS) -> SweepStatus:
+        """Counts per cell and the failed runs' errors, read in one transaction."""
+        states = self.states(sweep_id)
+        with self.begin() as conn:
+            cutoff = self.stale_before(conn, stale_after)
+        return sweep_status(states, cutoff)
+
+
+# ---------------------------------------------------------------------------- heartbeats
+class Heartbeat:
+    """A driver thread stamping the heartbeat of every run it holds, however many the
+    executor runs at once; a failed beat is said once and retried, never fatal."""
+
+    def __init__(self, db: ResultsDB, interval: float = HEARTBEAT_SECONDS,
+                 warn: Any = None) -> None:
+        self.db = db
+        self.interval = interval
+        self._ids: set[int] = set()
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._warn = warn
+        self._warned = False
+        self._thread = threading.Thread(target=self._loop, name="evobots-heartbeat",
+                                        daemon=True)
+
+    def __enter__(self) -> Heartbeat:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+
+    def add(self, run_id: int) -> None:
+        with self._lock:
+            self._ids.add(run_id)
+
+    def discard(self, run_id: int) -> None:
+        with self._lock:
+            self._ids.discard(run_id)
+
+    def held(self) -> list[int]:
+        with self._lock:
+            return sorted(self._ids)
+
+    def _loop(self) -> None:
+        while not self._stop.wait(self.interval):
+            try:
+                self.db.beat(self.held())
+            except Exception as e:  # noqa: BLE001 - a missed beat must not stop a sweep
+                if self._warn and not self._warned:
+                    self._warn(f"heartbeat failed ({e}); retrying")
+                    self._warned = True
+
+
+# ---------------------------------------------------------------------------- status
+@dataclass
+class CellStatus:
+    cell: str
+    counts: dict[str, int] = field(default_factory=dict)
+
+
+#: The columns of --status: the statuses, with running split into live and stale.
+SHOWN = ("finished", "running", "stale", "failed", "pending")
+
+
+@dataclass
+class SweepStatus:
+    cells: list[CellStatus]
+    failed: list[RunState]
+    stale: list[RunState]
+
+    def total(self, what: str) -> int:
+        return sum(c.counts.get(what, 0) for c in self.cells)
+
+
+def shown_status(state: RunState, stale_before: float) -> str:
+    if state.status == "running" and (state.heartbeat is None
+                                      or state.heartbeat < stale_before):
+        return "stale"
+    return state.status
+
+
+def sweep_status(states: Sequence[RunState], stale_before: float) -> SweepStatus:
+    cells: dict[str, CellStatus] = {}
+    failed, stale = [], []
+    for s in states:
+        what = shown_status(s, stale_before)
+        counts = cells.setdefault(s.cell, CellStatus(s.cell)).counts
+        counts[what] = counts.get(what, 0) + 1
+        if what == "failed":
+            failed.append(s)
+        elif what == "stale":
+            stale.append(s)
+    return SweepStatus(list(cells.values()), failed, stale)
+
+
+def format_status(status: SweepStatus, title: str) -> str:
+    """The --status table: one row per cell (done, running, stale, failed, pending), a
+    total, then each failed run's error and each stale run's host."""
+    heads = ["cell", "done", "running", "stale", "failed", "pending"]
+    rows = [[c.cell, *(str(c.counts.get(k, 0)) for k in SHOWN)] for c in status.cells]
+    rows.append(["total", *(str(status.total(k)) for k in SHOWN)])
+    widths = [max(len(r[i]) for r in [heads, *rows]) for i in range(len(heads))]
+
+    def line(r: list[str]) -> str:
+        return "  ".join(x.ljust(widths[0]) if i == 0 else x.rjust(widths[i])
+                         for i, x in enumerate(r)).rstrip()
+
+    out = [title, line(heads), *map(line, rows)]
+    if status.failed:
+        out.append("failed runs:")
+        out += [f"  {s.name}: {s.error or 'no error recorded'}" for s in status.failed]
+    if status.stale:
+        out.append("stale runs (their driver stopped; `evobots sweep` again resumes them):")
+        out += [f"  {s.name} (on {s.host or '?'})" for s in status.stale]
+    return "\n".join(out) + "\n"
