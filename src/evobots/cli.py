@@ -19,7 +19,8 @@ from . import __version__
 from .errors import UserError
 
 #: Command modules under evobots.commands, in help order.
-COMMAND_MODULES = ("core", "viewing", "physics", "creatures", "behaviour", "sweeps")
+COMMAND_MODULES = ("core", "viewing", "physics", "creatures", "behaviour", "sweeps",
+                   "report")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,0 +1,279 @@
+"""``evobots report``: one self-contained HTML page of a sweep or a run.
+
+Everything the page shows is inside the file: images and videos as ``data:`` URIs, the CSS
+in a ``<style>`` element, no script and no font or stylesheet from anywhere else, so the
+report opens offline and can be mailed or archived as one file. A sweep's page has the
+summary table (mean, median, best, bootstrap CI, success), the pairwise tests, the mean
+best-so-far curves of every cell with their 95% bands, each cell's champion (still, video,
+cheat labels, CGP diagram) and the runs that did not finish; a run's page its curves, its
+champion and its exported code. Missing pieces are left out, never an error.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import itertools
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import UserError
+from ..files import writable_file
+from . import stats
+from .sweep_data import (
+    COMPARISON_HEADS,
+    SUMMARY_HEADS,
+    CellData,
+    CellSummary,
+    RunData,
+    SweepData,
+    comparison_cells,
+    comparisons,
+    folder_kind,
+    load_run,
+    load_sweep_dir,
+    number,
+    summarise_cell,
+    summary_cells,
+    summary_csv,
+    summary_markdown,
+)
+
+MIME = {".png": "image/png", ".gif": "image/gif", ".svg": "image/svg+xml",
+        ".jpg": "image/jpeg", ".mp4": "video/mp4", ".webm": "video/webm"}
+
+CSS = """
+body { font: 14px/1.45 system-ui, sans-serif; margin: 1.5em auto; max-width: 1100px;
+       padding: 0 1em; color: #222; background: #fff; }
+h1 { font-size: 1.5em; margin-bottom: 0.2em; } h2 { font-size: 1.2em; margin-top: 1.6em; }
+h3 { font-size: 1.05em; margin-bottom: 0.3em; }
+.meta { color: #666; margin-top: 0; }
+table { border-collapse: collapse; margin: 0.5em 0; font-variant-numeric: tabular-nums; }
+th, td { border: 1px solid #ccc; padding: 3px 8px; text-align: right; }
+th { background: #f0f0f0; } td:first-child, th:first-child { text-align: left; }
+tr:nth-child(even) td { background: #fafafa; }
+img, video { max-width: 100%; height: auto; border: 1px solid #ddd; }
+.figure img { max-width: 900px; }
+.champion { display: flex; flex-wrap: wrap; gap: 12px; align-items: flex-start; }
+.champion > * { max-width: 520px; }
+.champion > img.diagram { max-width: 100%; flex-basis: 100%; }
+.labels span { background: #fde2e2; color: #8a1c1c; border-radius: 3px; padding: 1px 6px;
+               margin-right: 4px; }
+.clean { color: #2a7a2a; }
+pre { background: #f6f6f6; border: 1px solid #ddd; padding: 0.6em; overflow: auto;
+      max-height: 30em; font-size: 12px; }
+"""
+
+
+def data_uri(path: Path) -> str:
+    mime = MIME.get(path.suffix.lower(), "application/octet-stream")
+    return f"data:{mime};base64,{base64.b64encode(path.read_bytes()).decode('ascii')}"
+
+
+def _e(text: object) -> str:
+    return html.escape(str(text), quote=True)
+
+
+def _table(heads: Sequence[str], rows: Iterable[Sequence[str]], table_id: str,
+           row_keys: Iterable[str] | None = None) -> str:
+    keys = row_keys if row_keys is not None else itertools.repeat("")
+    head = "".join(f"<th>{_e(h)}</th>" for h in heads)
+    body = []
+    for key, row in zip(keys, rows, strict=False):
+        attr = f' data-key="{_e(key)}"' if key else ""
+        body.append(f"<tr{attr}>" + "".join(f"<td>{_e(c)}</td>" for c in row) + "</tr>")
+    return (f'<table id="{table_id}"><thead><tr>{head}</tr></thead><tbody>'
+            + "".join(body) + "</tbody></table>")
+
+
+def _page(title: str, body: list[str]) -> str:
+    return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+            "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
+            f"<title>{_e(title)}</title><style>{CSS}</style></head>\n<body>\n"
+            + "\n".join(body) + "\n</body></html>\n")
+
+
+# ---------------------------------------------------------------------------- figures
+@dataclass(frozen=True)
+class Curve:
+    """One line of the curves figure: a label and its runs' best-so-far per generation."""
+
+    label: str
+    runs: tuple[Sequence[float] | np.ndarray, ...]
+
+
+def curves_svg(curves: Sequence[Curve], title: str = "") -> str:
+    """Mean best-so-far fitness per generation of each curve, with its 95% t band."""
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
+
+    fig = Figure(figsize=(8, 4.5), dpi=100)
+    ax = fig.subplots()
+    colours = itertools.cycle(["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd",
+                               "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"])
+    drawn = 0
+    for curve, colour in zip(curves, colours, strict=False):
+        runs = stats.pad_curves(curve.runs)
+        if runs.size == 0:
+            continue
+        mean, lo, hi = stats.mean_band(runs)
+        gens = range(runs.shape[1])
+        ax.plot(gens, mean, color=colour, lw=1.5, label=f"{curve.label} (n={runs.shape[0]})")
+        ax.fill_between(gens, lo, hi, color=colour, alpha=0.18, lw=0)
+        drawn += 1
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_xlabel("generation")
+    ax.set_ylabel("best fitness so far (mean, 95% CI)")
+    if title:
+        ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.25)
+    if drawn:
+        ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    buf = io.StringIO()
+    fig.savefig(buf, format="svg", metadata={"Date": None})
+    return buf.getvalue()
+
+
+def _svg_img(svg: str, alt: str) -> str:
+    uri = "data:image/svg+xml;base64," + base64.b64encode(svg.encode()).decode("ascii")
+    return f'<div class="figure"><img id="curves" src="{uri}" alt="{_e(alt)}"></div>'
+
+
+# ---------------------------------------------------------------------------- champions
+def _labels(run: RunData) -> str:
+    if not run.finished:
+        return ""
+    if not run.labels:
+        return '<p class="labels clean">no cheat labels</p>'
+    return ('<p class="labels">cheat labels: '
+            + "".join(f"<span>{_e(x)}</span>" for x in run.labels) + "</p>")
+
+
+def _champion(run: RunData) -> str:
+    """The still, video and CGP diagram the run directory has, and its labels."""
+    m = run.media
+    parts = []
+    if m.still:
+        parts.append(f'<img class="still" src="{data_uri(m.still)}" '
+                     f'alt="{_e(run.name)}: champion still">')
+    if m.video and m.video.suffix == ".gif":
+        parts.append(f'<img class="video" src="{data_uri(m.video)}" '
+                     f'alt="{_e(run.name)}: champion animation">')
+    elif m.video:
+        parts.append(f'<video controls muted preload="auto" src="{data_uri(m.video)}">'
+                     "</video>")
+    if m.diagram:
+        parts.append(f'<img class="diagram" src="{data_uri(m.diagram)}" '
+                     f'alt="{_e(run.name)}: CGP graph">')
+    media = f'<div class="champion">{"".join(parts)}</div>' if parts else ""
+    return _labels(run) + media
+
+
+# ---------------------------------------------------------------------------- pages
+def sweep_page(data: SweepData, rows: list[CellSummary],
+               pairs: list[stats.Comparison]) -> str:
+    """The HTML of a sweep's report."""
+    title = data.description or data.label
+    body = [f"<h1>{_e(title)}</h1>",
+            f'<p class="meta">sweep {_e(data.label)}'
+            + (f", base {_e(data.base)}" if data.base else "")
+            + f", {sum(len(c.runs) for c in data.cells)} runs in {len(data.cells)} cells"
+            "</p>",
+            "<h2>Best fitness per cell</h2>",
+            "<p>Over the finished seeds; the interval is the 95% percentile bootstrap CI of "
+            "the mean (one seed: the value itself). Success: runs that reached the target "
+            "fitness, and the median evaluations they took.</p>",
+            _table(SUMMARY_HEADS, [summary_cells(s) for s in rows], "summary",
+                   [s.label for s in rows])]
+    if pairs:
+        body += ["<h2>Pairwise comparisons</h2>",
+                 "<p>Two-sided Mann&ndash;Whitney U on best fitness, p-values Holm-corrected "
+                 "over all pairs; A12 = P(A &gt; B) + &frac12;P(A = B), effect by Vargha and "
+                 "Delaney's thresholds (0.56, 0.64, 0.71).</p>",
+                 _table(COMPARISON_HEADS, [comparison_cells(c) for c in pairs],
+                        "comparisons", [f"{c.a} vs {c.b}" for c in pairs])]
+    curves = [Curve(c.label, tuple(r.curve for r in c.runs if len(r.curve)))
+              for c in data.cells]
+    if any(c.runs for c in curves):
+        body += ["<h2>Fitness curves</h2>", _svg_img(curves_svg(curves, title),
+                                                     "mean best fitness per generation")]
+    body.append("<h2>Champions</h2>")
+    for cell in data.cells:
+        champ = cell.champion()
+        if champ is None:
+            continue
+        body += [f"<h3>{_e(cell.label)}: {_e(champ.name)} (seed {_e(champ.seed)}), "
+                 f"best fitness {_e(number(champ.fitness, 6))}</h3>", _champion(champ)]
+    body += ["<h2>All runs</h2>", _runs_table(data.cells)]
+    missing = data.not_finished()
+    if missing:
+        body += ["<h2>Runs that did not finish</h2>",
+                 _table(["Run", "Cell", "Status", "Error"],
+                        [[r.name, c.label, r.status, r.error or "-"] for c, r in missing],
+                        "unfinished", [r.name for _, r in missing])]
+    return _page(title, body)
+
+
+def _runs_table(cells: Sequence[CellData]) -> str:
+    rows = [[r.name, c.label, "-" if r.seed is None else str(r.seed), r.status,
+             number(r.fitness, 6), str(r.generations), str(r.evaluations),
+             ", ".join(r.labels) or "-"] for c in cells for r in c.runs]
+    return _table(["Run", "Cell", "Seed", "Status", "Best fitness", "Generations",
+                   "Evaluations", "Labels"], rows, "runs", [r[0] for r in rows])
+
+
+def run_page(run: RunData) -> str:
+    """The HTML of one run's report."""
+    title = f"{run.preset or 'run'} {run.name}"
+    facts = [("Run", str(run.path)), ("Preset", run.preset or "-"),
+             ("Seed", "-" if run.seed is None else str(run.seed)), ("Status", run.status),
+             ("Best fitness", number(run.fitness, 6)), ("Generations", str(run.generations)),
+             ("Evaluations", str(run.evaluations)), ("Stopped by", run.stop_reason or "-")]
+    if run.target is not None:
+        facts += [("Target fitness", number(run.target, 6)),
+                  ("Evaluations to success", "-" if run.evaluations_to_success is None
+                   else str(run.evaluations_to_success))]
+    body = [f"<h1>{_e(title)}</h1>", _table(["", ""], facts, "facts"), "<h2>Fitness</h2>"]
+    if run.media.fitness_plot:
+        body.append(f'<div class="figure"><img id="curves" '
+                    f'src="{data_uri(run.media.fitness_plot)}" alt="fitness per generation">'
+                    "</div>")
+    elif len(run.curve):
+        body.append(_svg_img(curves_svg([Curve(run.name, (run.curve,))]),
+                             "best fitness per generation"))
+    champion = _champion(run)
+    if champion:
+        body += ["<h2>Champion</h2>", champion]
+    for code in run.media.code:
+        text = code.read_text(errors="replace")
+        body += [f"<h2>{_e(code.name)}</h2>", f'<pre class="code">{_e(text)}</pre>']
+    return _page(title, body)
+
+
+# ---------------------------------------------------------------------------- writing
+def write_report(folder: Path, out: Path | None = None) -> list[Path]:
+    """Write the report of a sweep or run folder; for a sweep also summary.md and
+    summary.csv next to it. Returns the files written."""
+    folder = Path(folder)
+    kind = folder_kind(folder)
+    out = Path(out) if out is not None else folder / "report.html"
+    writable_file(out, "--out")
+    if kind == "run":
+        run = load_run(folder)
+        if run.generations == 0:
+            raise UserError(f"{folder}: the run has no generation yet ({run.status})")
+        out.write_text(run_page(run), encoding="utf-8")
+        return [out]
+    data = load_sweep_dir(folder)
+    rows = [summarise_cell(c) for c in data.cells]
+    pairs = comparisons(data.cells)
+    out.write_text(sweep_page(data, rows, pairs), encoding="utf-8")
+    md, table = out.parent / "summary.md", out.parent / "summary.csv"
+    md.write_text(summary_markdown(data, rows, pairs), encoding="utf-8")
+    table.write_text(summary_csv(rows), encoding="utf-8")
+    return [out, md, table]

@@ -1,0 +1,407 @@
+"""A sweep or run folder read into what a report shows: cells of runs, each run's status,
+best fitness, best-so-far curve and media files, and each cell's summary statistics.
+
+A sweep folder lists its runs and their cells in ``sweep.json`` (written by ``evobots
+sweep``); a folder of runs without one (an older sweep, or runs copied together) is
+grouped by config: runs whose config.toml differ only in the seed form one cell. A run that
+did not finish is kept with its status, so a report can say which seeds are missing; the
+statistics use the finished runs only.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import sqlite3
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import UserError
+from ..runs.results import find_runs, summarise
+from ..runs.store import RunStore
+from . import stats
+
+#: A run's media, first found wins: stills, videos, CGP diagrams, exported code.
+STILLS = ("champion.png", "path.png")
+VIDEOS = ("champion.mp4", "champion.gif", "replay.mp4", "replay.gif", "path.gif")
+DIAGRAMS = ("cgp.svg", "cgp.png")
+CODE = ("controller.c", "controller.py", "best.lasm")
+FINISHED = "finished"
+
+
+@dataclass(frozen=True)
+class Media:
+    """The files a run directory has for people to look at (None: not there)."""
+
+    still: Path | None = None
+    video: Path | None = None
+    diagram: Path | None = None
+    fitness_plot: Path | None = None
+    code: tuple[Path, ...] = ()
+
+
+@dataclass(frozen=True)
+class RunData:
+    """One run as a report shows it."""
+
+    name: str
+    path: Path
+    seed: int | None
+    #: "finished", or why not: "unfinished", "not started", "failed", a damaged file...
+    status: str
+    fitness: float
+    generations: int
+    evaluations: int
+    labels: tuple[str, ...] = ()
+    target: float | None = None
+    evaluations_to_success: int | None = None
+    stop_reason: str = ""
+    preset: str = ""
+    error: str = ""
+    curve: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    media: Media = field(default_factory=Media)
+
+    @property
+    def finished(self) -> bool:
+        return self.status == FINISHED
+
+    @property
+    def success(self) -> bool | None:
+        """Whether the run reached its target fitness (None: no target, or unfinished)."""
+        if self.target is None or not self.finished:
+            return None
+        return self.evaluations_to_success is not None or self.fitness >= self.target
+
+
+@dataclass(frozen=True)
+class CellData:
+    """The runs of one cell of a sweep (one per seed)."""
+
+    label: str
+    labels: Mapping[str, str]
+    runs: tuple[RunData, ...]
+
+    def fitness(self) -> np.ndarray:
+        """The best fitness of each finished run."""
+        return np.array([r.fitness for r in self.runs if r.finished], dtype=np.float64)
+
+    def champion(self) -> RunData | None:
+        """The finished run with the highest best fitness."""
+        done = [r for r in self.runs if r.finished and math.isfinite(r.fitness)]
+        return max(done, key=lambda r: r.fitness) if done else None
+
+
+@dataclass(frozen=True)
+class SweepData:
+    path: Path
+    label: str
+    description: str
+    base: str
+    cells: tuple[CellData, ...]
+
+    def not_finished(self) -> list[tuple[CellData, RunData]]:
+        return [(c, r) for c in self.cells for r in c.runs if not r.finished]
+
+
+@dataclass(frozen=True)
+class CellSummary:
+    """A cell's row of the summary table."""
+
+    label: str
+    finished: int
+    runs: int
+    mean: float
+    median: float
+    best: float
+    ci_low: float
+    ci_high: float
+    #: Successful runs / finished runs, where the task has a target fitness.
+    success_rate: float | None
+    #: The median evaluations to success over the successful runs.
+    evaluations_to_success: float | None
+    champion: str
+
+
+# ---------------------------------------------------------------------------- reading
+def folder_kind(path: Path) -> str:
+    """"run" or "sweep"; a one-line UserError naming a folder that is neither."""
+    path = Path(path)
+    if not path.exists():
+        raise UserError(f"{path}: no such folder")
+    if not path.is_dir():
+        raise UserError(f"{path}: is a file, not a run or sweep folder")
+    if (path / "history.csv").exists():
+        return "run"
+    if (path / "sweep.json").exists() or any(path.rglob("history.csv")):
+        return "sweep"
+    raise UserError(f"{path}: neither a run directory (no history.csv) nor a sweep folder "
+                    "(no sweep.json, no runs below it)")
+
+
+def _media(root: Path) -> Media:
+    def first(names: Iterable[str]) -> Path | None:
+        return next((root / n for n in names if (root / n).is_file()), None)
+
+    return Media(first(STILLS), first(VIDEOS), first(DIAGRAMS), first(["fitness.png"]),
+                 tuple(root / n for n in CODE if (root / n).is_file()))
+
+
+def _target(config: Mapping[str, Any]) -> float | None:
+    section = config.get(str(config.get("optimizer", "")), {})
+    target = section.get("target_fitness") if isinstance(section, dict) else None
+    return float(target) if isinstance(target, int | float) else None
+
+
+def load_run(run_dir: Path, name: str | None = None, root: Path | None = None,
+             db: Mapping[str, tuple[str, str]] | None = None) -> RunData:
+    """A run directory as report data; a missing or damaged one still gives its row."""
+    run_dir = Path(run_dir)
+    label = name or run_dir.name
+    if not (run_dir / "history.csv").exists() and not run_dir.is_dir():
+        status, error = (db or {}).get(label, ("not started", ""))
+        return RunData(label, run_dir, None, status, math.nan, 0, 0, error=error)
+    store = RunStore(run_dir)
+    row = summarise(run_dir, root)
+    best: dict[str, Any] = {}
+    status = FINISHED
+    if row.note in ("unfinished", "no generation yet", "unreadable best.json",
+                    "unreadable history.csv") or row.note.startswith("damaged"):
+        status = row.note
+    else:
+        best = store.read_best()
+    error = ""
+    if not best and db and db.get(label, (FINISHED, ""))[0] != FINISHED:
+        # Without best.json the run directory cannot say a run failed; the database
+        # can (a run that raised, a worker that died). It never makes a run finished.
+        status, error = db[label]
+    try:
+        history = store.read_history()
+    except UserError:
+        history = []
+    curve = np.array([h["best_ever"] for h in history], dtype=np.float64)
+    info = best.get("info")
+    info = info if isinstance(info, dict) else {}
+    labels = tuple(str(x) for x in (info.get("labels") or []))
+    ets = best.get("evaluations_to_success")
+    return RunData(
+        name=label, path=run_dir, seed=row.seed, status=status,
+        fitness=row.fitness if status == FINISHED else (
+            float(curve.max()) if len(curve) else math.nan),
+        generations=row.generations, evaluations=row.evaluations, labels=labels,
+        target=_target(store.config_data()),
+        evaluations_to_success=int(ets) if isinstance(ets, int | float) else None,
+        stop_reason=str(best.get("stop_reason") or ""), preset=row.preset, error=error,
+        curve=curve, media=_media(run_dir))
+
+
+def db_status(db: Path) -> dict[str, tuple[str, str]]:
+    """Run name -> (status, error) from ``results.db``, where it can be read.
+
+    The database is another layer's, so it is read leniently: any table with a run-name
+    column (``run`` or ``name``) and a ``status`` column, and its ``error`` column if it has
+    one; anything else, or a database that cannot be opened, gives nothing.
+    """
+    if not db.is_file():
+        return {}
+    out: dict[str, tuple[str, str]] = {}
+    try:
+        con = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True)
+        try:
+            tables = [t for (t,) in con.execute(
+                "SELECT name FROM sqlite_master WHERE type = 'table'")]
+            for table in tables:
+                quoted = '"' + table.replace('"', '""') + '"'
+                cols = [c[1] for c in con.execute(f"PRAGMA table_info({quoted})")]
+                key = next((c for c in ("run", "name") if c in cols), None)
+                if key is None or "status" not in cols:
+                    continue
+                err = "error" if "error" in cols else "''"
+                for run, status, error in con.execute(
+                        f'SELECT "{key}", status, {err} FROM {quoted}'):
+                    if isinstance(run, str) and status is not None:
+                        out[run] = (str(status), str(error or "").splitlines()[0]
+                                    if error else "")
+        finally:
+            con.close()
+    except sqlite3.Error:
+        return {}
+    return out
+
+
+def load_sweep_dir(path: Path) -> SweepData:
+    """A sweep folder: from its sweep.json, or its runs grouped by config."""
+    path = Path(path)
+    index = path / "sweep.json"
+    db = db_status(path / "results.db")
+    if not index.exists():
+        return _grouped(path, db)
+    try:
+        meta = json.loads(index.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError, OSError) as e:
+        raise UserError(f"{index}: unreadable ({e})".splitlines()[0]) from None
+    if not isinstance(meta, dict) or not isinstance(meta.get("cells"), list):
+        raise UserError(f"{index}: no list of cells")
+    cells: dict[str, tuple[dict[str, str], list[RunData]]] = {}
+    for i, entry in enumerate(meta["cells"]):
+        if not isinstance(entry, dict) or not isinstance(entry.get("run"), str):
+            raise UserError(f"{index}: cells[{i}]: no run name")
+        run = entry["run"]
+        if not run or "/" in run or run in (".", ".."):
+            raise UserError(f"{index}: cells[{i}].run = {run!r}: not a folder name")
+        labels = entry.get("labels")
+        labels = labels if isinstance(labels, dict) else {}
+        cell = str(entry.get("cell") or _label_of(labels) or meta.get("label") or path.name)
+        data = load_run(path / run, run, path, db)
+        if data.seed is None and isinstance(entry.get("seed"), int):
+            data = _with_seed(data, entry["seed"])
+        cells.setdefault(cell, ({str(k): str(v) for k, v in labels.items()}, []))[1].append(
+            data)
+    return SweepData(path, str(meta.get("label") or path.name),
+                     str(meta.get("description") or ""), str(meta.get("base") or ""),
+                     tuple(CellData(k, lab, tuple(runs)) for k, (lab, runs) in cells.items()))
+
+
+def _with_seed(run: RunData, seed: int) -> RunData:
+    from dataclasses import replace
+
+    return replace(run, seed=seed)
+
+
+def _label_of(labels: Mapping[str, Any]) -> str:
+    return ", ".join(f"{v}" for v in labels.values())
+
+
+def _flat(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in data.items():
+        if isinstance(v, dict):
+            out |= _flat(v, f"{prefix}{k}.")
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _grouped(path: Path, db: Mapping[str, tuple[str, str]]) -> SweepData:
+    """Runs below ``path`` grouped by their config minus the seed."""
+    runs = find_runs([path])
+    configs = [_flat(RunStore(r).config_data()) for r in runs]
+    for c in configs:
+        c.pop("seed", None)
+    keys = [json.dumps(c, sort_keys=True, default=str) for c in configs]
+    varying = sorted({k for c in configs for k in c
+                      if len({json.dumps(o.get(k), default=str) for o in configs}) > 1})
+    groups: dict[str, tuple[dict[str, str], list[RunData]]] = {}
+    for run, config, key in zip(runs, configs, keys, strict=True):
+        labels = {k: str(config.get(k, "-")) for k in varying}
+        name = str(run.relative_to(path))
+        groups.setdefault(key, (labels, []))[1].append(load_run(run, name, path, db))
+    cells = []
+    for labels, members in groups.values():
+        label = ", ".join(f"{k}={v}" for k, v in labels.items()) or path.name
+        cells.append(CellData(label, labels, tuple(members)))
+    return SweepData(path, path.name, "", "", tuple(cells))
+
+
+# ---------------------------------------------------------------------------- summaries
+def summarise_cell(cell: CellData, seed: int = 0) -> CellSummary:
+    """Mean, median, best and the 95% bootstrap CI of the mean best fitness over the
+    finished seeds; the success rate and median evaluations to success with a target."""
+    f = cell.fitness()
+    f = f[np.isfinite(f)]
+    lo, hi = stats.bootstrap_ci(f, seed=seed)
+    done = [r for r in cell.runs if r.finished]
+    with_target = [r for r in done if r.target is not None]
+    rate = ets = None
+    if with_target:
+        wins = [r for r in with_target if r.success]
+        rate = len(wins) / len(with_target)
+        evals = [r.evaluations_to_success for r in wins if r.evaluations_to_success is not None]
+        ets = float(np.median(evals)) if evals else None
+    champ = cell.champion()
+    nan = math.nan
+    return CellSummary(
+        cell.label, len(f), len(cell.runs), float(f.mean()) if len(f) else nan,
+        float(np.median(f)) if len(f) else nan, float(f.max()) if len(f) else nan, lo, hi,
+        rate, ets, champ.name if champ else "")
+
+
+def comparisons(cells: Iterable[CellData]) -> list[stats.Comparison]:
+    """Every pair of cells: Mann-Whitney U (Holm-corrected) and A12 on best fitness."""
+    return stats.mann_whitney_holm({c.label: c.fitness() for c in cells})
+
+
+def number(x: float | None, digits: int = 4) -> str:
+    """A table cell: ``digits`` significant digits, "-" for nothing."""
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "-"
+    return f"{x:.{digits}g}"
+
+
+def ci_text(s: CellSummary) -> str:
+    return f"[{number(s.ci_low)}, {number(s.ci_high)}]"
+
+
+def percent(x: float | None) -> str:
+    return "-" if x is None else f"{100 * x:.0f}%"
+
+
+SUMMARY_HEADS = ["Cell", "Runs", "Mean", "Median", "Best", "95% CI (mean)", "Success",
+                 "Evals to success (median)", "Champion"]
+
+
+def summary_cells(s: CellSummary) -> list[str]:
+    return [s.label, f"{s.finished}/{s.runs}", number(s.mean), number(s.median),
+            number(s.best), ci_text(s), percent(s.success_rate),
+            number(s.evaluations_to_success, 6), s.champion or "-"]
+
+
+COMPARISON_HEADS = ["A", "B", "U", "p", "p (Holm)", "A12", "Effect"]
+
+
+def comparison_cells(c: stats.Comparison) -> list[str]:
+    return [c.a, c.b, number(c.u), number(c.p, 3), number(c.p_holm, 3), number(c.a12, 3),
+            c.magnitude]
+
+
+def summary_markdown(data: SweepData, rows: list[CellSummary],
+                     pairs: list[stats.Comparison]) -> str:
+    """The summary table, the pairwise tests and the runs that did not finish."""
+    def table(heads: list[str], body: list[list[str]]) -> list[str]:
+        def esc(x: str) -> str:
+            return x.replace("|", "\\|")
+        return ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads),
+                *("| " + " | ".join(map(esc, r)) + " |" for r in body)]
+
+    lines = [f"# {data.description or data.label}", ""]
+    lines += table(SUMMARY_HEADS, [summary_cells(s) for s in rows])
+    if pairs:
+        lines += ["", "## Pairwise Mann-Whitney U (two-sided, Holm-corrected), "
+                  "Vargha-Delaney A12", ""]
+        lines += table(COMPARISON_HEADS, [comparison_cells(c) for c in pairs])
+    missing = data.not_finished()
+    if missing:
+        lines += ["", "## Runs that did not finish", ""]
+        lines += table(["Run", "Cell", "Status", "Error"],
+                       [[r.name, c.label, r.status, r.error] for c, r in missing])
+    return "\n".join(lines) + "\n"
+
+
+def summary_csv(rows: list[CellSummary]) -> str:
+    """One line per cell, numbers in full precision."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["cell", "finished", "runs", "mean", "median", "best", "ci_low", "ci_high",
+                "success_rate", "evaluations_to_success", "champion"])
+    for s in rows:
+        w.writerow([s.label, s.finished, s.runs, repr(s.mean), repr(s.median), repr(s.best),
+                    repr(s.ci_low), repr(s.ci_high),
+                    "" if s.success_rate is None else repr(s.success_rate),
+                    "" if s.evaluations_to_success is None else repr(s.evaluations_to_success),
+                    s.champion])
+    return buf.getvalue()
