@@ -213,6 +213,32 @@ def _cell_json(v: Any) -> str:
 
 
 # ---------------------------------------------------------------------------- the database
+def _create_wal_database(path: Path) -> None:
+    """Make an empty SQLite database already in WAL mode, then put it in place: switching a
+    new file to WAL writes its header under a rollback journal, and a reader opening it
+    just then would find it locked."""
+    import os
+    import sqlite3
+
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        conn = sqlite3.connect(tmp)
+        try:
+            conn.execute("PRAGMA journal_mode = WAL")
+        finally:
+            conn.close()
+        try:
+            os.link(tmp, path)  # never replaces a database another driver just made
+        except FileExistsError:
+            pass
+    except OSError as e:
+        raise UserError(f"{path}: cannot create the results database ({e.strerror or e})") \
+            from None
+    finally:
+        for leftover in (tmp, tmp.with_name(tmp.name + "-wal"), tmp.with_name(tmp.name + "-shm")):
+            leftover.unlink(missing_ok=True)
+
+
 class ResultsDB:
     """A results database (SQLAlchemy Core). ``writer=True`` (the sweep driver) creates the
     tables, switches SQLite to WAL and takes SQLite's write lock at the start of each
@@ -236,8 +262,10 @@ class ResultsDB:
         if not self.sqlite:
             return sa.create_engine(self.url, pool_pre_ping=True)
         path = sa.make_url(self.url).database
-        if path and path != ":memory:" and not self.writer and not Path(path).exists():
-            raise UserError(f"{path}: no results database (has the sweep started?)")
+        if path and path != ":memory:" and not Path(path).exists():
+            if not self.writer:
+                raise UserError(f"{path}: no results database (has the sweep started?)")
+            _create_wal_database(Path(path))
         engine = sa.create_engine(self.url, connect_args={"timeout": 30.0})
         begin = "BEGIN IMMEDIATE" if self.writer else "BEGIN"
 
@@ -420,10 +448,10 @@ class Heartbeat:
     """A driver thread stamping the heartbeat of every run it holds, however many the
     executor runs at once; a failed beat is said once and retried, never fatal."""
 
-    def __init__(self, db: ResultsDB, interval: float = HEARTBEAT_SECONDS,
+    def __init__(self, db: ResultsDB, interval: float | None = None,
                  warn: Any = None) -> None:
         self.db = db
-        self.interval = interval
+        self.interval = HEARTBEAT_SECONDS if interval is None else interval
         self._ids: set[int] = set()
         self._lock = threading.Lock()
         self._stop = threading.Event()
