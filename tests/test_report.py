@@ -39,8 +39,8 @@ TARGET = 8.0
 
 def fake_run(root: Path, seed: int, best: float, *, finished: bool = True, rate: float = 0.1,
              labels: tuple[str, ...] = ()) -> None:
-    """A run directory written through the store, whose best fitness is ``best``; it
-    reaches ``best`` in its third and last generation, 30 evaluations in."""
+    """A run directory written through the store, whose best fitness is ``best``, reached
+    in its third and last generation; "evaluations to success" is ten times the best."""
     store = RunStore(root)
     root.mkdir(parents=True)
     store.config.write_text(run_config_header("known") + 'environment = "onemax"\n'
@@ -56,7 +56,7 @@ def fake_run(root: Path, seed: int, best: float, *, finished: bool = True, rate:
         store.write_best({"environment": "onemax", "preset": "known", "seed": seed,
                           "fitness": best, "info": {"labels": list(labels)},
                           "generations": 3, "evaluations": 30, "stop_reason": "generations",
-                          "evaluations_to_success": 30 if best >= TARGET else None})
+                          "evaluations_to_success": int(10 * best) if best >= TARGET else None})
 
 
 @pytest.fixture
@@ -79,7 +79,7 @@ def known_sweep(tmp_path: Path) -> Path:
                "overrides": {"es.mutation_rate": 0.01}, "seed": 6}]
     (out / "sweep.json").write_text(json.dumps({
         "label": "known", "description": "Known fitness values", "source": "test",
-        "base": "onemax", "metrics": ["best"], "cells": cells}))
+        "base": "onemax", "metrics": ["best", "evaluations_to_success"], "cells": cells}))
     # Only the columns the report reads of the sweep runner's runs table.
     with contextlib.closing(sqlite3.connect(out / "results.db")) as db, db:
         db.execute("CREATE TABLE runs (id INTEGER PRIMARY KEY, name TEXT, status TEXT, "
@@ -155,7 +155,13 @@ def test_known_sweep_summary_ci_success_and_tests(known_sweep, run_cli):
         assert (row["finished"], row["runs"]) == ("5", "6")
         assert f"[{number(lo)}, {number(hi)}]" in page
     assert float(rows["Low"]["success_rate"]) == 0.2 and rows["High"]["success_rate"] == "0.4"
-    assert rows["Low"]["evaluations_to_success"] == "30.0"
+    assert rows["Low"]["evaluations_to_success"] == "100.0"
+    assert rows["High"]["evaluations_to_success"] == "85.0"
+    # The sweep's other metric: over the successful runs only.
+    assert rows["High"]["evaluations_to_success_mean"] == "85.0"
+    lo, hi = stats.bootstrap_ci([80, 90])
+    assert (rows["High"]["evaluations_to_success_ci_low"],
+            rows["High"]["evaluations_to_success_ci_high"]) == (repr(lo), repr(hi))
     assert rows["Low"]["champion"] == "Low05" and rows["High"]["champion"] == "High05"
     md = (known_sweep / "summary.md").read_text()
     (pair,) = stats.mann_whitney_holm({"Low": LOW, "High": HIGH})
@@ -163,6 +169,7 @@ def test_known_sweep_summary_ci_success_and_tests(known_sweep, run_cli):
     assert pair.a12 == stats.vargha_delaney_a(LOW, HIGH) and pair.a12 < 0.5
     assert "| High06 | High | failed | RuntimeError: the worker died |" in md
     assert "| Low06 | Low | not started |" in md
+    assert "## evaluations_to_success" in md and "| High | 2 | 85 | 85 | 80 | 90 |" in md
     assert external_links(page) == []
     assert "sliding" in page
 
@@ -266,6 +273,7 @@ def test_the_report_in_headless_chromium(media_sweep, known_sweep, tmp_path, run
                 row = page.locator(f'#summary tr[data-key="{cell}"] td')
                 assert row.nth(5).inner_text() == f"[{number(lo)}, {number(hi)}]"
                 assert row.nth(2).inner_text() == number(float(np.mean(values)))
+            assert page.locator("#metric-evaluations_to_success tbody tr").count() == 2
             assert page.locator("#unfinished tbody tr").count() == 2
             failed = page.locator('#unfinished tr[data-key="High06"]').inner_text()
             assert "failed" in failed and "RuntimeError: the worker died" in failed

@@ -26,6 +26,7 @@ from ..files import writable_file
 from . import stats
 from .sweep_data import (
     COMPARISON_HEADS,
+    METRIC_HEADS,
     SUMMARY_HEADS,
     CellData,
     CellSummary,
@@ -33,11 +34,14 @@ from .sweep_data import (
     SweepData,
     comparison_cells,
     comparisons,
+    extra_metrics,
     folder_kind,
     load_run,
     load_sweep_dir,
+    metric_cells,
     number,
     summarise_cell,
+    summarise_metric,
     summary_cells,
     summary_csv,
     summary_markdown,
@@ -197,6 +201,15 @@ def sweep_page(data: SweepData, rows: list[CellSummary],
                  "Delaney's thresholds (0.56, 0.64, 0.71).</p>",
                  _table(COMPARISON_HEADS, [comparison_cells(c) for c in pairs],
                         "comparisons", [f"{c.a} vs {c.b}" for c in pairs])]
+    for metric in extra_metrics(data):
+        tests = comparisons(data.cells, metric)
+        body += [f"<h2>{_e(metric.replace('_', ' ').capitalize())} per cell</h2>",
+                 _table(METRIC_HEADS, [metric_cells(summarise_metric(c, metric))
+                                       for c in data.cells], f"metric-{_e(metric)}",
+                        [c.label for c in data.cells])]
+        if tests:
+            body.append(_table(COMPARISON_HEADS, [comparison_cells(c) for c in tests],
+                               f"comparisons-{_e(metric)}", [f"{c.a} vs {c.b}" for c in tests]))
     curves = [Curve(c.label, tuple(r.curve for r in c.runs if len(r.curve)))
               for c in data.cells]
     if any(c.runs for c in curves):
@@ -275,5 +288,5 @@ def write_report(folder: Path, out: Path | None = None) -> list[Path]:
     out.write_text(sweep_page(data, rows, pairs), encoding="utf-8")
     md, table = out.parent / "summary.md", out.parent / "summary.csv"
     md.write_text(summary_markdown(data, rows, pairs), encoding="utf-8")
-    table.write_text(summary_csv(rows), encoding="utf-8")
+    table.write_text(summary_csv(data, rows), encoding="utf-8")
     return [out, md, table]

@@ -33,6 +33,10 @@ VIDEOS = ("champion.mp4", "champion.gif", "replay.mp4", "replay.gif", "path.gif"
 DIAGRAMS = ("cgp.svg", "cgp.png")
 CODE = ("controller.c", "controller.py", "best.lasm")
 FINISHED = "finished"
+#: The best.json key of each metric a sweep may compare (sweep.json's ``metrics``).
+METRIC_KEYS = {"best": "fitness", "evaluations": "evaluations",
+               "evaluations_to_success": "evaluations_to_success",
+               "generations": "generations", "wall_s": "wall_s"}
 
 
 @dataclass(frozen=True)
@@ -66,6 +70,8 @@ class RunData:
     error: str = ""
     curve: np.ndarray = field(default_factory=lambda: np.zeros(0))
     media: Media = field(default_factory=Media)
+    #: best.json's numbers by metric name (only for finished runs; NaN where missing).
+    metrics: Mapping[str, float] = field(default_factory=dict)
 
     @property
     def finished(self) -> bool:
@@ -91,6 +97,12 @@ class CellData:
         """The best fitness of each finished run."""
         return np.array([r.fitness for r in self.runs if r.finished], dtype=np.float64)
 
+    def metric(self, name: str) -> np.ndarray:
+        """A metric of each finished run that has it."""
+        values = np.array([r.metrics.get(name, math.nan) for r in self.runs if r.finished],
+                          dtype=np.float64)
+        return values[np.isfinite(values)]
+
     def champion(self) -> RunData | None:
         """The finished run with the highest best fitness."""
         done = [r for r in self.runs if r.finished and math.isfinite(r.fitness)]
@@ -104,6 +116,8 @@ class SweepData:
     description: str
     base: str
     cells: tuple[CellData, ...]
+    #: What the sweep compares per cell besides the best fitness (sweep.json's metrics).
+    metrics: tuple[str, ...] = ("best",)
 
     def not_finished(self) -> list[tuple[CellData, RunData]]:
         return [(c, r) for c in self.cells for r in c.runs if not r.finished]
@@ -126,6 +140,20 @@ class CellSummary:
     #: The median evaluations to success over the successful runs.
     evaluations_to_success: float | None
     champion: str
+
+
+@dataclass(frozen=True)
+class MetricSummary:
+    """A cell's row of a metric's table: its finished runs that have the metric."""
+
+    label: str
+    n: int
+    mean: float
+    median: float
+    low: float
+    high: float
+    ci_low: float
+    ci_high: float
 
 
 # ---------------------------------------------------------------------------- reading
@@ -189,6 +217,8 @@ def load_run(run_dir: Path, name: str | None = None, root: Path | None = None,
     info = info if isinstance(info, dict) else {}
     labels = tuple(str(x) for x in (info.get("labels") or []))
     ets = best.get("evaluations_to_success")
+    metrics = {m: float(v) if isinstance(v := best.get(key), int | float) else math.nan
+               for m, key in METRIC_KEYS.items()} if best else {}
     return RunData(
         name=label, path=run_dir, seed=row.seed, status=status,
         fitness=row.fitness if status == FINISHED else (
@@ -197,7 +227,7 @@ def load_run(run_dir: Path, name: str | None = None, root: Path | None = None,
         target=_target(store.config_data()),
         evaluations_to_success=int(ets) if isinstance(ets, int | float) else None,
         stop_reason=str(best.get("stop_reason") or ""), preset=row.preset, error=error,
-        curve=curve, media=_media(run_dir))
+        curve=curve, media=_media(run_dir), metrics=metrics)
 
 
 def db_status(db: Path) -> dict[str, tuple[str, str]]:
@@ -262,9 +292,12 @@ def load_sweep_dir(path: Path) -> SweepData:
             data = _with_seed(data, entry["seed"])
         cells.setdefault(cell, ({str(k): str(v) for k, v in labels.items()}, []))[1].append(
             data)
+    metrics = meta.get("metrics")
+    names = tuple(str(m) for m in metrics) if isinstance(metrics, list) else ("best",)
     return SweepData(path, str(meta.get("label") or path.name),
                      str(meta.get("description") or ""), str(meta.get("base") or ""),
-                     tuple(CellData(k, lab, tuple(runs)) for k, (lab, runs) in cells.items()))
+                     tuple(CellData(k, lab, tuple(runs)) for k, (lab, runs) in cells.items()),
+                     names)
 
 
 def _with_seed(run: RunData, seed: int) -> RunData:
@@ -331,9 +364,35 @@ def summarise_cell(cell: CellData, seed: int = 0) -> CellSummary:
         rate, ets, champ.name if champ else "")
 
 
-def comparisons(cells: Iterable[CellData]) -> list[stats.Comparison]:
-    """Every pair of cells: Mann-Whitney U (Holm-corrected) and A12 on best fitness."""
-    return stats.mann_whitney_holm({c.label: c.fitness() for c in cells})
+def comparisons(cells: Iterable[CellData], metric: str = "best") -> list[stats.Comparison]:
+    """Every pair of cells: Mann-Whitney U (Holm-corrected) and A12 on best fitness, or on
+    another metric."""
+    return stats.mann_whitney_holm({c.label: c.fitness() if metric == "best"
+                                    else c.metric(metric) for c in cells})
+
+
+def extra_metrics(data: SweepData) -> list[str]:
+    """The metrics the sweep compares besides the best fitness, which every report has."""
+    return [m for m in data.metrics if m != "best"]
+
+
+def summarise_metric(cell: CellData, metric: str, seed: int = 0) -> MetricSummary:
+    """Mean, median, range and the 95% bootstrap CI of the mean of a metric (runs without
+    it, e.g. evaluations to success of a run that did not succeed, are left out)."""
+    v = cell.metric(metric)
+    lo, hi = stats.bootstrap_ci(v, seed=seed)
+    if not len(v):
+        return MetricSummary(cell.label, 0, math.nan, math.nan, math.nan, math.nan, lo, hi)
+    return MetricSummary(cell.label, len(v), float(v.mean()), float(np.median(v)),
+                         float(v.min()), float(v.max()), lo, hi)
+
+
+METRIC_HEADS = ["Cell", "Runs", "Mean", "Median", "Min", "Max", "95% CI (mean)"]
+
+
+def metric_cells(s: MetricSummary) -> list[str]:
+    return [s.label, str(s.n), number(s.mean), number(s.median), number(s.low),
+            number(s.high), f"[{number(s.ci_low)}, {number(s.ci_high)}]"]
 
 
 def number(x: float | None, digits: int = 4) -> str:
@@ -371,7 +430,8 @@ def comparison_cells(c: stats.Comparison) -> list[str]:
 
 def summary_markdown(data: SweepData, rows: list[CellSummary],
                      pairs: list[stats.Comparison]) -> str:
-    """The summary table, the pairwise tests and the runs that did not finish."""
+    """The summary table, the pairwise tests, the other metrics' tables and tests, and the
+    runs that did not finish."""
     def table(heads: list[str], body: list[list[str]]) -> list[str]:
         def esc(x: str) -> str:
             return x.replace("|", "\\|")
@@ -384,6 +444,13 @@ def summary_markdown(data: SweepData, rows: list[CellSummary],
         lines += ["", "## Pairwise Mann-Whitney U (two-sided, Holm-corrected), "
                   "Vargha-Delaney A12", ""]
         lines += table(COMPARISON_HEADS, [comparison_cells(c) for c in pairs])
+    for metric in extra_metrics(data):
+        lines += ["", f"## {metric}", ""]
+        lines += table(METRIC_HEADS, [metric_cells(summarise_metric(c, metric))
+                                      for c in data.cells])
+        tests = comparisons(data.cells, metric)
+        if tests:
+            lines += [""] + table(COMPARISON_HEADS, [comparison_cells(c) for c in tests])
     missing = data.not_finished()
     if missing:
         lines += ["", "## Runs that did not finish", ""]
@@ -392,16 +459,24 @@ def summary_markdown(data: SweepData, rows: list[CellSummary],
     return "\n".join(lines) + "\n"
 
 
-def summary_csv(rows: list[CellSummary]) -> str:
-    """One line per cell, numbers in full precision."""
+def summary_csv(data: SweepData, rows: list[CellSummary]) -> str:
+    """One line per cell, numbers in full precision; each other metric adds its mean,
+    median and CI columns (``<metric>_mean``...)."""
+    def full(x: float | None) -> str:
+        return "" if x is None else repr(x)
+
+    extra = extra_metrics(data)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["cell", "finished", "runs", "mean", "median", "best", "ci_low", "ci_high",
-                "success_rate", "evaluations_to_success", "champion"])
-    for s in rows:
-        w.writerow([s.label, s.finished, s.runs, repr(s.mean), repr(s.median), repr(s.best),
-                    repr(s.ci_low), repr(s.ci_high),
-                    "" if s.success_rate is None else repr(s.success_rate),
-                    "" if s.evaluations_to_success is None else repr(s.evaluations_to_success),
-                    s.champion])
+                "success_rate", "evaluations_to_success", "champion",
+                *(f"{m}_{x}" for m in extra for x in ("mean", "median", "ci_low", "ci_high"))])
+    for cell, s in zip(data.cells, rows, strict=True):
+        more = []
+        for m in extra:
+            ms = summarise_metric(cell, m)
+            more += [full(ms.mean), full(ms.median), full(ms.ci_low), full(ms.ci_high)]
+        w.writerow([s.label, s.finished, s.runs, full(s.mean), full(s.median), full(s.best),
+                    full(s.ci_low), full(s.ci_high), full(s.success_rate),
+                    full(s.evaluations_to_success), s.champion, *more])
     return buf.getvalue()
