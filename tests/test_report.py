@@ -165,7 +165,7 @@ def test_known_sweep_summary_ci_success_and_tests(known_sweep, run_cli):
     assert rows["Low"]["champion"] == "Low05" and rows["High"]["champion"] == "High05"
     md = (known_sweep / "summary.md").read_text()
     (pair,) = stats.mann_whitney_holm({"Low": LOW, "High": HIGH})
-    assert f"| Low | High | {number(pair.u)} | {number(pair.p, 3)} |" in md
+    assert f"| Low | High | {number(pair.u, 6)} | {number(pair.p, 3)} |" in md
     assert pair.a12 == stats.vargha_delaney_a(LOW, HIGH) and pair.a12 < 0.5
     assert "| High06 | High | failed | RuntimeError: the worker died |" in md
     assert "| Low06 | Low | not started |" in md

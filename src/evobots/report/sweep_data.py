@@ -424,7 +424,7 @@ COMPARISON_HEADS = ["A", "B", "U", "p", "p (Holm)", "A12", "Effect"]
 
 
 def comparison_cells(c: stats.Comparison) -> list[str]:
-    return [c.a, c.b, number(c.u), number(c.p, 3), number(c.p_holm, 3), number(c.a12, 3),
+    return [c.a, c.b, number(c.u, 6), number(c.p, 3), number(c.p_holm, 3), number(c.a12, 3),
             c.magnitude]
 
 
