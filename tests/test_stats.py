@@ -76,6 +76,14 @@ def test_mann_whitney_of_equal_constant_samples_is_no_difference():
     assert (c.p, c.p_holm, c.a12, c.magnitude) == (1.0, 1.0, 0.5, "negligible")
 
 
+def test_a_pair_without_values_is_no_test_and_not_corrected_for():
+    a = [1.0, 2, 3, 4, 5]
+    b = [6.0, 7, 8, 9, 10]
+    ab, a_none, b_none = stats.mann_whitney_holm({"a": a, "b": b, "none": []})
+    assert math.isnan(a_none.p) and math.isnan(a_none.p_holm) and math.isnan(b_none.p_holm)
+    assert ab.p_holm == ab.p == sps.mannwhitneyu(a, b).pvalue
+
+
 def test_curves_are_padded_with_their_last_best_and_banded_by_t():
     runs = stats.pad_curves([[1.0, 3.0, 2.0], [2.0]])
     np.testing.assert_array_equal(runs, [[1.0, 3.0, 3.0], [2.0, 2.0, 2.0]])

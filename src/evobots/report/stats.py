@@ -109,8 +109,9 @@ def mann_whitney_holm(samples: Mapping[str, Sequence[float] | np.ndarray]) -> li
     """Every pair of ``samples`` (in their order): the two-sided Mann-Whitney U test, its
     Holm-corrected p-value over all the pairs and the Vargha-Delaney A12.
 
-    A pair where a side has no values, or all values of both sides are equal, has p = 1
-    (nothing to tell apart) rather than scipy's NaN.
+    A pair whose values are all equal has p = 1 (nothing to tell apart) rather than
+    scipy's NaN; a pair where a side has no values is no test: its p-values are NaN and it
+    is not counted in the correction.
     """
     from scipy import stats
 
@@ -119,14 +120,17 @@ def mann_whitney_holm(samples: Mapping[str, Sequence[float] | np.ndarray]) -> li
     for ka, kb in pairs:
         a, b = _sample(samples[ka]), _sample(samples[kb])
         if len(a) == 0 or len(b) == 0:
-            raw.append((math.nan, 1.0))
+            raw.append((math.nan, math.nan))
             continue
         if np.all(np.concatenate([a, b]) == a[0]):
             raw.append((len(a) * len(b) / 2.0, 1.0))
             continue
         res = stats.mannwhitneyu(a, b, alternative="two-sided")
         raw.append((float(res.statistic), float(res.pvalue)))
-    adjusted = holm([p for _, p in raw]) if raw else np.array([])
+    p_raw = np.array([p for _, p in raw], dtype=np.float64)
+    tested = np.isfinite(p_raw)
+    adjusted = np.full(len(raw), math.nan)
+    adjusted[tested] = holm(p_raw[tested])
     out = []
     for (ka, kb), (u, p), ph in zip(pairs, raw, adjusted, strict=True):
         a12 = vargha_delaney_a(samples[ka], samples[kb])
