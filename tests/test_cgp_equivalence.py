@@ -80,7 +80,7 @@ def test_few_gene_draws_equal_the_plain_formulas():
     rng = np.random.default_rng(12)
     for sp in spaces():
         pop = sp.sample(rng, 3)
-        for k in (1, 5, 40):
+        for k in (1, 5, 32, 33, 100):
             pos = rng.integers(0, sp.width, k)
             cur = pop[rng.integers(0, 3, k), pos]
             cur[::3] = rng.integers(-2, sp.n_inputs + sp.n_nodes + 4, len(cur[::3]))
@@ -91,18 +91,26 @@ def test_few_gene_draws_equal_the_plain_formulas():
             assert a.random() == b.random()
 
 
-def test_offspring_equal_mutants_and_their_phenotype_check():
+def test_a_family_equals_mutants_and_their_phenotype_check():
     rng = np.random.default_rng(13)
     for sp in spaces():
         for rate in (0.0, 0.02, 0.1, 0.3, 1.0):
             parent = sp.sample(rng, 1)[0]
             seed = int(rng.integers(1 << 30))
             a, b = np.random.default_rng(seed), np.random.default_rng(seed)
-            kids, same = sp.offspring(a, parent, 6, rate)
+            pop, same = sp.family(a, parent, 6, rate)
             plain = sp.mutate_rate(b, np.repeat(parent[None], 6, axis=0), rate)
-            np.testing.assert_array_equal(kids, plain)
+            np.testing.assert_array_equal(pop, np.concatenate([parent[None], plain]))
             np.testing.assert_array_equal(same, sp.same_phenotype(parent, plain))
             assert a.random() == b.random()
+            # Children remembered with their parent's graph decode as they would alone.
+            for kid in plain:
+                entry = sp._entry(kid)
+                fresh = sp._walk(kid)
+                assert (entry.nodes, entry.stages) == (fresh.nodes, fresh.stages)
+                nodes = np.array(fresh.nodes, dtype=np.int64)
+                np.testing.assert_array_equal(sp.expressed(kid[None])[0],
+                                              sp._expressed(kid, nodes))
 
 
 def _plain_active_levels(sp: CGPSpace, genome: np.ndarray) -> tuple[list[bool], list[int]]:
@@ -212,3 +220,16 @@ def test_levelled_kernel_equals_slot_order(functions):
     act = enc.space.active(bad)[0]
     assert (levels[act] == np.flatnonzero(act) + 1).all()
     np.testing.assert_array_equal(enc.graphs(bad).run(x), _slot_order_outputs(enc, bad, x))
+
+
+def test_runs_that_pass_the_clip_bound_equal_slot_order():
+    # Values beyond the bound make the kernel clip after every stage: as in slot order.
+    enc = CGPEncoding(CGPSettings(mode="feed-forward", functions="arithmetic", rows=2,
+                                  columns=30), IO)
+    rng = np.random.default_rng(15)
+    pop = enc.space.sample(rng, 40)
+    for scale in (1.0, 1e5, 1e9):
+        x = rng.uniform(-1, 1, (9, 3)) * scale
+        out = enc.graphs(pop).run(x)
+        np.testing.assert_array_equal(out, _slot_order_outputs(enc, pop, x))
+    assert (np.abs(out) == 1e12).any()  # some did pass it

@@ -80,8 +80,7 @@ class ES(Optimizer):
             pop = self._first(lam + 1)
             return {"population": pop, "asked_rows": np.arange(len(pop)), "asked": pop,
                     "same": np.zeros(len(pop), dtype=bool)}
-        kids, same = self._children(lam)
-        pop = np.concatenate([self.parent[None], kids])
+        pop, same = self._family(lam)
         # Row 0 is the parent: re-scored only when the environment changes under it. (A
         # few rows: their lists are quicker to read than numpy's calls on them.)
         flags = [False, *same.tolist()]
@@ -90,17 +89,17 @@ class ES(Optimizer):
         return {"population": pop, "asked_rows": rows, "asked": pop[rows],
                 "same": np.array(flags, dtype=bool)}
 
-    def _children(self, lam: int) -> tuple[np.ndarray, np.ndarray]:
-        """``lam`` mutants of the parent and which of them compute what it computes. A
-        space that does both at once for per-gene mutation (CGP's ``offspring``, the same
-        draws and answers) is asked to."""
+    def _family(self, lam: int) -> tuple[np.ndarray, np.ndarray]:
+        """The parent and ``lam`` mutants of it, and which of those compute what it
+        computes. A space that does it all at once for per-gene mutation (CGP's
+        ``family``, the same draws and answers) is asked to."""
         assert self.parent is not None
-        offspring = getattr(self.space, "offspring", None)
-        if offspring is not None and self.s.mutation == "probabilistic":
-            kids, same = offspring(self.rng, self.parent, lam, self.s.mutation_rate)
-            return kids, np.asarray(same, dtype=bool)
+        family = getattr(self.space, "family", None)
+        if family is not None and self.s.mutation == "probabilistic":
+            pop, same = family(self.rng, self.parent, lam, self.s.mutation_rate)
+            return pop, np.asarray(same, dtype=bool)
         kids = self._mutate(np.repeat(self.parent[None], lam, axis=0))
-        return kids, self._same(kids)
+        return np.concatenate([self.parent[None], kids]), self._same(kids)
 
     def _same(self, kids: np.ndarray) -> np.ndarray:
         """Which children compute exactly what the parent computes: equal phenotypes

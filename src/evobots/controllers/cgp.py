@@ -23,7 +23,7 @@ its whole output sequence is computed up front for the batch and simulated open 
 
 from __future__ import annotations
 
-from functools import cached_property
+from functools import cached_property, lru_cache
 from pathlib import Path
 from typing import Any, Literal
 
@@ -33,12 +33,36 @@ from pydantic import Field, field_validator, model_validator
 from ..genomes.cgp import MODES, CGPSpace, Mode
 from ..settings import Section
 from .base import Controller, ControllerIO, Encoding
-from .cgp_functions import FUNCTION_SETS, Function, function_table
+from .cgp_functions import FUNCTION_SETS, Fn, Function, function_table
 
 #: Node values are kept within this magnitude, so no product or sum overflows to inf/NaN.
 BIG = 1e12
 #: The value of a graph input whose sensor is off (seed 002, 3.3.1).
 DEFAULT_INPUT = 0.5
+
+
+@lru_cache(maxsize=64)
+def _lookup_template(n: int, ni: int, nn: int) -> tuple[np.ndarray, np.ndarray]:
+    """For ``n`` graphs: the value row of every graph's inputs in a flat (graph, source)
+    table (nodes at 0 until a batch fills in its active ones), and each graph's first
+    entry in it, (n, 1)."""
+    w = ni + nn
+    where = np.zeros((n, w), dtype=np.int64)
+    where[:, :ni] = np.arange(n * ni).reshape(n, ni)
+    bases = np.arange(0, n * w, w)[:, None]
+    where.flags.writeable = bases.flags.writeable = False  # shared: copied to be filled
+    return where.reshape(-1), bases
+
+
+def _lookup(n: int, ni: int, nn: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_lookup_template`'s table, a copy to fill in, and its row bases."""
+    where, bases = _lookup_template(n, ni, nn)
+    return where.copy(), bases
+
+
+#: A (stage, function) group of a plan: the function, its rows of the value buffer (first,
+#: end), the same within its stage's block, how many sources it reads, its params.
+Group = tuple[Fn, int, int, int, int, int, np.ndarray]
 
 
 class Graphs:
@@ -62,12 +86,10 @@ class Graphs:
         # feed-forward node depends only on nodes of lower levels, so its stage is its
         # level and one call computes a level's nodes in all slots: the same values.
         rsn = space.stages(genomes)  # rows, stages, nodes
-        by_node = genomes[:, : nn * nl].reshape(n, nn, nl)
-        f = by_node[rsn[0], rsn[2], 0]
-        order = np.lexsort((rsn[0], f, rsn[1]))
+        genes = genomes[:, : nn * nl].reshape(n, nn, nl)[rsn[0], rsn[2]]
+        order = np.lexsort((rsn[0], genes[:, 0], rsn[1]))
         rows, stage, nodes = rsn[:, order]
-        f = f[order]
-        genes = by_node[rows, nodes]
+        genes = genes[order]
         k = len(rows)
         # The value buffer is flat, one row per value and a column per case: every graph's
         # inputs first (graph i's input j at row i * ni + j), then the active nodes of all
@@ -76,43 +98,44 @@ class Graphs:
         # never computed nor read (the nodes an active node or an output reads are
         # active).
         self.size = n * ni + k
+        off = n * ni
         # Graph i's source s (input or node) is value row where[i * (ni + nn) + s].
         w = ni + nn
-        where = np.zeros(n * w, dtype=np.int64)
-        where.reshape(n, w)[:, :ni] = np.arange(n * ni).reshape(n, ni)
-        where[rows * w + ni + nodes] = np.arange(n * ni, n * ni + k)
+        where, bases = _lookup(n, ni, nn)
+        base = rows * w
+        where[base + (nodes + ni)] = np.arange(off, off + k)
         # (Genes out of range, which this space never makes, read the last node.)
-        self._outputs = where.take(np.arange(0, n * w, w)[:, None]
-                                   + np.minimum(self.outputs, w - 1))
-        reads = where.take(rows * w + np.minimum(genes[:, 1 : 1 + a], w - 1).T)
+        self._outputs = where.take(bases + np.minimum(self.outputs, w - 1))
+        reads = where.take(base + np.minimum(genes[:, 1 : 1 + a].T, w - 1))
         # Without parameters every group gets the same empty ones (no function reads them).
         params = ((genes[:, 1 + a :].astype(np.float64) / max(space.param_levels - 1, 1)
                    )[:, None, :] if space.n_params else None)
         no_params = np.zeros((0, 1, 0))
-        bounds, stage_ends = [0], {k}
-        if k > 1:
-            next_stage = stage[1:] != stage[:-1]
-            bounds += (np.flatnonzero(next_stage | (f[1:] != f[:-1])) + 1).tolist()
-            stage_ends.update((np.flatnonzero(next_stage) + 1).tolist())
-        bounds.append(k)
-        funs = f.take(bounds[:-1]).tolist() if k else []
-        #: Per stage: its block of value rows, and its groups: (function, first and end
-        #: row of the block it writes, source rows (one row of indices per source read,
-        #: None for none), params (g, 1, P)).
-        self.plan: list[tuple[int, int, list[tuple[Function, int, int, np.ndarray | None,
-                                                   np.ndarray]]]] = []
-        groups: list[tuple[Function, int, int, np.ndarray | None, np.ndarray]] = []
-        first = 0
-        off = n * ni
-        for lo, hi, fi in zip(bounds[:-1], bounds[1:], funs, strict=False):
-            fun = table[fi]
-            # A node function reads at most two sources (a and b).
-            src = reads[: min(fun.arity, 2), lo:hi] if fun.arity else None
-            groups.append((fun, off + lo, off + hi, src,
+        # Groups and stages end where the function or the stage changes (a few hundred
+        # nodes at most: quicker as lists than in numpy's calls).
+        funs, stages = genes[:, 0].tolist(), stage.tolist()
+        q = min(a, 2)  # a node function reads at most two sources (a and b)
+        #: Per stage: its block of value rows, the rows its nodes read (q, block) or None
+        #: when none reads any, and its groups: (function, first and end row of the block
+        #: it writes, the same within the stage's block, sources read (0 to 2), params
+        #: (g, 1, P)).
+        self.plan: list[tuple[int, int, np.ndarray | None, list[Group]]] = []
+        groups: list[Group] = []
+        first = lo = 0
+        reading = False
+        for hi in range(1, k + 1):
+            if hi < k and funs[hi] == funs[lo] and stages[hi] == stages[lo]:
+                continue
+            fun = table[funs[lo]]
+            arity = min(fun.arity, 2)
+            reading = reading or arity > 0
+            groups.append((fun.fn, off + lo, off + hi, lo - first, hi - first, arity,
                            no_params if params is None else params[lo:hi]))
-            if hi in stage_ends:
-                self.plan.append((off + first, off + hi, groups))
-                groups, first = [], hi
+            if hi == k or stages[hi] != stages[lo]:
+                self.plan.append((off + first, off + hi,
+                                  reads[:q, first:hi] if reading else None, groups))
+                groups, first, reading = [], hi, False
+            lo = hi
 
     @cached_property
     def active(self) -> np.ndarray:
@@ -138,24 +161,43 @@ class Graphs:
         v = self.values(m) if values is None else values
         work = v if v.flags.c_contiguous else np.ascontiguousarray(v)
         # Graph i's input j is row i * ni + j.
-        work[: n * ni].reshape(n, ni, m)[...] = np.swapaxes(x, -1, -2)
-        tt = np.broadcast_to(np.asarray(t, dtype=np.float64), (m,))[None, :]
+        work[: n * ni].reshape(n, ni, m)[...] = x.swapaxes(-1, -2)
+        tt = np.empty((1, m))
+        tt[0] = t  # a scalar or one time per case
         with np.errstate(all="ignore"):
-            for _ in range(self.passes):
-                for first, end, groups in self.plan:
-                    for fun, lo, hi, src, p in groups:
-                        if src is None:
-                            ab = np.zeros((1, hi - lo, m))
-                        else:
-                            ab = work.take(src, axis=0)  # every source it reads
-                        work[lo:hi] = fun.fn(ab[0], ab[-1], p, tt)
-                    # Clipped once its stage is done: no node of a stage reads another.
-                    block = work[first:end]
-                    np.minimum(block, BIG, out=block)
-                    np.maximum(block, -BIG, out=block)
+            if self.passes == 1 and values is None and self.size > n * ni:
+                # One pass from zero writes every node once, so if no value strays beyond
+                # BIG, clipping each stage would have changed nothing: the run skips it,
+                # and only a run where one did stray is made again with the clips.
+                self._pass(work, tt, m, clip=False)
+                nodes = work[n * ni :]
+                if not np.maximum.reduce(np.abs(nodes), axis=None) <= BIG:  # (NaN too)
+                    nodes[...] = 0.0
+                    self._pass(work, tt, m, clip=True)
+            else:
+                for _ in range(self.passes):
+                    self._pass(work, tt, m, clip=True)
         if work is not v:
             v[...] = work
-        return np.swapaxes(work[self._outputs], 1, 2)
+        return work[self._outputs].swapaxes(1, 2)
+
+    def _pass(self, work: np.ndarray, tt: np.ndarray, m: int, clip: bool) -> None:
+        """One pass over the plan: per stage one gather of every source its nodes read
+        (all computed before it), then each group's function on its part of them; the
+        stage clipped once it is done (no node of a stage reads another) when ``clip``."""
+        for first, end, src, groups in self.plan:
+            ab = None if src is None else work.take(src, axis=0)
+            for fn, lo, hi, glo, ghi, arity, p in groups:
+                if not arity or ab is None:
+                    a = b = np.zeros((hi - lo, m))
+                else:
+                    a = ab[0, glo:ghi]
+                    b = ab[1, glo:ghi] if arity > 1 else a
+                work[lo:hi] = fn(a, b, p, tt)
+            if clip:
+                block = work[first:end]
+                np.minimum(block, BIG, out=block)
+                np.maximum(block, -BIG, out=block)
 
 
 class StepKernel:

@@ -29,6 +29,7 @@ optimizer can tell that a mutation changed nothing that is expressed.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -45,7 +46,7 @@ FUNCTION, SOURCE, PARAM, OUTPUT = 0, 1, 2, 3
 #: Genomes whose active nodes a space remembers.
 ACTIVE_CACHE = 4096
 #: Mutations of up to this many genes draw their values in Python, more in numpy.
-SMALL_DRAW = 64
+SMALL_DRAW = 32
 #: Populations up to this size measure their diversity by comparing rows pairwise.
 SMALL_POPULATION = 16
 
@@ -64,6 +65,11 @@ class Decoded:
         self.expressed_list: list[bool] | None = None
         self._active: np.ndarray | None = None
         self._levels: np.ndarray | None = None
+
+    def same_graph(self) -> Decoded:
+        """The entry of a genome with these active nodes and stages whose functions may
+        differ (so may its expressed parameters: found anew when asked for)."""
+        return Decoded(self.nodes, self.stages)
 
     def active(self, n_nodes: int) -> np.ndarray:
         """The (N,) mask of active nodes (read only)."""
@@ -222,22 +228,26 @@ class CGPSpace(GenomeSpace):
         draws and values in fewer numpy calls."""
         if current is not None and len(pos) <= SMALL_DRAW:
             return self._draw_few(rng, pos, current)
-        g = self._genes
         ni = self.n_inputs
-        size, lo, src = g["size"][pos], g["lo"][pos], g["src"][pos]
+        # Per gene: its number of choices, the first node it may read, whether it is a
+        # source (0/1), whether it has more than one choice (0/1); one gather for all.
+        size, lo, src, many = self._gene_table.take(pos, axis=0).T
         if current is None:
             r = (rng.random(len(pos)) * size).astype(np.int64)
         else:
             # The current value's rank in the gene's choices: a node reference's is
-            # ``ni + node - lo`` (= value - lo), in [ni, size) when it is one of them.
+            # ``ni + node - lo`` (= value - lo), in [ni, size) when it is one of them;
+            # any other's is the value, in [0, size) when it is one of them (and the
+            # draw skips it when it is at least 0).
             cur = np.asarray(current, dtype=np.int64)
             node_ref = src & (cur >= ni)
-            rank = np.where(node_ref, cur - lo, cur)
-            other = (size > 1) & (rank >= 0) & ~(node_ref & ((rank < ni) | (rank >= size)))
+            rank = cur - lo * node_ref
+            off = (rank < ni * node_ref) | (node_ref & (rank >= size))
+            other = many > off  # more than one choice, and the current one among them
             r = (rng.random(len(pos)) * (size - other)).astype(np.int64)
             r += other & (r >= rank)  # skip the current value
-        r = np.minimum(r, size - 1)
-        return np.where(src & (r >= ni), lo + r, r)
+        np.minimum(r, size - 1, out=r)
+        return r + lo * (src & (r >= ni))
 
     def _draw_few(self, rng: np.random.Generator, pos: np.ndarray, current: np.ndarray
                   ) -> np.ndarray:
@@ -270,6 +280,13 @@ class CGPSpace(GenomeSpace):
         return out
 
     @cached_property
+    def _gene_table(self) -> np.ndarray:
+        """(width, 4): per gene its number of choices, the first node it may read, whether
+        it is a source gene and whether it has more than one choice (the last two 0/1)."""
+        g = self._genes
+        return np.stack([g["size"], g["lo"], g["src"], g["size"] > 1], axis=1).astype(np.int64)
+
+    @cached_property
     def _gene_lists(self) -> tuple[list[int], list[int], list[bool]]:
         """Per gene position as Python lists: its number of choices, the first node it
         may read and whether it is a source (or output) gene."""
@@ -292,34 +309,45 @@ class CGPSpace(GenomeSpace):
             mask &= ops.row_mask(rng, len(pop), probability)[:, None]
         return self.mutate(rng, pop, mask)
 
-    def offspring(self, rng: np.random.Generator, parent: np.ndarray, n: int, rate: float
-                  ) -> tuple[np.ndarray, np.ndarray]:
-        """``n`` children of ``parent`` by :meth:`mutate_rate` and which of them have its
-        phenotype (:meth:`same_phenotype`): the same draws and answers, but the children
-        are compared with the parent at the mutated positions only (nowhere else can they
-        differ)."""
+    def family(self, rng: np.random.Generator, parent: np.ndarray, n: int, rate: float
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """The ``parent`` (row 0) and ``n`` children of it by :meth:`mutate_rate` (rows 1..n),
+        and which children have its phenotype (:meth:`same_phenotype`): the same draws and
+        answers, but the children are compared with the parent at the mutated positions
+        only (nowhere else can they differ)."""
         w = self.width
-        kids = np.repeat(parent[None], n, axis=0)
+        pop = np.repeat(parent[None], n + 1, axis=0)
+        kids = pop.reshape(-1)[w:]  # the children's genes, flat
         at = ops.sparse_positions(rng, n * w, rate) if n else np.zeros(0, dtype=np.int64)
         same = [True] * n
         entry = self._entry(parent)
         if self.mode != "recurrent" and 0 < len(at) <= SMALL_DRAW:
             # A few genes: lists all the way (the draws of _draw_few).
             flat = at.tolist()
-            pos = [a % w for a in flat]
-            genes = parent.tolist()
-            cur = [genes[p] for p in pos]
+            where = at % w
+            pos, cur = where.tolist(), parent[where].tolist()
             new_list = self._draw_list(rng, pos, cur)
-            kids.reshape(-1)[at] = new_list
+            kids[at] = new_list
             expressed = self._expressed_list(parent, entry)
+            kind, arity_of = self._kind_list, self._arity_of
+            # A child whose expressed changes are all functions of the same arity (and use
+            # of parameters) has the parent's graph: its active nodes and levels.
+            rewired = [False] * n
             for a, p, c, v in zip(flat, pos, cur, new_list, strict=True):
                 if v != c and expressed[p]:
-                    same[a // w] = False
+                    i = a // w
+                    same[i] = False
+                    if kind[p] != FUNCTION or arity_of(c, 0) != arity_of(v, 0) or (
+                            self.n_params and self._uses_of(c) != self._uses_of(v)):
+                        rewired[i] = True
+            for i in range(n):
+                if not (same[i] or rewired[i]):
+                    self._remember_as(entry.same_graph(), pop[1 + i])
         elif len(at):
             pos_a = at % w
             cur_a = parent[pos_a]
             new = self._draw(rng, pos_a, cur_a)
-            kids.reshape(-1)[at] = new
+            kids[at] = new
             changed = (new != cur_a) & self._expressed_of(parent, entry)[pos_a]
             for i in (at[changed] // w).tolist():
                 same[i] = False
@@ -327,9 +355,17 @@ class CGPSpace(GenomeSpace):
         # have its fitness, and an ES's ties go to the last): that one is remembered.
         for i in range(n - 1, -1, -1):
             if same[i]:
-                self._remember_as(entry, kids[i])
+                self._remember_as(entry, pop[1 + i])
                 break
-        return kids, np.array(same, dtype=bool)
+        return pop, np.array(same, dtype=bool)
+
+    @cached_property
+    def _kind_list(self) -> list[int]:
+        return self._genes["kind"].tolist()
+
+    def _uses_of(self, f: int) -> bool:
+        """Whether function gene ``f`` reads its parameters (False out of range)."""
+        return 0 <= f < self.n_functions and bool(self._tables["uses"][f])
 
     def mutate(self, rng: np.random.Generator, pop: np.ndarray, mask: np.ndarray) -> np.ndarray:
         out = np.array(pop, order="C")  # a fresh copy, flat-indexable
@@ -401,17 +437,20 @@ class CGPSpace(GenomeSpace):
         """A genome's remembered :class:`Decoded` (the most recently used kept)."""
         cache = self._active_cache
         key = row.tobytes()
-        entry = cache.pop(key, None)
+        entry = cache.get(key)
         if entry is None:
             if len(cache) >= ACTIVE_CACHE:
-                cache.pop(next(iter(cache)))
-            entry = self._walk(row)
-        cache[key] = entry  # the most recently used last: the oldest go first
+                cache.popitem(last=False)
+            entry = cache[key] = self._walk(row)
+        else:
+            cache.move_to_end(key)  # the most recently used last: the oldest go first
         return entry
 
     @cached_property
-    def _active_cache(self) -> dict[bytes, Decoded]:
-        return {}
+    def _active_cache(self) -> OrderedDict[bytes, Decoded]:
+        # An OrderedDict, not a dict: a dict whose oldest keys keep going finds its first
+        # key ever more slowly (past the holes they leave).
+        return OrderedDict()
 
     def _walk(self, genome: np.ndarray) -> Decoded:
         """One genome's active nodes, found by a walk back from the outputs, and their
@@ -419,10 +458,9 @@ class CGPSpace(GenomeSpace):
         ni, nl, nn = self.n_inputs, self.node_length, self.n_nodes
         g = np.ascontiguousarray(genome).data  # a memoryview: ints on indexing, no copy
         if self.mode == "feed-forward":
-            genes = genome.tolist()
-            swept = self._walk_binary(genes) if self._binary else None
+            swept = self._walk_binary(g) if self._binary else None
             if swept is None:
-                swept = self._walk_feed_forward(genes)
+                swept = self._walk_feed_forward(g)
             if swept is not None:
                 return swept
         arities, nf = self.arities, self.n_functions
@@ -446,12 +484,13 @@ class CGPSpace(GenomeSpace):
         return Decoded(found, found if self.mode != "feed-forward" else
                        [k + 1 for k in found])
 
-    def _walk_feed_forward(self, g: list[int]) -> Decoded | None:
-        """:meth:`_walk` of a feed-forward genome (its genes ``g`` as a list: list items
-        are the fastest to read). The nodes still to visit are the bits of one integer and
-        the highest goes first, so a node comes after every node that reads it and each is
-        visited once; the levels then follow in one pass back up. None when a node reads
-        one at or after itself (or beyond the graph): the general walk handles those."""
+    def _walk_feed_forward(self, g: memoryview) -> Decoded | None:
+        """:meth:`_walk` of a feed-forward genome (its genes ``g``, read one by one: the
+        few it needs, not a list of all). The nodes still to visit are the bits of one
+        integer and the highest goes first, so a node comes after every node that reads it
+        and each is visited once; the levels then follow in one pass back up. None when a
+        node reads one at or after itself (or beyond the graph): the general walk handles
+        those."""
         ni, nl, nn = self.n_inputs, self.node_length, self.n_nodes
         arity_of = self._arity_of
         todo = 0
@@ -510,7 +549,7 @@ class CGPSpace(GenomeSpace):
             stages.append(d)
         return Decoded(found, stages)
 
-    def _walk_binary(self, g: list[int]) -> Decoded | None:
+    def _walk_binary(self, g: memoryview) -> Decoded | None:
         """:meth:`_walk_feed_forward` when every function reads two sources (the Boolean
         and arithmetic sets): no function gene read, and the levels looked up by source
         gene (inputs at level 0). None for what that one declines, and for a source gene
@@ -649,14 +688,14 @@ class CGPSpace(GenomeSpace):
         key = genome.tobytes()
         if key not in cache:
             if len(cache) >= ACTIVE_CACHE:
-                cache.pop(next(iter(cache)))
+                cache.popitem(last=False)
             cache[key] = entry
 
     def diversity(self, pop: np.ndarray) -> float:
         """:func:`categorical_diversity`, to the last bit. A (1+λ)-ES population is a few
-        genomes, so their mode counts come from comparing every pair of rows (n² cheap
-        comparisons) instead of a count table over every gene value, and only at the
-        positions where some row differs from the first (elsewhere all n agree)."""
+        genomes that differ in a few positions, so their mode counts come from comparing
+        every pair of rows (n² cheap comparisons) at just those positions (elsewhere all n
+        agree) instead of a count table over every gene value."""
         n = len(pop)
         if n < 2 or n > SMALL_POPULATION:
             return categorical_diversity(pop)
@@ -664,7 +703,7 @@ class CGPSpace(GenomeSpace):
         cols = np.logical_or.reduce(pop != pop[0], axis=0).nonzero()[0]
         if not len(cols):
             return 0.0
-        # Per position, how often its most common value occurs; then the same float
+        # Per such position, how often its most common value occurs; then the same float
         # arithmetic as categorical_diversity (every position holds n genes), a position
         # where all agree giving 1 - n / n = 0, and the mean as ndarray.mean sums it.
         sub = pop[:, cols]
