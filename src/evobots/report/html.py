@@ -150,7 +150,7 @@ def _svg_img(svg: str, alt: str) -> str:
 
 # ---------------------------------------------------------------------------- champions
 def _labels(run: RunData) -> str:
-    if not run.finished:
+    if not run.finished or run.labels is None:
         return ""
     if not run.labels:
         return '<p class="labels clean">no cheat labels</p>'
@@ -235,7 +235,7 @@ def sweep_page(data: SweepData, rows: list[CellSummary],
 def _runs_table(cells: Sequence[CellData]) -> str:
     rows = [[r.name, c.label, "-" if r.seed is None else str(r.seed), r.status,
              number(r.fitness, 6), str(r.generations), str(r.evaluations),
-             ", ".join(r.labels) or "-"] for c in cells for r in c.runs]
+             ", ".join(r.labels or ()) or "-"] for c in cells for r in c.runs]
     return _table(["Run", "Cell", "Seed", "Status", "Best fitness", "Generations",
                    "Evaluations", "Labels"], rows, "runs", [r[0] for r in rows])
 

@@ -62,7 +62,8 @@ class RunData:
     fitness: float
     generations: int
     evaluations: int
-    labels: tuple[str, ...] = ()
+    #: The champion's cheat labels; None where the task labels nothing (OneMax).
+    labels: tuple[str, ...] | None = None
     target: float | None = None
     evaluations_to_success: int | None = None
     stop_reason: str = ""
@@ -215,7 +216,8 @@ def load_run(run_dir: Path, name: str | None = None, root: Path | None = None,
     curve = np.array([h["best_ever"] for h in history], dtype=np.float64)
     info = best.get("info")
     info = info if isinstance(info, dict) else {}
-    labels = tuple(str(x) for x in (info.get("labels") or []))
+    labels = (tuple(str(x) for x in info["labels"])
+              if isinstance(info.get("labels"), list) else None)
     ets = best.get("evaluations_to_success")
     metrics = {m: float(v) if isinstance(v := best.get(key), int | float) else math.nan
                for m, key in METRIC_KEYS.items()} if best else {}
