@@ -272,3 +272,24 @@ def test_a_db_url_elsewhere_is_used_and_named_in_the_sweep_folder(tiny, tmp_path
     capsys.readouterr()
     assert cli.main(["sweep", "--status", str(out)]) == 0
     assert "team.db" in capsys.readouterr().out
+
+
+class InterruptedExecutor(LocalExecutor):
+    """Finishes its first job, then the user presses Ctrl-C."""
+
+    slots = 0
+
+    def run(self, jobs, done):
+        done(execute(jobs[0]))
+        raise KeyboardInterrupt
+
+
+def test_an_interrupted_sweep_leaves_its_unfinished_runs_pending(tiny, tmp_path):
+    out = tmp_path / "out"
+    EXECUTORS.register("interrupted", InterruptedExecutor)
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(load_sweep(str(tiny)), out, executor="interrupted")
+    assert _sql(out / "results.db", "select status, count(*) from runs group by status "
+                                    "order by status") == [("finished", 1), ("pending", 3)]
+    assert run_sweep(load_sweep(str(tiny)), out)  # and the next sweep does the rest
+    assert _sql(out / "results.db", "select distinct status from runs") == [("finished",)]

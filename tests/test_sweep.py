@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 
 import pytest
 
@@ -187,6 +188,7 @@ def test_zipped_axes_cross_the_grid_and_the_cell_table_averages_the_seeds(tmp_pa
     ('[zip]\n"ga.population" = [6, 12]\n"ga.mutation_rate" = [0.1]\n', "as many values"),
     ('[columns]\n"Size" = "ga.nope"\n', "columns.Size"),
     ('[[plots]]\nx = "ga.nope"\n', "plots[0].x"),
+    ('metrics = ["best", "speed"]\n', "metrics[1] = 'speed': must be one of best, "),
 ])
 def test_bad_study_files_get_one_line_naming_the_key(tmp_path, extra, message):
     path = tmp_path / "bad.toml"
@@ -194,3 +196,51 @@ def test_bad_study_files_get_one_line_naming_the_key(tmp_path, extra, message):
     with pytest.raises(UserError) as e:
         load_sweep(str(path))
     assert message in str(e.value) and "\n" not in str(e.value)
+
+
+def test_cell_labels_and_sweep_json_are_there_before_the_first_run(sweep_file, tmp_path):
+    from evobots.registry import EXECUTORS
+    from evobots.runs.executors import LocalExecutor
+
+    class Peeking(LocalExecutor):
+        record: dict = {}
+
+        def run(self, jobs, done):
+            if not Peeking.record:
+                Peeking.record = json.loads((out / "sweep.json").read_text())
+            super().run(jobs, done)
+
+    EXECUTORS.register("peeking", Peeking)
+    out = tmp_path / "out"
+    sweep = load_sweep(str(sweep_file))
+    run_sweep(sweep, out, seeds=1, quick=True, executor="peeking")
+    assert Peeking.record == json.loads((out / "sweep.json").read_text())
+    assert Peeking.record["label"] == "rates" and Peeking.record["metrics"] == ["best"]
+    assert [(c["run"], c["cell"], c["seed"]) for c in Peeking.record["cells"]] == [
+        ("LowBits01", "Low", 1), ("HighBits01", "High", 1)]
+    assert Peeking.record["cells"][1]["overrides"]["ga.mutation_rate"] == 0.2
+    # Several labels: key=value in the order the run name shows them.
+    path = tmp_path / "study.toml"
+    path.write_text(STUDY)
+    labels = {c.cell_label for c in load_sweep(str(path)).cells()}
+    assert "population=6, mutation_rate=0.02, crossover_rate=0.5" in labels
+    assert len(labels) == 4
+
+
+def test_failed_runs_get_their_note_and_count_in_no_average(sweep_file, tmp_path):
+    from evobots.runs.sweep import write_outputs
+
+    out = tmp_path / "out"
+    sweep = load_sweep(str(sweep_file))
+    cells = sweep.cells()
+    run_sweep(sweep, out)
+    write_outputs(sweep, out, cells, {"LowBits01": "ValueError: boom"})
+    md = (out / "table.md").read_text()
+    assert "| failed: ValueError: boom |" in md.splitlines()[4]
+    by_cells = sweep.__class__(sweep.spec.model_copy(update={"table": "cells"}),
+                               sweep.source, sweep.label)
+    write_outputs(by_cells, out, cells, {"LowBits01": "ValueError: boom"})
+    rows = list(csv.DictReader((out / "table.csv").open()))
+    low = json.loads((out / "LowBits02" / "best.json").read_text())["fitness"]
+    assert float(rows[0]["Average Best Fitness"]) == low and rows[0]["Note"].endswith(
+        "1 failed")

@@ -398,14 +398,20 @@ def execute_sweep(sweep: Sweep, out: Path, *, seeds: int | None = None, quick: b
     for c in cells:
         configs[c.name] = build_config(sweep.spec.base, seed=c.seed, overrides=c.overrides,
                                        overrides_from=f"{sweep.source}: run {c.name}")
-    make = EXECUTORS.get(executor)
     url = database_url(db, out)
     say = report or (lambda text: None)
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "sweep.json", json.dumps(sweep_record(sweep, cells), indent=2)
-                      + "\n")
-    results = ResultsDB(url, writer=True)
+    # The executor and the database before anything is written: a bad --address or an
+    # unreachable --db is one line, with nothing left behind.
+    runner = EXECUTORS.get(executor)(address=address, workers=workers)
     try:
+        out.mkdir(parents=True, exist_ok=True)
+        results = ResultsDB(url, writer=True)
+    except BaseException:
+        runner.close()
+        raise
+    try:
+        atomic_write_text(out / "sweep.json",
+                          json.dumps(sweep_record(sweep, cells), indent=2) + "\n")
         sweep_id = results.ensure_sweep(
             sweep_identity(out, db), name=sweep.label, description=sweep.spec.description,
             source=sweep.source, spec=sweep.text or sweep.spec.model_dump_json(),
@@ -471,7 +477,6 @@ def execute_sweep(sweep: Sweep, out: Path, *, seeds: int | None = None, quick: b
                 shown = f"{fitness:.6g}" if isinstance(fitness, int | float) else str(fitness)
                 say(f"{head}: best fitness {shown}")
 
-        runner = make(address=address, workers=workers)
         # An executor that runs N jobs at once (``slots``) is handed N at a time, so that
         # only runs really executing read "running"; without it, all at once.
         slots = int(getattr(runner, "slots", 0) or 0) or max(len(jobs), 1)
@@ -491,11 +496,13 @@ def execute_sweep(sweep: Sweep, out: Path, *, seeds: int | None = None, quick: b
                     if wave:
                         runner.run(wave, done)
             finally:
-                runner.close()
                 # Stopped (Ctrl-C, an error of the driver): what it held is pending again.
                 results.release(heart.held())
     finally:
-        results.close()
+        try:
+            runner.close()
+        finally:
+            results.close()
     outputs = write_outputs(sweep, out, cells, failed)
     return SweepResult(out, outputs, len(cells), failed, elsewhere, url)
 
