@@ -209,6 +209,16 @@ def test_a_run_report_has_its_curves_champion_and_code(media_sweep, run_cli, tmp
     assert not (tmp_path / "summary.md").exists()
 
 
+def test_a_run_without_fitness_png_gets_its_curve_drawn(known_sweep, run_cli):
+    assert run_cli("report", str(known_sweep / "Low05")).returncode == 0
+    page = (known_sweep / "Low05" / "report.html").read_text()
+    assert '<img id="curves" src="data:image/svg+xml;base64,' in page
+    assert "<span>sliding</span>" in page and "<td>Evaluations to success</td><td>100</td>" in page
+    assert run_cli("report", str(known_sweep / "High06")).returncode == 0
+    assert "<td>Status</td><td>unfinished</td>" in (known_sweep / "High06" / "report.html"
+                                                    ).read_text()
+
+
 # ---------------------------------------------------------------------------- browser
 def chromium():
     """Playwright's sync API with Debian's Chromium; skip (fail under CI) without them."""

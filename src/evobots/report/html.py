@@ -60,6 +60,7 @@ table { border-collapse: collapse; margin: 0.5em 0; font-variant-numeric: tabula
 th, td { border: 1px solid #ccc; padding: 3px 8px; text-align: right; }
 th { background: #f0f0f0; } td:first-child, th:first-child { text-align: left; }
 tr:nth-child(even) td { background: #fafafa; }
+#facts td { text-align: left; } #facts td:first-child { font-weight: 600; }
 img, video { max-width: 100%; height: auto; border: 1px solid #ddd; }
 .figure img { max-width: 900px; }
 .champion { display: flex; flex-wrap: wrap; gap: 12px; align-items: flex-start; }
@@ -86,11 +87,12 @@ def _table(heads: Sequence[str], rows: Iterable[Sequence[str]], table_id: str,
            row_keys: Iterable[str] | None = None) -> str:
     keys = row_keys if row_keys is not None else itertools.repeat("")
     head = "".join(f"<th>{_e(h)}</th>" for h in heads)
+    thead = f"<thead><tr>{head}</tr></thead>" if any(heads) else ""
     body = []
     for key, row in zip(keys, rows, strict=False):
         attr = f' data-key="{_e(key)}"' if key else ""
         body.append(f"<tr{attr}>" + "".join(f"<td>{_e(c)}</td>" for c in row) + "</tr>")
-    return (f'<table id="{table_id}"><thead><tr>{head}</tr></thead><tbody>'
+    return (f'<table id="{table_id}">{thead}<tbody>'
             + "".join(body) + "</tbody></table>")
 
 
