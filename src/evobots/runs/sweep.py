@@ -1,5 +1,6 @@
-"""Sweeps: a grid of configs × seeds, run one after the other, summarised as the thesis's
-tables (seed 002, chapter 4) and one overlaid fitness plot.
+"""Sweeps: a grid of configs × seeds, run by an executor (one after the other here, or on a
+Ray cluster), recorded in a results database and summarised as the thesis's tables (seed
+002, chapter 4) and one overlaid fitness plot.
 
 A sweep is a TOML file (the named ones ship in ``evobots/sweeps/``)::
 
@@ -23,6 +24,7 @@ with the rest::
 
     name = "p{population}-m{mutation_rate}-x{crossover_rate}-{seed:02d}"
     table = "cells"                    # one row per cell: mean best fitness over seeds
+    metrics = ["best", "evaluations_to_success"]   # what reports compare (METRICS)
     [grid]
     "ga.crossover_rate" = [0.5, 0.7]
     [zip]
@@ -34,7 +36,8 @@ with the rest::
     x = "ga.population"
     lines = "ga.mutation_rate"
 
-A listed key's value is named in ``name`` by the key's last part (``population``).
+A listed key's value is named in ``name`` by the key's last part (``population``). A cell
+(every seed of one grid point) is named by :attr:`Cell.cell_label`.
 
 Runs live in ``OUT/<name>/``, each a normal run directory. Running a sweep again skips the
 finished runs, resumes the unfinished ones and starts the missing ones, so a killed sweep
@@ -43,6 +46,13 @@ Fitness, and the Note with the champion's cheat labels), or with ``table = "cell
 per cell (its ``columns``, the average best fitness over the seeds with its 95% t interval,
 and the labels its champions got); ``fitness.png`` shows the best fitness of every run per
 generation, and each ``[[plots]]`` entry one more figure.
+
+Before the first run, ``OUT/sweep.json`` says what the sweep is and which run is which cell
+(for reports). Every run is a row of the results database (``OUT/results.db``, or ``--db``;
+see runs/db.py and docs/results.md), which the driver alone writes: pending, running (with
+a heartbeat), finished or failed. A run that raises is recorded failed with its one-line
+error while the others go on (its Note in table.md reads "failed: <error>"), and the next
+sweep retries it.
 """
 
 from __future__ import annotations
