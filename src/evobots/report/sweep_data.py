@@ -192,23 +192,23 @@ def load_run(run_dir: Path, name: str | None = None, root: Path | None = None,
     """A run directory as report data; a missing or damaged one still gives its row."""
     run_dir = Path(run_dir)
     label = name or run_dir.name
-    if not (run_dir / "history.csv").exists() and not run_dir.is_dir():
-        status, error = (db or {}).get(label, ("not started", ""))
+    # Without best.json the run directory cannot say a run failed; the database can (a
+    # run that raised, a worker that died). Only best.json makes a run finished.
+    told = (db or {}).get(label)
+    told = told if told and told[0] != FINISHED else None
+    if not run_dir.is_dir():
+        status, error = told or ("not started", "")
         return RunData(label, run_dir, None, status, math.nan, 0, 0, error=error)
     store = RunStore(run_dir)
     row = summarise(run_dir, root)
     best: dict[str, Any] = {}
-    status = FINISHED
-    if row.note in ("unfinished", "no generation yet", "unreadable best.json",
-                    "unreadable history.csv") or row.note.startswith("damaged"):
-        status = row.note
-    else:
-        best = store.read_best()
-    error = ""
-    if not best and db and db.get(label, (FINISHED, ""))[0] != FINISHED:
-        # Without best.json the run directory cannot say a run failed; the database
-        # can (a run that raised, a worker that died). It never makes a run finished.
-        status, error = db[label]
+    if store.best.exists():
+        try:
+            best = store.read_best()
+        except UserError:
+            best = {}
+    # summarise's note says why a run without a readable best.json is not finished.
+    status, error = (FINISHED, "") if best else told or (row.note or "unfinished", "")
     try:
         history = store.read_history()
     except UserError:
