@@ -42,6 +42,9 @@ class RunSection(Section):
     workers: int = Field(1, ge=1, le=1024)
     #: "auto": in this process for one worker, a process pool for more.
     evaluator: str = "auto"
+    #: The Ray cluster of ``evaluator = "ray"`` (HOST:PORT of its head); unset: see
+    #: evaluation/ray.py (EVOBOTS_RAY_ADDRESS, then Ray's own choice).
+    address: str | None = None
     store: str = "dir"
     #: Render the champion's video (false: its still only; software GL renders a 10 s
     #: video in tens of seconds, too slow for every run of a quick sweep).

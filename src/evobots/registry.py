@@ -124,6 +124,7 @@ CONTROLLERS: Registry[Any] = Registry("controller", {
 EVALUATORS: Registry[Any] = Registry("evaluator", {
     "serial": "evobots.evaluation.base:Serial",
     "pool": "evobots.evaluation.pool:ProcessPool",
+    "ray": "evobots.evaluation.ray:RayEvaluator",
 })
 STORES: Registry[Any] = Registry("store", {
     "dir": "evobots.runs.store:RunStore",

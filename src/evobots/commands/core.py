@@ -21,6 +21,12 @@ def register(sub: Any) -> None:
                    help="override a config key, e.g. --set ga.population=50 (repeatable)")
     p.add_argument("--seed", type=int, help="run seed (overrides the config's)")
     p.add_argument("--workers", type=whole(1), help="evaluation processes (default 1)")
+    p.add_argument("--executor", metavar="NAME",
+                   help="where evaluation runs: auto, serial, pool, ray (sets run.evaluator; "
+                        "ray: on a Ray cluster, see docs/cluster.md)")
+    p.add_argument("--address", metavar="HOST:PORT",
+                   help="the Ray cluster's head for --executor ray (sets run.address; "
+                        "default: EVOBOTS_RAY_ADDRESS, else a local Ray)")
     p.add_argument("--out", help="run directory (default runs/<preset>-<time>)")
     p.add_argument("--force", action="store_true",
                    help="start an existing run in --out over (removes its outputs, "
@@ -67,11 +73,33 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     if args.out is not None and not args.out.strip():
         raise UserError(f"--out {args.out!r}: give a folder name")
-    config, name = build_config(args.spec, args.sets, args.seed, args.workers)
+    config, name = build_config(args.spec, args.sets, args.seed, args.workers,
+                                overrides=_executor_overrides(args), overrides_from="--executor")
+    if args.address and config.run.evaluator != "ray":
+        raise UserError(f"--address {args.address}: only for --executor ray")
+    if config.run.evaluator == "ray":
+        from ..evaluation.ray import connect
+
+        connect(config.run.address)  # an unreachable cluster is one line before any file
     out = Path(args.out) if args.out is not None else default_run_dir(name)
     runner = Runner.create(config, out, preset=name, force=args.force)
     args.active_run = out
     return _execute(runner, args.quiet)
+
+
+def _executor_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """``--executor`` and ``--address`` as the [run] keys they set."""
+    from ..registry import EVALUATORS
+
+    out: dict[str, Any] = {}
+    if args.executor is not None:
+        allowed = ["auto", *EVALUATORS.names()]
+        if args.executor not in allowed:
+            raise UserError(f"--executor {args.executor}: must be one of {', '.join(allowed)}")
+        out["run.evaluator"] = args.executor
+    if args.address:
+        out["run.address"] = args.address
+    return out
 
 
 def cmd_resume(args: argparse.Namespace) -> int:

@@ -1,0 +1,216 @@
+"""Ray: the evaluator gives the serial and process-pool histories, survives a killed worker,
+and says in one line when the cluster is not there; the sweep executor gives the local
+executor's champions.
+
+One real Ray cluster serves the whole module: ``ray start --head`` on a free port with 2
+CPUs and its own temp dir, stopped at the end by the processes that temp dir names (and
+their children), so no other Ray on the machine is touched. Its token is made here and
+handed to it and to this process through ``RAY_AUTH_TOKEN``, so nothing is written to
+~/.ray.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from evobots.config import build_config
+from evobots.problem import EvalResult, eval_keys
+from evobots.registry import ENVIRONMENTS
+from evobots.runs.experiment import build_environment
+from evobots.runs.runner import Runner
+from evobots.tasks.onemax import OneMax
+
+from .conftest import read_history
+
+if os.environ.get("CI") == "true":
+    import ray  # noqa: F401 - under CI a missing Ray fails, never skips
+else:
+    pytest.importorskip("ray", reason="Ray is not installed (pip install evobots[ray])")
+
+RAY = Path(sys.executable).with_name("ray")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _processes_of(temp_dir: str) -> list[int]:
+    """The processes whose command line names ``temp_dir``, and all their descendants."""
+    parents: dict[int, int] = {}
+    roots: list[int] = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            cmdline = (entry / "cmdline").read_bytes().decode(errors="replace")
+            ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, ValueError, IndexError):
+            continue
+        pid = int(entry.name)
+        parents[pid] = ppid
+        if temp_dir in cmdline and pid != os.getpid():
+            roots.append(pid)
+    found = set(roots)
+    grew = True
+    while grew:
+        kids = {p for p, pp in parents.items() if pp in found} - found
+        found |= kids
+        grew = bool(kids)
+    return sorted(found)
+
+
+def _stop(temp_dir: str) -> None:
+    pids = _processes_of(temp_dir)
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        for pid in pids:
+            try:
+                os.kill(pid, sig)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + 5
+        while time.monotonic() < deadline and any(Path(f"/proc/{p}").exists() for p in pids):
+            time.sleep(0.1)
+
+
+@pytest.fixture(scope="module")
+def cluster() -> Iterator[str]:
+    """The address of a 2-CPU Ray head started for this module."""
+    import ray
+
+    temp_dir = tempfile.mkdtemp(prefix="evr", dir="/tmp")  # socket paths stay short
+    port = _free_port()
+    saved = {k: os.environ.get(k) for k in ("RAY_AUTH_TOKEN", "RAY_ADDRESS")}
+    os.environ["RAY_AUTH_TOKEN"] = secrets.token_hex(16)
+    os.environ.pop("RAY_ADDRESS", None)
+    proc = subprocess.run(
+        [str(RAY), "start", "--head", "--port", str(port), "--num-cpus", "2",
+         "--node-ip-address", "127.0.0.1", "--disable-usage-stats", "--temp-dir", temp_dir,
+         "--include-dashboard", "false"],
+        capture_output=True, text=True, timeout=120, cwd=temp_dir)
+    try:
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        yield f"127.0.0.1:{port}"
+    finally:
+        if ray.is_initialized():
+            ray.shutdown()
+        _stop(temp_dir)
+        shutil.rmtree(temp_dir, ignore_errors=True)
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+# Noisy OneMax with a partial generation gap: a wrong key, a lost or doubled row would
+# change the history (as in test_runs.py).
+NOISY = ["ga.generations=6", "onemax.bits=40", "ga.population=24", "onemax.noise=0.7",
+         "ga.generation_gap=0.6", "ga.elitism=2"]
+
+
+def _history(run_dir: Path, evaluator: str, address: str | None = None) -> tuple:
+    sets = [*NOISY, f'run.evaluator="{evaluator}"']
+    if address:
+        sets.append(f'run.address="{address}"')
+    config, _ = build_config("onemax", sets, seed=21)
+    Runner.create(config, run_dir, preset="onemax", workers=2).run()
+    best = json.loads((run_dir / "best.json").read_text())
+    best.pop("wall_s")
+    return read_history(run_dir / "history.csv"), (run_dir / "fitness.f64").read_bytes(), best
+
+
+def test_same_history_as_serial_and_the_process_pool(cluster, tmp_path):
+    ray_run = _history(tmp_path / "ray", "ray", cluster)
+    assert ray_run == _history(tmp_path / "pool", "pool")
+    assert ray_run == _history(tmp_path / "serial", "serial")
+    assert any(not float(r["best"]).is_integer() for r in ray_run[0])  # the noise is there
+
+
+def test_the_cli_executor_flag_runs_on_the_cluster(cluster, tmp_path, run_cli):
+    out = tmp_path / "cli"
+    r = run_cli("run", "light-seeker", "--seed", "4", "--set", "ga.population=8",
+                "--set", "ga.generations=2", "--executor", "ray", "--address", cluster,
+                "--workers", "2", "--out", str(out), "--quiet")
+    assert r.returncode == 0, r.stderr
+    ref = tmp_path / "ref"
+    assert run_cli("run", "light-seeker", "--seed", "4", "--set", "ga.population=8",
+                   "--set", "ga.generations=2", "--out", str(ref), "--quiet").returncode == 0
+    assert read_history(out / "history.csv") == read_history(ref / "history.csv")
+    assert 'evaluator = "ray"' in (out / "config.toml").read_text()
+
+
+class SlowOneMax(OneMax):
+    """OneMax that takes 25 ms a row, so that a kill lands in the middle of a batch."""
+
+    def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
+        time.sleep(0.025 * len(genomes))
+        return super().evaluate(genomes, keys)
+
+
+def test_a_worker_killed_mid_batch_loses_and_doubles_nothing(cluster):
+    from evobots.evaluation.ray import RayEvaluator
+
+    ENVIRONMENTS.register("slow-onemax", SlowOneMax)
+    config, _ = build_config("onemax", ["onemax.noise=0.5", 'environment="slow-onemax"'],
+                             seed=5)
+    env = build_environment(config)
+    genomes = env.space.sample(np.random.default_rng(1), 40)
+    keys = eval_keys(5, 3, 40)
+    expected = OneMax.evaluate(env, genomes, keys)
+    evaluator = RayEvaluator(env, 2, address=cluster)
+    try:
+        victim = evaluator.worker_pids()[0]
+        got: list[EvalResult] = []
+        batch = threading.Thread(target=lambda: got.append(evaluator.evaluate(genomes, keys)))
+        batch.start()  # 2 chunks of 20 rows, 0.5 s each
+        time.sleep(0.25)
+        os.kill(victim, signal.SIGKILL)
+        batch.join(timeout=60)
+        assert got, "the batch never finished"
+        assert evaluator.replaced == 1
+        assert victim not in evaluator.worker_pids()
+        assert got[0].fitness.tolist() == expected.fitness.tolist()
+        # The next batch, on the replacement, still matches.
+        again = evaluator.evaluate(genomes[:7], keys[:7])
+        assert again.fitness.tolist() == expected.fitness[:7].tolist()
+    finally:
+        evaluator.close()
+
+
+def test_an_unreachable_address_is_one_line(tmp_path):
+    port = _free_port()  # nothing listens there
+    proc = subprocess.run(
+        [sys.executable, "-m", "evobots.cli", "run", "onemax", "--set", "ga.generations=2",
+         "--executor", "ray", "--address", f"127.0.0.1:{port}", "--workers", "2",
+         "--out", str(tmp_path / "x"), "--quiet"],
+        capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and f"--address 127.0.0.1:{port}" in lines[0], proc.stderr
+    assert "cannot reach a Ray cluster" in lines[0]
+    assert not (tmp_path / "x" / "history.csv").exists()
+
+
+def test_bad_executor_and_address_without_ray_are_one_line(run_cli, tmp_path):
+    r = run_cli("run", "onemax", "--executor", "cloud", "--out", str(tmp_path / "a"))
+    assert r.returncode == 2 and "--executor cloud: must be one of" in r.stderr
+    assert "ray" in r.stderr
+    r = run_cli("run", "onemax", "--address", "10.0.0.1:6379", "--out", str(tmp_path / "b"))
+    assert r.returncode == 2 and "only for --executor ray" in r.stderr
