@@ -76,6 +76,14 @@ def _processes_of(temp_dir: str) -> list[int]:
     return sorted(found)
 
 
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state != "Z"  # a zombie has exited; only its parent's wait is left
+
+
 def _stop(temp_dir: str) -> None:
     pids = _processes_of(temp_dir)
     for sig in (signal.SIGTERM, signal.SIGKILL):
@@ -84,8 +92,8 @@ def _stop(temp_dir: str) -> None:
                 os.kill(pid, sig)
             except ProcessLookupError:
                 pass
-        deadline = time.monotonic() + 5
-        while time.monotonic() < deadline and any(Path(f"/proc/{p}").exists() for p in pids):
+        deadline = time.monotonic() + (2 if sig == signal.SIGTERM else 5)
+        while time.monotonic() < deadline and any(_alive(p) for p in pids):
             time.sleep(0.1)
 
 
@@ -214,3 +222,59 @@ def test_bad_executor_and_address_without_ray_are_one_line(run_cli, tmp_path):
     assert "ray" in r.stderr
     r = run_cli("run", "onemax", "--address", "10.0.0.1:6379", "--out", str(tmp_path / "b"))
     assert r.returncode == 2 and "only for --executor ray" in r.stderr
+
+
+SWEEP = """
+description = "OneMax at two mutation rates"
+base = "onemax"
+seeds = 2
+name = "{rate}Bits{seed:02d}"
+
+[set]
+"onemax.bits" = 24
+"onemax.noise" = 0.5
+"ga.population" = 10
+"ga.generations" = 4
+
+[axes.rate]
+Low = { "ga.mutation_rate" = 0.01 }
+High = { "ga.mutation_rate" = 0.2 }
+"""
+
+
+def _champions(out: Path) -> dict[str, float]:
+    return {p.parent.name: json.loads(p.read_text())["fitness"]
+            for p in sorted(out.glob("*/best.json"))}
+
+
+def test_a_sweep_on_ray_finds_the_local_executors_champions(cluster, tmp_path, run_cli):
+    spec = tmp_path / "rates.toml"
+    spec.write_text(SWEEP)
+    r = run_cli("sweep", str(spec), "--out", str(tmp_path / "ray"), "--executor", "ray",
+                "--address", cluster)
+    assert r.returncode == 0, r.stderr
+    assert run_cli("sweep", str(spec), "--out", str(tmp_path / "local")).returncode == 0
+    ray_best, local_best = _champions(tmp_path / "ray"), _champions(tmp_path / "local")
+    assert len(ray_best) == 4 and ray_best == local_best
+    assert (tmp_path / "ray" / "table.md").read_text() == (
+        tmp_path / "local" / "table.md").read_text()
+
+
+def test_a_job_where_the_drivers_disk_is_not_comes_back_zipped(tmp_path):
+    from evobots.registry import parts_of
+    from evobots.runs.executors import RunJob, unpack_run
+    from evobots.runs.ray_executor import run_job
+
+    config, _ = build_config("onemax", NOISY, seed=3)
+    job = RunJob(name="r1", run_dir=str(tmp_path / "elsewhere" / "r1"),
+                 config=config.model_dump(mode="json"), parts=parts_of(config.parts()),
+                 preset="onemax", workers=1, resume=False)
+    outcome = run_job(job)  # tmp_path/elsewhere is not there: as on another machine
+    assert outcome.status == "finished" and outcome.files is not None
+    assert not (tmp_path / "elsewhere").exists()
+    unpack_run(outcome.files, tmp_path / "back")
+    here = tmp_path / "here"
+    Runner.create(config, here, preset="onemax").run()
+    assert read_history(tmp_path / "back" / "history.csv") == read_history(here / "history.csv")
+    assert (tmp_path / "back" / "best.json").exists()
+    assert not (tmp_path / "back" / ".lock").exists()
