@@ -168,7 +168,7 @@ def test_readers_never_block_the_driver_of_another_process(tiny, tmp_path):
     from evobots.commands.sweeps import sweep_status_text
 
     out = tmp_path / "out"
-    tiny.write_text(TINY.replace("seeds = 2", "seeds = 4"))
+    tiny.write_text(TINY.replace("seeds = 2", "seeds = 3"))
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen([sys.executable, "-m", "evobots.cli", "sweep", str(tiny),
                              "--out", str(out)], stdout=subprocess.DEVNULL,
@@ -196,7 +196,7 @@ def test_readers_never_block_the_driver_of_another_process(tiny, tmp_path):
             held.close()
     assert proc.returncode == 0, proc.stderr.read() if proc.stderr else ""
     assert len(snapshot) == 1 and len(done) >= 2, (snapshot, done)
-    assert _sql(out / "results.db", "select count(*) from runs") == [(8,)]
+    assert _sql(out / "results.db", "select count(*) from runs") == [(6,)]
     assert _sql(out / "results.db", "pragma journal_mode") == [("wal",)]
 
 

@@ -58,9 +58,15 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     def say(text: str) -> None:
         print(text, file=sys.stderr, flush=True)
 
-    result = execute_sweep(sweep, out, seeds=args.seeds, quick=args.quick,
-                           workers=args.workers, report=say, executor=args.executor,
-                           address=args.address, db=args.db)
+    try:
+        result = execute_sweep(sweep, out, seeds=args.seeds, quick=args.quick,
+                               workers=args.workers, report=say, executor=args.executor,
+                               address=args.address, db=args.db)
+    except KeyboardInterrupt:
+        again = " ".join(["evobots sweep", args.spec, "--out", str(out),
+                          *(["--db", args.db] if args.db else [])])
+        say(f"evobots: interrupted; `{again}` goes on where the sweep stopped")
+        return 130
     print(f"sweep: {out}")
     for path in result.outputs:
         print(f"  {path}")
