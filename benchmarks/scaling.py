@@ -1,0 +1,266 @@
+"""Scaling: evaluations per second on one machine, serial, process pool and Ray, and what
+the driver and the results database cost, to say how far more nodes help.
+
+The workload is fixed: one batch of ``--individuals`` random sine-gait genomes of the
+``quadruped-sine`` preset (7 s of simulated walking each, one physics thread per process),
+scored side by side, the evaluators interleaved so that load drifts hit all alike, best of
+``--repeats``:
+
+1. serial: ``Serial`` in this process;
+2. pool: ``ProcessPool`` with 2 worker processes;
+3. ray: ``RayEvaluator`` with 2 actors on a local Ray of 2 CPUs started here.
+
+Each evaluator first scores the batch once untimed (workers start, models compile, Ray
+measures a row's cost and sizes its chunks). Printed: evaluations/s, the speed-up over
+serial, ms per evaluation and Ray's overhead per evaluation over the pool. Targets: pool
+>= 1.8x serial, Ray within 10% of the pool.
+
+Then what stays on the driver however many nodes evaluate: a generation's ask/tell, history
+row and run-directory writes (``Runner.step`` with the evaluation already done), and the
+results database's write of one finished run (``read_run`` + ``ResultsDB.record``, SQLite),
+the cost a sweep driver pays per run. From those the script prints the CPUs at which a run
+stops being evaluation-bound and the runs a second one database can record.
+
+    python benchmarks/scaling.py [--individuals 32] [--seconds 7] [--repeats 3]
+        [--generations 30] [--json] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import secrets
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+
+TARGETS = {"pool_speedup": 1.8, "ray_vs_pool": 0.9}
+WORKERS = 2
+
+
+def _config(individuals: int, seconds: float, generations: int = 60) -> Any:
+    from evobots.config import build_config
+
+    config, _ = build_config("quadruped-sine", [
+        f"physics.seconds={seconds}", "physics.threads=1", f"ga.population={individuals}",
+        f"ga.generations={generations}", f"run.workers={WORKERS}"])
+    return config
+
+
+def _timed(fn: Callable[[], object]) -> Callable[[], float]:
+    def run() -> float:
+        t0 = time.perf_counter()
+        fn()
+        return time.perf_counter() - t0
+
+    return run
+
+
+def _best_of(cases: dict[str, Callable[[], float]], repeats: int) -> dict[str, float]:
+    times: dict[str, list[float]] = {name: [] for name in cases}
+    for _ in range(repeats):
+        for name, run in cases.items():
+            times[name].append(run())
+    return {name: min(v) for name, v in times.items()}
+
+
+def _start_ray() -> Any:
+    """A local Ray of WORKERS CPUs, its own token (nothing written to ~/.ray)."""
+    os.environ.setdefault("RAY_AUTH_TOKEN", secrets.token_hex(16))
+    import ray
+
+    if not ray.is_initialized():
+        ray.init(address="local", num_cpus=WORKERS, include_dashboard=False,
+                 log_to_driver=False, configure_logging=False, logging_level="ERROR")
+    return ray
+
+
+def throughput(individuals: int, seconds: float, repeats: int) -> dict[str, Any]:
+    from evobots.evaluation import Serial
+    from evobots.evaluation.pool import ProcessPool
+    from evobots.evaluation.ray import RayEvaluator
+    from evobots.problem import eval_keys
+    from evobots.runs.experiment import build_environment
+
+    config = _config(individuals, seconds)
+    task = build_environment(config)
+    genomes = task.space.sample(np.random.default_rng(0), individuals)
+    keys = eval_keys(0, 1, individuals)
+    ray = _start_ray()
+    evaluators = {"serial": Serial(task), "pool": ProcessPool(task, WORKERS),
+                  "ray": RayEvaluator(task, WORKERS)}
+    try:
+        reference = None
+        for ev in evaluators.values():  # untimed: start, compile, size the chunks
+            fit = ev.evaluate(genomes, keys).fitness
+            reference = fit if reference is None else reference
+            assert np.array_equal(fit, reference), "evaluators disagree"
+        best = _best_of({name: _timed(lambda ev=ev: ev.evaluate(genomes, keys))
+                         for name, ev in evaluators.items()}, repeats)
+        chunks = len(ray_chunks(evaluators["ray"], individuals))
+    finally:
+        for ev in evaluators.values():
+            ev.close()
+        task.close()
+        ray.shutdown()
+    rate = {name: individuals / t for name, t in best.items()}
+    ms = {name: 1e3 * t / individuals for name, t in best.items()}
+    return {
+        "individuals": individuals, "seconds": seconds, "workers": WORKERS,
+        "evals_per_s": {k: round(v, 2) for k, v in rate.items()},
+        "ms_per_eval": {k: round(v, 3) for k, v in ms.items()},
+        "speedup": {k: round(rate[k] / rate["serial"], 3) for k in ("pool", "ray")},
+        "ray_vs_pool": round(rate["ray"] / rate["pool"], 3),
+        "ray_overhead_ms_per_eval": round(ms["ray"] - ms["pool"], 3),
+        "ray_chunks": chunks,
+    }
+
+
+def ray_chunks(evaluator: Any, n: int) -> list[slice]:
+    """The chunks the Ray evaluator now cuts a batch of ``n`` into."""
+    from evobots.evaluation.base import split
+    from evobots.evaluation.ray import chunk_count
+
+    return split(n, chunk_count(n, evaluator.workers, evaluator.row_s))
+
+
+def driver(individuals: int, seconds: float, generations: int) -> dict[str, Any]:
+    """ms per generation the driver spends outside evaluation, and ms per run recorded in
+    the results database."""
+    from evobots.problem import EvalResult
+    from evobots.runs.db import ResultsDB, read_run
+    from evobots.runs.runner import Runner
+
+    config = _config(individuals, seconds, generations)
+    rng = np.random.default_rng(1)
+
+    def scored(genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
+        # The evaluation already done: fitness only, what the driver receives.
+        return EvalResult(rng.uniform(0, 30, len(genomes)),
+                          [{"labels": []} for _ in range(len(genomes))])
+
+    with tempfile.TemporaryDirectory(prefix="evobots-scaling-") as tmp:
+        run_dir = Path(tmp) / "run"
+        runner = Runner.create(config, run_dir, preset="quadruped-sine")
+        times = []
+        while not runner.optimizer.done:
+            t0 = time.perf_counter()
+            runner.step(scored)
+            times.append(time.perf_counter() - t0)
+        runner.save()
+        db = ResultsDB(f"sqlite:///{Path(tmp) / 'results.db'}", writer=True)
+        try:
+            sweep = db.ensure_sweep("scaling", name="scaling", description="", source="",
+                                    spec="", base="quadruped-sine", metrics=[], out=Path(tmp))
+            cells = [SimpleNamespace(name=f"r{i}", cell_label="c", overrides={}, labels={},
+                                     seed=i) for i in range(5)]
+            ids = db.ensure_runs(sweep, cells)
+            writes = []
+            for run_id in ids.values():
+                t0 = time.perf_counter()
+                data = read_run(run_dir)
+                db.record(run_id, status="finished", error=None, host="here",
+                          started=None, finished=time.time(), data=data)
+                writes.append(time.perf_counter() - t0)
+        finally:
+            db.close()
+    return {
+        "generations": len(times),
+        "ms_per_generation": round(1e3 * float(np.median(times)), 3),
+        "db_write_ms_per_run": round(1e3 * float(np.median(writes)), 3),
+        "db": "sqlite",
+    }
+
+
+def scaling_model(t: dict[str, Any], d: dict[str, Any]) -> dict[str, Any]:
+    """Where more CPUs stop helping, from the measured costs.
+
+    A generation on P CPUs takes about N * e / P (evaluation, e the ms of one evaluation on
+    one CPU) plus the driver's g ms; evaluation dominates while N * e / P > g, i.e. up to
+    P = N * e / g, and no further than P = N (one individual per CPU). A sweep driver
+    records a finished run in w ms, so it keeps up with runs of R s finishing on up to
+    1000 * R / w CPUs at once.
+    """
+    n, e = t["individuals"], t["ms_per_eval"]["serial"]
+    g, w = d["ms_per_generation"], d["db_write_ms_per_run"]
+    run_s = (n * e + g) * 60 / 1e3  # 60 generations (the preset's) on one CPU
+    return {
+        "evaluation_bound_up_to_cpus": round(min(n, n * e / g), 1),
+        "cpus_per_individual_limit": n,
+        "run_s_one_cpu": round(run_s, 1),
+        "db_keeps_up_with_concurrent_runs": round(1e3 * run_s / w),
+    }
+
+
+def _load() -> str:
+    try:
+        return " ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:
+        return "n/a"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--individuals", type=int, default=32)
+    ap.add_argument("--seconds", type=float, default=7.0, help="simulated s per evaluation")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--generations", type=int, default=30,
+                    help="generations of the driver-overhead run")
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
+    ap.add_argument("--quick", action="store_true",
+                    help="a few short rollouts (a smoke test; the numbers mean little)")
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.individuals, args.seconds, args.repeats, args.generations = 4, 0.3, 1, 3
+
+    load_before = _load()
+    result: dict[str, Any] = {"throughput": throughput(args.individuals, args.seconds,
+                                                      args.repeats)}
+    result["driver"] = driver(args.individuals, args.seconds, args.generations)
+    result["model"] = scaling_model(result["throughput"], result["driver"])
+    import mujoco
+    import ray
+
+    result["versions"] = {"python": platform.python_version(), "mujoco": mujoco.__version__,
+                          "ray": ray.__version__}
+    result["machine"] = (f"{platform.machine()} {platform.processor() or platform.system()}, "
+                         f"{os.cpu_count()} CPUs")
+    result["load_average"] = {"before": load_before, "after": _load()}
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    t, d, m = result["throughput"], result["driver"], result["model"]
+    print(f"quadruped-sine, {t['individuals']} individuals x {t['seconds']:g} s, "
+          f"{t['workers']} workers, 1 physics thread each, best of {args.repeats} "
+          f"(load {load_before} -> {result['load_average']['after']})")
+    for name in ("serial", "pool", "ray"):
+        line = (f"  {name:<7}: {t['evals_per_s'][name]:>9.2f} evals/s  "
+                f"{t['ms_per_eval'][name]:>9.3f} ms/eval")
+        if name != "serial":
+            target = f" (target >= {TARGETS['pool_speedup']})" if name == "pool" else ""
+            line += f"  speed-up {t['speedup'][name]:.3f}x{target}"
+        print(line)
+    print(f"  ray / pool: {t['ray_vs_pool']:.3f} (target >= {TARGETS['ray_vs_pool']}); "
+          f"overhead {t['ray_overhead_ms_per_eval']:+.3f} ms/eval over the pool; "
+          f"{t['ray_chunks']} chunks per batch")
+    print(f"\ndriver, {d['generations']} generations: {d['ms_per_generation']:.3f} ms per "
+          f"generation outside evaluation (ask/tell, history, logs, checkpoint)")
+    print(f"results database ({d['db']}): {d['db_write_ms_per_run']:.3f} ms to record one "
+          "finished run")
+    print(f"\nevaluation-bound up to ~{m['evaluation_bound_up_to_cpus']:g} CPUs for one run "
+          f"(at most {m['cpus_per_individual_limit']}, one individual each); a sweep's "
+          f"database keeps up with ~{m['db_keeps_up_with_concurrent_runs']:,} runs of "
+          f"{m['run_s_one_cpu']:g} s at once")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
