@@ -293,3 +293,18 @@ def test_an_interrupted_sweep_leaves_its_unfinished_runs_pending(tiny, tmp_path)
                                     "order by status") == [("finished", 1), ("pending", 3)]
     assert run_sweep(load_sweep(str(tiny)), out)  # and the next sweep does the rest
     assert _sql(out / "results.db", "select distinct status from runs") == [("finished",)]
+
+
+def test_a_run_that_fails_before_its_first_generation_leaves_the_outputs_whole(tiny, tmp_path,
+                                                                                capsys):
+    # A damaged checkpoint and nothing else: the run fails on resuming, with no history to
+    # draw; the table and the plot still cover the others.
+    out = tmp_path / "out"
+    (out / "p6-01").mkdir(parents=True)
+    (out / "p6-01" / "checkpoint").write_bytes(b"not a checkpoint")
+    assert cli.main(["sweep", str(tiny), "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "1 of 4 runs failed" in err and "Traceback" not in err
+    assert (out / "fitness.png").stat().st_size > 0
+    table = (out / "table.md").read_text()
+    assert "| p6-01 | nan | failed: " in table and "| p8-02 | " in table

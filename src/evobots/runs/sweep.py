@@ -678,7 +678,10 @@ def plot_sweep(sweep: Sweep, out: Path, cells: list[Cell]) -> Path:
     colours = _colours()
     by_label: dict[str, str] = {}
     for c in cells:
-        rows = RunStore(out / c.name).read_history()
+        try:
+            rows = RunStore(out / c.name).read_history()
+        except UserError:
+            continue  # a run that failed before its first generation has no curve to draw
         label = c.labels[first] if first else sweep.label
         new = label not in by_label
         colour = by_label.setdefault(label, next(colours))
