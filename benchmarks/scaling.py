@@ -22,7 +22,7 @@ the cost a sweep driver pays per run. From those the script prints the CPUs at w
 stops being evaluation-bound and the runs a second one database can record.
 
     python benchmarks/scaling.py [--individuals 32] [--seconds 7] [--repeats 3]
-        [--generations 30] [--json] [--quick]
+        [--generations 30] [--db URL] [--json] [--quick]
 """
 
 from __future__ import annotations
@@ -132,9 +132,10 @@ def ray_chunks(evaluator: Any, n: int) -> list[slice]:
     return split(n, chunk_count(n, evaluator.workers, evaluator.row_s))
 
 
-def driver(individuals: int, seconds: float, generations: int) -> dict[str, Any]:
+def driver(individuals: int, seconds: float, generations: int,
+           db_url: str | None = None) -> dict[str, Any]:
     """ms per generation the driver spends outside evaluation, and ms per run recorded in
-    the results database."""
+    the results database (a new SQLite file, or ``db_url``)."""
     from evobots.problem import EvalResult
     from evobots.runs.db import ResultsDB, read_run
     from evobots.runs.runner import Runner
@@ -156,10 +157,13 @@ def driver(individuals: int, seconds: float, generations: int) -> dict[str, Any]
             runner.step(scored)
             times.append(time.perf_counter() - t0)
         runner.save()
-        db = ResultsDB(f"sqlite:///{Path(tmp) / 'results.db'}", writer=True)
+        url = db_url or f"sqlite:///{Path(tmp) / 'results.db'}"
+        db = ResultsDB(url, writer=True)
         try:
-            sweep = db.ensure_sweep("scaling", name="scaling", description="", source="",
-                                    spec="", base="quadruped-sine", metrics=[], out=Path(tmp))
+            # A sweep of its own in a shared database: a new identity every time.
+            sweep = db.ensure_sweep(f"scaling-{secrets.token_hex(8)}", name="scaling",
+                                    description="benchmarks/scaling.py", source="", spec="",
+                                    base="quadruped-sine", metrics=[], out=Path(tmp))
             cells = [SimpleNamespace(name=f"r{i}", cell_label="c", overrides={}, labels={},
                                      seed=i) for i in range(5)]
             ids = db.ensure_runs(sweep, cells)
@@ -176,7 +180,7 @@ def driver(individuals: int, seconds: float, generations: int) -> dict[str, Any]
         "generations": len(times),
         "ms_per_generation": round(1e3 * float(np.median(times)), 3),
         "db_write_ms_per_run": round(1e3 * float(np.median(writes)), 3),
-        "db": "sqlite",
+        "db": db.engine.dialect.name,
     }
 
 
@@ -214,6 +218,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--generations", type=int, default=30,
                     help="generations of the driver-overhead run")
+    ap.add_argument("--db", metavar="URL",
+                    help="time the run's write in this results database (default: a new "
+                         "SQLite file), e.g. postgresql+psycopg://user@host/evobots")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.add_argument("--quick", action="store_true",
                     help="a few short rollouts (a smoke test; the numbers mean little)")
@@ -224,7 +231,7 @@ def main(argv: list[str] | None = None) -> int:
     load_before = _load()
     result: dict[str, Any] = {"throughput": throughput(args.individuals, args.seconds,
                                                       args.repeats)}
-    result["driver"] = driver(args.individuals, args.seconds, args.generations)
+    result["driver"] = driver(args.individuals, args.seconds, args.generations, args.db)
     result["model"] = scaling_model(result["throughput"], result["driver"])
     import mujoco
     import ray

@@ -239,7 +239,9 @@ class Runner:
     def run(self, progress: Progress | None = None, quiet: bool = True) -> RunResult:
         """Evolve to the end, then write the outputs (``quiet=False``: say what is slow)."""
         if not self.optimizer.done:  # a finished run only rewrites its outputs
-            workers = worker_count(self.requested_workers, self.config.search.population)
+            # Ray's workers are the cluster's CPUs, not this machine's: it warns itself.
+            workers = worker_count(self.requested_workers, self.config.search.population,
+                                   warn=self.config.run.evaluator != "ray")
             evaluator = make_evaluator(self.environment, workers, self.config.run.evaluator)
             try:
                 while not self.optimizer.done:
