@@ -110,7 +110,8 @@ def test_a_reused_client_steps_exactly_as_a_new_one(backend):
     reused.close()
 
 
-def test_the_pool_keeps_at_most_pool_size_clients(backend):
+def test_the_pool_keeps_at_most_pool_size_clients(backend, monkeypatch):
+    monkeypatch.setattr(pbmod, "POOL_SIZE", 3)  # the rule, without dozens of idle clients
     _drain_pool()
     worlds = [backend.compile(wheel_plan(), Terrain("flat"), PhysicsOptions(settle=0.02))
               for _ in range(pbmod.POOL_SIZE + 2)]

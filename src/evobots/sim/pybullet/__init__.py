@@ -80,6 +80,9 @@ class _Servos:
     torque: tuple[float, ...]
     speed: tuple[float, ...]
     gain: tuple[float, ...]  # POSITION_CONTROL positionGain
+    #: Actuator indices of the position servos and of the velocity servos.
+    positions: tuple[int, ...] = ()
+    velocities: tuple[int, ...] = ()
 
     @property
     def n(self) -> int:
@@ -161,9 +164,11 @@ class PybulletWorld(World):
 #: :func:`compile_world`: evolution builds a world per individual, and opening a DIRECT
 #: client costs more than building the creature in it.
 _IDLE: list[int] = []
-#: Idle clients kept at most (each holds a few MB); beyond that a closed world's client is
-#: disconnected.
-POOL_SIZE = 8
+#: Idle clients kept at most (each holds about 25 MB); beyond that a closed world's client
+#: is disconnected. A generation of the creature presets (20 bodies) fits, so a run (or a
+#: sweep's next run) that closes a generation's worlds builds the next one in their clients
+#: instead of connecting anew (about 20 ms each, more than building a creature).
+POOL_SIZE = 24
 
 
 def _connect() -> int:
@@ -243,6 +248,8 @@ def _servos(plan: BodyPlan, physics: PhysicsOptions) -> _Servos:
         # The DC motor's no-load speed for an error e is kp·e / damping: the motor's
         # velocity target is positionGain · e / dt (see the module docstring).
         gain=tuple(a.kp * physics.timestep / a.back_emf_damping for a in plan.actuators),
+        positions=tuple(i for i, a in enumerate(plan.actuators) if a.mode == "position"),
+        velocities=tuple(i for i, a in enumerate(plan.actuators) if a.mode != "position"),
     )
 
 
@@ -275,21 +282,28 @@ def _apply(world: PybulletWorld, targets: np.ndarray) -> None:
     sv, c, robot = world.servos, world.client, world.bodies.robot
     u = np.asarray(targets, dtype=np.float64)[: sv.n]
     if world.physics.clamp_ctrl:
-        u = np.clip(u, -1.0, 1.0)
+        u = np.minimum(np.maximum(u, -1.0), 1.0)  # np.clip's values, at a fraction of its cost
+    hinge_index = world.bodies.hinge_index
+    ut = u.tolist()
+    if sv.velocities:
+        # One command for all velocity motors: the same target, gain (1) and force per joint
+        # as one setJointMotorControl2 each, so the same motors when the step runs.
+        p.setJointMotorControlArray(
+            robot, [hinge_index[sv.joint[i]] for i in sv.velocities], p.VELOCITY_CONTROL,
+            targetVelocities=[ut[i] * sv.speed[i] for i in sv.velocities],
+            forces=[sv.torque[i] for i in sv.velocities], physicsClientId=c)
+    if not sv.positions:
+        return
     angles = sv.mid + u * sv.half
     if world.physics.clamp_ctrl:  # as MuJoCo's control range: never beyond the joint's
         angles = np.clip(angles, sv.lower, sv.upper)
-    hinge_index = world.bodies.hinge_index
-    for i, (a, t) in enumerate(zip(angles.tolist(), u.tolist(), strict=True)):
-        j = hinge_index[sv.joint[i]]
-        if sv.position[i]:
-            p.setJointMotorControl2(robot, j, p.POSITION_CONTROL, targetPosition=a,
-                                    targetVelocity=0.0, force=sv.torque[i],
-                                    maxVelocity=sv.speed[i], positionGain=sv.gain[i],
-                                    velocityGain=1.0, physicsClientId=c)
-        else:
-            p.setJointMotorControl2(robot, j, p.VELOCITY_CONTROL, targetVelocity=t * sv.speed[i],
-                                    force=sv.torque[i], physicsClientId=c)
+    at = angles.tolist()
+    for i in sv.positions:
+        # setJointMotorControlArray has no maxVelocity: a position motor is set one by one.
+        p.setJointMotorControl2(robot, hinge_index[sv.joint[i]], p.POSITION_CONTROL,
+                                targetPosition=at[i], targetVelocity=0.0, force=sv.torque[i],
+                                maxVelocity=sv.speed[i], positionGain=sv.gain[i],
+                                velocityGain=1.0, physicsClientId=c)
 
 
 def _free_unactuated(world: PybulletWorld) -> None:
