@@ -2,7 +2,9 @@
 
 - Open-loop policies (no sensor reads): the whole control sequence is computed up front and
   the batch is stepped by ``mujoco.rollout`` on a persistent thread pool, never returning to
-  Python between steps.
+  Python between steps. Worlds of different array sizes cannot share a rollout (evolved
+  creatures mostly differ): with more than one thread such groups are stepped side by side,
+  one rollout per group on a thread of its own, instead of one after another.
 - Closed-loop policies: ``mujoco.batch.Batch`` steps every individual ``substeps`` physics
   steps on its thread pool (GIL released), then the policy computes the next targets for the
   whole batch at once from the sensor readings.
@@ -31,6 +33,7 @@ import contextlib
 import math
 import sys
 from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 from typing import ClassVar
 
 from ... import _gl
@@ -77,6 +80,7 @@ class MujocoBackend(Backend):
     def __init__(self, threads: int | None = None) -> None:
         self.threads = max(1, threads or available_cores())
         self._rollout: mj_rollout.Rollout | None = None
+        self._groups: ThreadPoolExecutor | None = None
         # Per-thread MjData of recently used models. The model is kept alongside so that its
         # id cannot be reused by a new model while the entry lives; a few entries suffice
         # (one world per terrain; per-individual layouts would otherwise grow it forever).
@@ -125,13 +129,23 @@ class MujocoBackend(Backend):
         groups: dict[tuple[object, ...], list[int]] = {}
         for i, w in enumerate(ws):
             groups.setdefault(w.signature, []).append(i)
+        if targets is not None and self.threads > 1 and len(groups) > 1:
+            # Each group on one thread of its own, the groups side by side (rollout releases
+            # the GIL); the datas are fetched here, so no two threads share one.
+            jobs = [(idx, [ws[i] for i in idx]) for idx in groups.values()]
+            datas = [self._thread_datas(group[0], 1) for _, group in jobs]
+            runs = self._group_pool().map(
+                lambda job, d: self._open_loop_chunks(job[1], targets[job[0]], nctrl, d),
+                jobs, datas)
+            for (idx, _), trajs in zip(jobs, runs, strict=True):
+                for i, t in zip(idx, trajs, strict=True):
+                    out[i] = t
+            return [t for t in out if t is not None]
         for idx in groups.values():
             if targets is not None:
-                for s in range(0, len(idx), CHUNK):
-                    part = idx[s : s + CHUNK]
-                    trajs = self._open_loop([ws[i] for i in part], targets[part], nctrl)
-                    for i, t in zip(part, trajs, strict=True):
-                        out[i] = t
+                trajs = self._open_loop_chunks([ws[i] for i in idx], targets[idx], nctrl)
+                for i, t in zip(idx, trajs, strict=True):
+                    out[i] = t
             else:
                 sub = policy if len(idx) == n else policy.take(np.asarray(idx))
                 trajs = self._closed_loop([ws[i] for i in idx], sub, nctrl)
@@ -144,17 +158,38 @@ class MujocoBackend(Backend):
             self._rollout = mj_rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
         return self._rollout
 
-    def _thread_datas(self, world: MujocoWorld) -> list[mujoco.MjData]:
+    def _group_pool(self) -> ThreadPoolExecutor:
+        if self._groups is None:
+            self._groups = ThreadPoolExecutor(max_workers=self.threads,
+                                              thread_name_prefix="evobots-mujoco")
+        return self._groups
+
+    def _open_loop_chunks(self, ws: list[MujocoWorld], targets: np.ndarray, nctrl: int,
+                          datas: list[mujoco.MjData] | None = None) -> list[Trajectory]:
+        """One group's trajectories, :data:`CHUNK` individuals per rollout; ``datas`` given:
+        on the calling thread with those datas (one per thread of the rollout)."""
+        out: list[Trajectory] = []
+        for s in range(0, len(ws), CHUNK):
+            out += self._open_loop(ws[s : s + CHUNK], targets[s : s + CHUNK], nctrl, datas)
+        return out
+
+    def _thread_datas(self, world: MujocoWorld, count: int | None = None) -> list[mujoco.MjData]:
+        """``count`` (default: one per thread) MjData of the world's model, kept for the next
+        call."""
         key = id(world.model)
-        if key not in self._datas:
+        entry = self._datas.get(key)
+        if entry is None:
             if len(self._datas) >= DATA_CACHE:
                 del self._datas[next(iter(self._datas))]
-            self._datas[key] = (world.model,
-                                [mujoco.MjData(world.model) for _ in range(self.threads)])
-        return self._datas[key][1]
+            entry = self._datas[key] = (world.model, [])
+        datas = entry[1]
+        count = count or self.threads
+        while len(datas) < count:
+            datas.append(mujoco.MjData(world.model))
+        return datas[:count]
 
-    def _open_loop(self, ws: list[MujocoWorld], targets: np.ndarray,
-                   nctrl: int) -> list[Trajectory]:
+    def _open_loop(self, ws: list[MujocoWorld], targets: np.ndarray, nctrl: int,
+                   datas: list[mujoco.MjData] | None = None) -> list[Trajectory]:
         w0 = ws[0]
         k = w0.physics.substeps
         n = len(ws)
@@ -166,7 +201,9 @@ class MujocoBackend(Backend):
         models = w0.model if same else [w.model for w in ws]
         init = np.stack([w.init_state for w in ws])
         warm = np.stack([w.init_warmstart for w in ws])
-        datas = self._thread_datas(w0)
+        # Given datas: stepped on this thread (a rollout without a pool of its own).
+        pool = self._pool() if datas is None else mj_rollout.Rollout(nthread=0)
+        datas = self._thread_datas(w0) if datas is None else datas
         for d in datas:
             # rollout stops a run at the first warning it finds counted in its data, and
             # mj_setState leaves the counters alone: an earlier individual's blow-up in this
@@ -175,7 +212,7 @@ class MujocoBackend(Backend):
                 w.number = 0
         # A body without servos has no control columns, from which rollout cannot tell the
         # number of steps (it would return uninitialised states): say it, and send none.
-        state, sensordata = self._pool().rollout(
+        state, sensordata = pool.rollout(
             models, datas, init, np.ascontiguousarray(ctrl) if ctrl.shape[-1] else None,
             nstep=nctrl * k, initial_warmstart=warm)
         sl = w0.slices
@@ -318,6 +355,9 @@ class MujocoBackend(Backend):
         if self._rollout is not None:
             self._rollout.close()
             self._rollout = None
+        if self._groups is not None:
+            self._groups.shutdown()
+            self._groups = None
         self._datas.clear()
 
 

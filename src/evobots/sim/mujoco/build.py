@@ -88,24 +88,31 @@ def yaw_quat(yaw: float) -> list[float]:
 
 
 def build_spec(plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions, *,
-               drawing: bool = False) -> mujoco.MjSpec:
+               drawing: bool = False, visuals: bool = True) -> mujoco.MjSpec:
     """The whole world as an MjSpec: options, visuals, terrain, robot, actuators, sensors.
 
     ``drawing``: a model only to draw recorded poses in (see the module docstring); body
-    ``i + 1`` is the plan's link ``i``, mocap body ``i``.
+    ``i + 1`` is the plan's link ``i``, mocap body ``i``. ``visuals=False`` leaves out
+    what only a picture uses (textures, materials, the sun, the headlight's colour): the
+    model simulates exactly as with them, and compiles faster (the checker textures are
+    generated at every compile). Videos never draw a simulated model (they build their
+    own drawing model from the replay), so simulation models are built without them.
     """
     spec = mujoco.MjSpec()
     spec.modelname = f"{plan.name}-{terrain.name}"
     _options(spec, physics)
-    _visuals(spec)
-    terrain_geoms = _terrain(spec, terrain)
+    if visuals or drawing:
+        visuals = True
+        _visuals(spec)
+    terrain_geoms = _terrain(spec, terrain, visuals)
     start = start_pos(plan, terrain)
     if drawing:
         _mocap_robot(spec, plan, terrain_geoms, start)
         spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
     else:
         _robot(spec, plan, terrain_geoms, start, physics.self_collision)
-    _sun(spec, plan, start, drawing)
+    if visuals:
+        _sun(spec, plan, start, drawing)
     if not drawing:
         _actuators(spec, plan)
     _sensors(spec, plan, drawing)
@@ -180,12 +187,12 @@ def _sun(spec: mujoco.MjSpec, plan: BodyPlan, start: list[float],
                                    mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, castshadow=True)
 
 
-def _terrain(spec: mujoco.MjSpec, terrain: Terrain) -> list[str]:
+def _terrain(spec: mujoco.MjSpec, terrain: Terrain, visuals: bool = True) -> list[str]:
     wb = spec.worldbody
     half = terrain.floor_size / 2
     wb.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[half, half, 0.05],
-                material="floor", contype=TERRAIN_TYPE, conaffinity=TERRAIN_AFFINITY,
-                friction=[0.0, 0.0, 0.0])
+                material="floor" if visuals else "", contype=TERRAIN_TYPE,
+                conaffinity=TERRAIN_AFFINITY, friction=[0.0, 0.0, 0.0])
     names = ["floor"]
     for i, b in enumerate(terrain.boxes):
         name = f"terrain_{b.name or i}"
@@ -194,12 +201,12 @@ def _terrain(spec: mujoco.MjSpec, terrain: Terrain) -> list[str]:
                     conaffinity=TERRAIN_AFFINITY, friction=[0.0, 0.0, 0.0])
         names.append(name)
     if terrain.heightfield is not None:
-        _heightfield(spec, terrain.heightfield)
+        _heightfield(spec, terrain.heightfield, visuals)
         names.append(HFIELD)
     return names
 
 
-def _heightfield(spec: mujoco.MjSpec, hf: Heightfield) -> None:
+def _heightfield(spec: mujoco.MjSpec, hf: Heightfield, visuals: bool = True) -> None:
     """The height field as an ``hfield`` asset filled in memory (no file) and its geom.
 
     MuJoCo rescales elevation data to [0, 1] by its own minimum and maximum (then times
@@ -215,6 +222,15 @@ def _heightfield(spec: mujoco.MjSpec, hf: Heightfield) -> None:
     spec.add_hfield(name=HFIELD, size=[hf.half[0], hf.half[1], max(span, 1e-6),
                                        lo if lo > 0 else HFIELD_BASE],
                     nrow=hf.rows, ncol=hf.cols, userdata=data.ravel().tolist())
+    if visuals:
+        _hfield_material(spec, hf)
+    spec.worldbody.add_geom(name=HFIELD, type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname=HFIELD,
+                            pos=[hf.pos[0], hf.pos[1], lo], material="hfield" if visuals else "",
+                            contype=TERRAIN_TYPE, conaffinity=TERRAIN_AFFINITY,
+                            friction=[0.0, 0.0, 0.0])
+
+
+def _hfield_material(spec: mujoco.MjSpec, hf: Heightfield) -> None:
     # A checkerboard in the field's colour, 10 cm squares like the floor's: a plain colour
     # shows neither slope nor distance in a video. (On a height field a texrepeat of 10 gives
     # 10 cm squares, where the floor plane needs 5: checked on a rendered still.)
@@ -228,10 +244,6 @@ def _heightfield(spec: mujoco.MjSpec, hf: Heightfield) -> None:
     mat = spec.add_material(name="hfield", texrepeat=[10, 10], texuniform=True,
                             rgba=[1.0, 1.0, 1.0, hf.rgba[3]])
     mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = tex.name
-    spec.worldbody.add_geom(name=HFIELD, type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname=HFIELD,
-                            pos=[hf.pos[0], hf.pos[1], lo], material="hfield",
-                            contype=TERRAIN_TYPE, conaffinity=TERRAIN_AFFINITY,
-                            friction=[0.0, 0.0, 0.0])
 
 
 def _robot(spec: mujoco.MjSpec, plan: BodyPlan, terrain_geoms: list[str], start: list[float],

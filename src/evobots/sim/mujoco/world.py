@@ -99,8 +99,9 @@ class MujocoWorld(World):
 
 def compile_world(plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions,
                   spec: mujoco.MjSpec | None = None) -> MujocoWorld:
-    """Compile (``spec``: the already built spec of this plan and terrain) and settle."""
-    spec = spec or build_spec(plan, terrain, physics)
+    """Compile (``spec``: the already built spec of this plan and terrain, else one without
+    visuals, which only pictures use) and settle."""
+    spec = spec or build_spec(plan, terrain, physics, visuals=False)
     model = spec.compile()
     mid, half = ctrl_maps(plan)
     hinge_dofs = np.array([model.jnt_dofadr[model.joint(j.name).id] for j in plan.hinges],
