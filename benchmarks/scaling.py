@@ -18,8 +18,9 @@ serial, ms per evaluation and Ray's overhead per evaluation over the pool. Targe
 Then what stays on the driver however many nodes evaluate: a generation's ask/tell, history
 row and run-directory writes (``Runner.step`` with the evaluation already done), and the
 results database's write of one finished run (``read_run`` + ``ResultsDB.record``, SQLite),
-the cost a sweep driver pays per run. From those the script prints the CPUs at which a run
-stops being evaluation-bound and the runs a second one database can record.
+the cost a sweep driver pays per run, and what one Ray task costs the driver (no-op actor
+calls sent at once). From those it predicts one run's speed-up on 2 to 64 CPUs and how many
+runs at once one database keeps up with (see :func:`scaling_model`).
 
     python benchmarks/scaling.py [--individuals 32] [--seconds 7] [--repeats 3]
         [--generations 30] [--db URL] [--json] [--quick]
@@ -106,6 +107,7 @@ def throughput(individuals: int, seconds: float, repeats: int) -> dict[str, Any]
         best = _best_of({name: _timed(lambda ev=ev: ev.evaluate(genomes, keys))
                          for name, ev in evaluators.items()}, repeats)
         chunks = len(ray_chunks(evaluators["ray"], individuals))
+        task_ms = ray_task_ms(ray, 400 if repeats > 1 else 40)
     finally:
         for ev in evaluators.values():
             ev.close()
@@ -121,7 +123,27 @@ def throughput(individuals: int, seconds: float, repeats: int) -> dict[str, Any]
         "ray_vs_pool": round(rate["ray"] / rate["pool"], 3),
         "ray_overhead_ms_per_eval": round(ms["ray"] - ms["pool"], 3),
         "ray_chunks": chunks,
+        "ray_task_ms": round(task_ms, 3),
     }
+
+
+class _Noop:
+    def call(self) -> int:
+        return 0
+
+
+def ray_task_ms(ray: Any, calls: int) -> float:
+    """What one Ray task costs the driver: ``calls`` no-op actor calls sent at once, as a
+    batch's chunks are, spread over WORKERS actors (the actors' own work is nil)."""
+    actors = [ray.remote(num_cpus=0)(_Noop).remote() for _ in range(WORKERS)]
+    try:
+        ray.get([a.call.remote() for a in actors])  # started
+        t0 = time.perf_counter()
+        ray.get([actors[i % WORKERS].call.remote() for i in range(calls)])
+        return 1e3 * (time.perf_counter() - t0) / calls
+    finally:
+        for a in actors:
+            ray.kill(a)
 
 
 def ray_chunks(evaluator: Any, n: int) -> list[slice]:
@@ -184,21 +206,32 @@ def driver(individuals: int, seconds: float, generations: int,
     }
 
 
-def scaling_model(t: dict[str, Any], d: dict[str, Any]) -> dict[str, Any]:
-    """Where more CPUs stop helping, from the measured costs.
+#: CPU counts the scaling model predicts for.
+MODEL_CPUS = (2, 8, 16, 32, 64)
 
-    A generation on P CPUs takes about N * e / P (evaluation, e the ms of one evaluation on
-    one CPU) plus the driver's g ms; evaluation dominates while N * e / P > g, i.e. up to
-    P = N * e / g, and no further than P = N (one individual per CPU). A sweep driver
-    records a finished run in w ms, so it keeps up with runs of R s finishing on up to
-    1000 * R / w CPUs at once.
+
+def scaling_model(t: dict[str, Any], d: dict[str, Any]) -> dict[str, Any]:
+    """Predicted speed-ups of one run on P CPUs, and how many runs one database keeps up
+    with, from the measured costs.
+
+    A generation of N individuals on P CPUs takes about max(e, N * e / P) of evaluation
+    (e: the ms of one evaluation on one CPU; no individual is split, so a generation never
+    takes less than one), plus the driver's g ms (ask/tell, history, logs), plus c ms for
+    each Ray task it sends: min(2 P, N) of them. Against N * e + g on one CPU. A sweep's
+    driver records a finished run in w ms, so runs of R s each keep it busy only when more
+    than 1000 * R / w of them run at once.
     """
-    n, e = t["individuals"], t["ms_per_eval"]["serial"]
+    n, e, c = t["individuals"], t["ms_per_eval"]["serial"], t["ray_task_ms"]
     g, w = d["ms_per_generation"], d["db_write_ms_per_run"]
-    run_s = (n * e + g) * 60 / 1e3  # 60 generations (the preset's) on one CPU
+    one = n * e + g
+    speedup = {}
+    for p in MODEL_CPUS:
+        gen = max(e, n * e / p) + g + c * min(2 * p, n)
+        speedup[str(p)] = round(one / gen, 1)
+    run_s = one * 60 / 1e3  # 60 generations (the preset's) on one CPU
     return {
-        "evaluation_bound_up_to_cpus": round(min(n, n * e / g), 1),
-        "cpus_per_individual_limit": n,
+        "speedup_at_cpus": speedup,
+        "driver_ms_per_generation_at_max": round(g + c * n, 3),
         "run_s_one_cpu": round(run_s, 1),
         "db_keeps_up_with_concurrent_runs": round(1e3 * run_s / w),
     }
@@ -262,10 +295,13 @@ def main(argv: list[str] | None = None) -> int:
           f"generation outside evaluation (ask/tell, history, logs, checkpoint)")
     print(f"results database ({d['db']}): {d['db_write_ms_per_run']:.3f} ms to record one "
           "finished run")
-    print(f"\nevaluation-bound up to ~{m['evaluation_bound_up_to_cpus']:g} CPUs for one run "
-          f"(at most {m['cpus_per_individual_limit']}, one individual each); a sweep's "
-          f"database keeps up with ~{m['db_keeps_up_with_concurrent_runs']:,} runs of "
-          f"{m['run_s_one_cpu']:g} s at once")
+    shown = ", ".join(f"{p} CPUs {x:g}x" for p, x in m["speedup_at_cpus"].items())
+    print(f"\nRay task: {t['ray_task_ms']:.3f} ms of the driver's time each")
+    print(f"one run of {t['individuals']}, predicted speed-up: {shown} (no further than one "
+          f"individual per CPU; the driver's share then {m['driver_ms_per_generation_at_max']:.1f}"
+          " ms a generation)")
+    print(f"a sweep's database keeps up with ~{m['db_keeps_up_with_concurrent_runs']:,} "
+          f"runs of {m['run_s_one_cpu']:g} s at once")
     return 0
 
 

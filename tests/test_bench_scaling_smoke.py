@@ -43,5 +43,8 @@ def test_quick_json_has_every_evaluator_and_the_driver_costs():
     d = doc["driver"]
     assert d["generations"] == 3
     assert _positive(d["ms_per_generation"]) and _positive(d["db_write_ms_per_run"])
-    assert doc["model"]["evaluation_bound_up_to_cpus"] <= t["individuals"]
+    assert _positive(t["ray_task_ms"])
+    speedup = doc["model"]["speedup_at_cpus"]
+    # More CPUs never predict less than one, nor more than one individual per CPU allows.
+    assert all(0 < x <= int(p) for p, x in speedup.items())
     assert doc["load_average"]["before"]
