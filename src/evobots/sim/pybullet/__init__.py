@@ -341,7 +341,7 @@ def _root_frame(world: PybulletWorld) -> tuple[np.ndarray, np.ndarray, np.ndarra
     c, b = world.client, world.bodies
     pc, qc = p.getBasePositionAndOrientation(b.robot, physicsClientId=c)
     v, w = p.getBaseVelocity(b.robot, physicsClientId=c)
-    rot = np.reshape(p.getMatrixFromQuaternion(qc), (3, 3)) @ b.base_rot.T
+    rot = np.array(p.getMatrixFromQuaternion(qc)).reshape(3, 3) @ b.base_rot.T
     ax, ay, az = (-(rot @ b.base_com)).tolist()  # from the inertial frame to the link's
     origin = np.array([pc[0] + ax, pc[1] + ay, pc[2] + az])
     # Few-element vectors in plain floats: numpy's per-call cost would dominate here.
@@ -371,12 +371,12 @@ def _read(world: PybulletWorld) -> _Reading:
     origin, rot, vel = _root_frame(world)
     hinges = world.bodies.hinge_index
     js = p.getJointStates(robot, hinges, physicsClientId=c) if hinges else []
-    touching = np.zeros(len(world.plan.links), dtype=bool)
     contacts = p.getContactPoints(bodyA=robot, physicsClientId=c)
     terrain, plan_link = world.bodies.terrain, sn.plan_link
-    for cp in contacts:  # (flag, A = robot, B, link A, link B, on A, on B, normal, distance, ...)
-        if cp[2] in terrain and cp[8] < CONTACT_DISTANCE:
-            touching[plan_link[cp[3] + 1]] = True
+    touching = np.zeros(len(world.plan.links), dtype=bool)
+    # A contact: (flag, A = robot, B, link A, link B, on A, on B, normal, distance, ...).
+    touching[[plan_link[cp[3] + 1] for cp in contacts
+              if cp[2] in terrain and cp[8] < CONTACT_DISTANCE]] = True
     frames = _link_frames(world, sn.frame_links, (origin, rot)) if sn.frame_links else {}
     values = [0.0] * len(sn.specs)
     rays: list[tuple[int, np.ndarray, np.ndarray, float]] = []
@@ -398,7 +398,7 @@ def _read(world: PybulletWorld) -> _Reading:
     n = sn.ncontrol
     return _Reading(
         root_pos=origin, up_z=float(rot[2, 2]), root_speed=math.hypot(*vel.tolist()),
-        joint_speed=max((abs(s[1]) for s in js), default=0.0),
+        joint_speed=max([abs(s[1]) for s in js], default=0.0),
         foot=touching[sn.feet], body=bool(touching[sn.body].any()) if len(sn.body) else False,
         sensors=np.array(values[:n]), cheat=any(v > TOUCH_THRESHOLD for v in values[n:]))
 
