@@ -202,6 +202,24 @@ def test_a_worker_killed_mid_batch_loses_and_doubles_nothing(cluster):
         evaluator.close()
 
 
+def test_a_part_the_workers_cannot_import_is_one_line(cluster, tmp_path, monkeypatch):
+    from evobots.errors import UserError
+    from evobots.evaluation.ray import RayEvaluator
+
+    (tmp_path / "only_here.py").write_text(
+        "from evobots.tasks.onemax import OneMax\n\n\nclass OnlyHere(OneMax):\n    pass\n")
+    monkeypatch.syspath_prepend(str(tmp_path))  # this process's path, not the workers'
+    from only_here import OnlyHere  # type: ignore[import-not-found]
+
+    ENVIRONMENTS.register("only-here", OnlyHere)
+    config, _ = build_config("onemax", ['environment="only-here"'])
+    with pytest.raises(UserError) as err:
+        RayEvaluator(build_environment(config), 2, address=cluster)
+    assert str(err.value) == ("ray: the workers cannot build the environment: "
+                              "ModuleNotFoundError: No module named 'only_here' (the code of "
+                              "every part must be importable on every node: install it there)")
+
+
 def test_an_unreachable_address_is_one_line(tmp_path):
     port = _free_port()  # nothing listens there
     proc = subprocess.run(

@@ -24,6 +24,7 @@ Ray is imported only when this evaluator (or the Ray sweep executor) is made.
 from __future__ import annotations
 
 import os
+import re
 import socket
 import sys
 import time
@@ -181,12 +182,16 @@ class RayEvaluator:
         return self._cls.remote(self._config, self._parts)
 
     def _check_ready(self) -> None:
-        """Wait for the actors to build their environments; one that cannot is one error."""
+        """Wait for the actors to build their environments; one that cannot is one line."""
         try:
             self._ray.get([a.pid.remote() for a in self._actors])
         except self._ray.exceptions.RayActorError as e:
-            cause = getattr(e, "cause", None) or e
-            raise _original(self._ray, cause) from None
+            self.close()
+            line = _last_error_line(getattr(e, "error_msg", "") or str(e))
+            hint = (" (the code of every part must be importable on every node: install it "
+                    "there)" if line.startswith(("ModuleNotFoundError", "ImportError")) else "")
+            raise UserError(f"ray: the workers cannot build the environment: {line}{hint}"
+                            ) from None
 
     def worker_pids(self) -> list[int]:
         """The process ids of the actors, in order."""
@@ -249,6 +254,15 @@ class RayEvaluator:
             except Exception:  # noqa: BLE001 - an actor already gone is closed
                 pass
         self._actors = []
+
+
+def _last_error_line(text: str) -> str:
+    """The ``Type: message`` line a remote traceback ends with (module path dropped)."""
+    found = re.findall(r"^\s*([\w.]+(?:Error|Exception)): (.*)$", text, re.MULTILINE)
+    if not found:
+        return _first_line(Exception(text))
+    kind, message = found[-1]
+    return f"{kind.rsplit('.', 1)[-1]}: {message.strip()}"
 
 
 def _first_line(e: BaseException) -> str:
