@@ -296,3 +296,26 @@ def test_a_job_where_the_drivers_disk_is_not_comes_back_zipped(tmp_path):
     assert read_history(tmp_path / "back" / "history.csv") == read_history(here / "history.csv")
     assert (tmp_path / "back" / "best.json").exists()
     assert not (tmp_path / "back" / ".lock").exists()
+
+
+def test_a_run_to_resume_travels_with_its_job(tmp_path):
+    from evobots.registry import parts_of
+    from evobots.runs.executors import RunJob, pack_run, unpack_run
+    from evobots.runs.ray_executor import run_job
+
+    config, _ = build_config("onemax", NOISY, seed=4)
+    partial = tmp_path / "partial"
+    runner = Runner.create(config, partial, preset="onemax")
+    for _ in range(2):
+        runner.step()
+    runner.save()
+    del runner  # as if its machine stopped: the lock goes with the process
+    job = RunJob(name="r2", run_dir=str(tmp_path / "elsewhere" / "r2"),
+                 config=config.model_dump(mode="json"), parts=parts_of(config.parts()),
+                 preset="onemax", workers=1, resume=True)
+    outcome = run_job(job, pack_run(partial))
+    assert outcome.status == "finished" and outcome.files is not None, outcome.error
+    unpack_run(outcome.files, tmp_path / "back")
+    whole = tmp_path / "whole"
+    Runner.create(config, whole, preset="onemax").run()
+    assert read_history(tmp_path / "back" / "history.csv") == read_history(whole / "history.csv")
