@@ -202,6 +202,32 @@ def test_a_worker_killed_mid_batch_loses_and_doubles_nothing(cluster):
         evaluator.close()
 
 
+def test_workers_waiting_for_cpus_are_said_and_start_once_freed(cluster, capsys,
+                                                                 monkeypatch):
+    from evobots.evaluation import ray as ray_evaluation
+
+    monkeypatch.setattr(ray_evaluation, "READY_WAIT_S", 1.0)
+    env = build_environment(build_config("onemax", [])[0])
+    holder = ray_evaluation.RayEvaluator(env, 2, address=cluster)  # both CPUs
+    made: list[ray_evaluation.RayEvaluator] = []
+    later = threading.Thread(
+        target=lambda: made.append(ray_evaluation.RayEvaluator(env, 1, address=cluster)))
+    later.start()
+    time.sleep(2.0)
+    assert not made  # no CPU for it yet
+    holder.close()
+    later.join(timeout=60)
+    assert made, "the waiting worker never started"
+    try:
+        assert "still waiting for 1 of 1 Ray workers after 1 s" in capsys.readouterr().err
+        genomes = env.space.sample(np.random.default_rng(2), 5)
+        keys = eval_keys(0, 1, 5)
+        assert made[0].evaluate(genomes, keys).fitness.tolist() == env.evaluate(
+            genomes, keys).fitness.tolist()
+    finally:
+        made[0].close()
+
+
 def test_a_part_the_workers_cannot_import_is_one_line(cluster, tmp_path, monkeypatch):
     from evobots.errors import UserError
     from evobots.evaluation.ray import RayEvaluator

@@ -45,6 +45,8 @@ CHUNKS_PER_WORKER = 2
 DEPTH = 2
 #: How often one chunk may lose its actor before the batch gives up.
 MAX_RETRIES = 3
+#: Seconds to wait for the actors to start before saying that they wait for CPUs.
+READY_WAIT_S = 60.0
 #: The address variable of evobots (Ray reads its own, RAY_ADDRESS, by itself).
 ADDRESS_ENV = "EVOBOTS_RAY_ADDRESS"
 INSTALL_HINT = "pip install evobots[ray]"
@@ -183,8 +185,15 @@ class RayEvaluator:
 
     def _check_ready(self) -> None:
         """Wait for the actors to build their environments; one that cannot is one line."""
+        refs = [a.pid.remote() for a in self._actors]
+        ready, waiting = self._ray.wait(refs, num_returns=len(refs), timeout=READY_WAIT_S)
+        if waiting:
+            # Actors wait for free CPUs while another job holds them: say so, then wait on.
+            print(f"evobots: still waiting for {len(waiting)} of {len(refs)} Ray workers after "
+                  f"{READY_WAIT_S:g} s (no free CPU on the cluster? see `ray status`)",
+                  file=sys.stderr)
         try:
-            self._ray.get([a.pid.remote() for a in self._actors])
+            self._ray.get(refs)
         except self._ray.exceptions.RayActorError as e:
             self.close()
             line = _last_error_line(getattr(e, "error_msg", "") or str(e))
