@@ -228,22 +228,46 @@ def test_workers_waiting_for_cpus_are_said_and_start_once_freed(cluster, capsys,
         made[0].close()
 
 
-def test_a_part_the_workers_cannot_import_is_one_line(cluster, tmp_path, monkeypatch):
-    from evobots.errors import UserError
-    from evobots.evaluation.ray import RayEvaluator
-
+@pytest.fixture
+def only_here(tmp_path, monkeypatch):
+    """The config of an environment whose module this process imports and no worker can."""
     (tmp_path / "only_here.py").write_text(
         "from evobots.tasks.onemax import OneMax\n\n\nclass OnlyHere(OneMax):\n    pass\n")
     monkeypatch.syspath_prepend(str(tmp_path))  # this process's path, not the workers'
     from only_here import OnlyHere  # type: ignore[import-not-found]
 
     ENVIRONMENTS.register("only-here", OnlyHere)
-    config, _ = build_config("onemax", ['environment="only-here"'])
+    return build_config("onemax", ['environment="only-here"', "ga.generations=2"])[0]
+
+
+def test_a_part_the_workers_cannot_import_is_one_line(cluster, only_here):
+    from evobots.errors import UserError
+    from evobots.evaluation.ray import RayEvaluator
+
     with pytest.raises(UserError) as err:
-        RayEvaluator(build_environment(config), 2, address=cluster)
+        RayEvaluator(build_environment(only_here), 2, address=cluster)
     assert str(err.value) == ("ray: the workers cannot build the environment: "
                               "ModuleNotFoundError: No module named 'only_here' (the code of "
                               "every part must be importable on every node: install it there)")
+
+
+def test_a_sweep_run_the_workers_cannot_import_fails_in_one_line(cluster, only_here,
+                                                                  tmp_path):
+    from evobots.registry import parts_of
+    from evobots.runs.executors import RunJob, RunOutcome
+    from evobots.runs.ray_executor import RayExecutor
+
+    job = RunJob(name="x", run_dir=str(tmp_path / "x"), config=only_here.model_dump(
+        mode="json"), parts=parts_of(only_here.parts()), preset="onemax", workers=1,
+        resume=False)
+    outcomes: list[RunOutcome] = []
+    executor = RayExecutor(address=cluster)
+    executor.run([job], outcomes.append)
+    executor.close()
+    [outcome] = outcomes
+    assert outcome.status == "failed" and outcome.name == "x"
+    assert outcome.error is not None and "\n" not in outcome.error
+    assert "No module named 'only_here'" in outcome.error, outcome.error
 
 
 def test_an_unreachable_address_is_one_line(tmp_path):

@@ -196,7 +196,7 @@ class RayEvaluator:
             self._ray.get(refs)
         except self._ray.exceptions.RayActorError as e:
             self.close()
-            line = _last_error_line(getattr(e, "error_msg", "") or str(e))
+            line = remote_error_line(getattr(e, "error_msg", "") or str(e))
             hint = (" (the code of every part must be importable on every node: install it "
                     "there)" if line.startswith(("ModuleNotFoundError", "ImportError")) else "")
             raise UserError(f"ray: the workers cannot build the environment: {line}{hint}"
@@ -265,7 +265,7 @@ class RayEvaluator:
         self._actors = []
 
 
-def _last_error_line(text: str) -> str:
+def remote_error_line(text: str) -> str:
     """The ``Type: message`` line a remote traceback ends with (module path dropped)."""
     found = re.findall(r"^\s*([\w.]+(?:Error|Exception)): (.*)$", text, re.MULTILINE)
     if not found:

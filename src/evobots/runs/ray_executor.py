@@ -23,7 +23,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .executors import Done, RunJob, RunOutcome, error_line, execute, pack_run, unpack_run
+from ..evaluation.ray import remote_error_line
+from .executors import Done, RunJob, RunOutcome, execute, pack_run, unpack_run
 
 
 def run_job(job: RunJob, files: bytes | None = None) -> RunOutcome:
@@ -81,9 +82,8 @@ class RayExecutor:
                 job, sent = flight.pop(ref)
                 try:
                     outcome = ray.get(ref)
-                except ray.exceptions.RayError as e:  # its machine lost, the task killed
-                    cause = getattr(e, "cause", None) or e
-                    outcome = RunOutcome(job.name, "failed", f"ray: {error_line(cause)}",
+                except ray.exceptions.RayError as e:  # its machine lost, its code missing
+                    outcome = RunOutcome(job.name, "failed", f"ray: {remote_error_line(str(e))}",
                                          socket.gethostname(), sent, time.time())
                 done(outcome)
         finally:
