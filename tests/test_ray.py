@@ -284,6 +284,19 @@ def test_an_unreachable_address_is_one_line(tmp_path):
     assert not (tmp_path / "x" / "history.csv").exists()
 
 
+def test_without_ray_installed_the_executor_is_one_line(tmp_path):
+    # ``sys.modules["ray"] = None`` makes ``import ray`` fail as if it were not installed.
+    script = ("import sys; sys.modules['ray'] = None\n"
+              "from evobots.cli import main\n"
+              f"sys.exit(main(['run', 'onemax', '--executor', 'ray', '--out', "
+              f"{str(tmp_path / 'x')!r}, '--quiet']))\n")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        "evobots: error: --executor ray: Ray is not installed (pip install evobots[ray])"]
+
+
 def test_bad_executor_and_address_without_ray_are_one_line(run_cli, tmp_path):
     r = run_cli("run", "onemax", "--executor", "cloud", "--out", str(tmp_path / "a"))
     assert r.returncode == 2 and "--executor cloud: must be one of" in r.stderr
