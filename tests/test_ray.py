@@ -382,3 +382,17 @@ def test_a_run_to_resume_travels_with_its_job(tmp_path):
     whole = tmp_path / "whole"
     Runner.create(config, whole, preset="onemax").run()
     assert read_history(tmp_path / "back" / "history.csv") == read_history(whole / "history.csv")
+
+
+def test_chunks_cost_at_least_ten_ms_and_at_most_two_per_worker():
+    from evobots.evaluation.ray import MIN_TASK_S, chunk_count
+
+    assert chunk_count(50, 4, None) == 4  # unknown cost: one per worker, to time them
+    assert chunk_count(3, 4, None) == 3
+    assert chunk_count(100, 4, 1e-5) == 1  # 1 ms in all: one task
+    assert chunk_count(100, 4, 3e-4) == 3  # 30 ms in all: 3 tasks of 10 ms
+    assert chunk_count(100, 4, 0.06) == 8  # at most 2 per worker
+    assert chunk_count(5, 4, 0.06) == 5  # no chunk is less than a row
+    for n, w, row_s in [(100, 4, 3e-4), (37, 3, 1e-3), (1000, 16, 2e-5)]:
+        if (c := chunk_count(n, w, row_s)) > 1:
+            assert n * row_s / c >= MIN_TASK_S
