@@ -186,7 +186,7 @@ class RayEvaluator:
     def _check_ready(self) -> None:
         """Wait for the actors to build their environments; one that cannot is one line."""
         refs = [a.pid.remote() for a in self._actors]
-        ready, waiting = self._ray.wait(refs, num_returns=len(refs), timeout=READY_WAIT_S)
+        _, waiting = self._ray.wait(refs, num_returns=len(refs), timeout=READY_WAIT_S)
         if waiting:
             # Actors wait for free CPUs while another job holds them: say so, then wait on.
             print(f"evobots: still waiting for {len(waiting)} of {len(refs)} Ray workers after "
