@@ -204,10 +204,10 @@ class CheckingExecutor(LocalExecutor):
     """Looks at the database as a second process would before running its jobs: all of them
     are running at once, and the driver's heartbeats keep coming for every one."""
 
-    slots = 0
     seen: list[list[tuple[str, float]]] = []
 
-    def run(self, jobs, done):
+    def run(self, jobs, done, start=None):
+        assert start is not None and all(start(j) for j in jobs)  # every job claimed
         reader = ResultsDB(self.url)
         snaps = []
         for _ in range(2):
@@ -217,7 +217,7 @@ class CheckingExecutor(LocalExecutor):
             time.sleep(0.3)
         reader.close()
         type(self).seen = snaps
-        super().run(jobs, done)
+        super().run(jobs, done)  # already claimed: no start again
 
 
 def test_an_executor_running_many_jobs_at_once_keeps_them_all_beating(tiny, tmp_path,
@@ -277,9 +277,9 @@ def test_a_db_url_elsewhere_is_used_and_named_in_the_sweep_folder(tiny, tmp_path
 class InterruptedExecutor(LocalExecutor):
     """Finishes its first job, then the user presses Ctrl-C."""
 
-    slots = 0
 
-    def run(self, jobs, done):
+    def run(self, jobs, done, start=None):
+        assert start is not None and start(jobs[0])
         done(execute(jobs[0]))
         raise KeyboardInterrupt
 

@@ -205,10 +205,10 @@ def test_cell_labels_and_sweep_json_are_there_before_the_first_run(sweep_file, t
     class Peeking(LocalExecutor):
         record: dict = {}
 
-        def run(self, jobs, done):
+        def run(self, jobs, done, start=None):
             if not Peeking.record:
                 Peeking.record = json.loads((out / "sweep.json").read_text())
-            super().run(jobs, done)
+            super().run(jobs, done, start)
 
     EXECUTORS.register("peeking", Peeking)
     out = tmp_path / "out"

@@ -71,13 +71,19 @@ class RunOutcome:
 
 
 Done = Callable[[RunOutcome], None]
+Start = Callable[[RunJob], bool]
 
 
 class Executor(Protocol):
     """Runs jobs and reports each outcome through ``done`` (in any order). ``run`` returns
-    when every job has been reported."""
+    when every job it started has been reported.
 
-    def run(self, jobs: Sequence[RunJob], done: Done) -> None: ...
+    ``start(job)`` is called just before a job begins, when a slot is free: the driver
+    claims it there (``False``: another sweep process holds it, skip it). So a run reads
+    "running" only while it runs, and an executor of N slots starts the next job as soon
+    as any one ends, with no wave waiting for its slowest run."""
+
+    def run(self, jobs: Sequence[RunJob], done: Done, start: Start | None = None) -> None: ...
 
     def close(self) -> None: ...
 
@@ -124,8 +130,7 @@ def execute(job: RunJob, run_dir: Path | None = None) -> RunOutcome:
 class LocalExecutor:
     """Runs the jobs one after another in this process (the default executor)."""
 
-    #: How many jobs it runs at once: the driver hands it one job at a time, so that only
-    #: the run actually executing is marked running.
+    #: How many jobs it runs at once.
     slots = 1
 
     def __init__(self, address: str | None = None, workers: int | None = None) -> None:
@@ -134,9 +139,10 @@ class LocalExecutor:
                             "executor runs in this process)")
         self.workers = workers
 
-    def run(self, jobs: Sequence[RunJob], done: Done) -> None:
+    def run(self, jobs: Sequence[RunJob], done: Done, start: Start | None = None) -> None:
         for job in jobs:
-            done(execute(job))
+            if start is None or start(job):
+                done(execute(job))
 
     def close(self) -> None:
         pass

@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from ..evaluation.ray import remote_error_line
-from .executors import Done, RunJob, RunOutcome, execute, pack_run, unpack_run
+from .executors import Done, RunJob, RunOutcome, Start, execute, pack_run, unpack_run
 
 
 def run_job(job: RunJob, files: bytes | None = None) -> RunOutcome:
@@ -61,23 +61,30 @@ class RayExecutor:
         #: The most CPUs one task can get: the biggest node's.
         self.node_cpus = max((int(n.get("Resources", {}).get("CPU", 0)) for n in nodes),
                              default=1) or 1
-        #: Runs executing at once (the driver hands this many jobs per call of run).
+        #: Runs executing at once: the next job is sent as soon as one of them ends.
         self.slots = max(1, int(cluster_cpus(ray)) // max(1, min(workers or 1,
                                                                   self.node_cpus)))
         self._task = ray.remote(max_retries=1)(run_job)
 
-    def run(self, jobs: Sequence[RunJob], done: Done) -> None:
+    def run(self, jobs: Sequence[RunJob], done: Done, start: Start | None = None) -> None:
         ray = self._ray
+        waiting = list(jobs)
         flight: dict[Any, tuple[RunJob, float]] = {}
-        for job in jobs:
-            # A run to resume travels with its job: its machine may not see this disk.
-            files = (pack_run(Path(job.run_dir))
-                     if job.resume and Path(job.run_dir).is_dir() else None)
-            cpus = min(job_cpus(job), self.node_cpus)
-            ref = self._task.options(num_cpus=cpus).remote(job, files)
-            flight[ref] = (job, time.time())
         try:
-            while flight:
+            while waiting or flight:
+                # Keep every slot busy: the next job starts as soon as any run ends.
+                while waiting and len(flight) < self.slots:
+                    job = waiting.pop(0)
+                    if start is not None and not start(job):
+                        continue
+                    # A run to resume travels with its job: its machine may not see this disk.
+                    files = (pack_run(Path(job.run_dir))
+                             if job.resume and Path(job.run_dir).is_dir() else None)
+                    cpus = min(job_cpus(job), self.node_cpus)
+                    ref = self._task.options(num_cpus=cpus).remote(job, files)
+                    flight[ref] = (job, time.time())
+                if not flight:
+                    break
                 [ref], _ = ray.wait(list(flight), num_returns=1)
                 job, sent = flight.pop(ref)
                 try:

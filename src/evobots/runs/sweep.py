@@ -487,24 +487,20 @@ def execute_sweep(sweep: Sweep, out: Path, *, seeds: int | None = None, quick: b
                 shown = f"{fitness:.6g}" if isinstance(fitness, int | float) else str(fitness)
                 say(f"{head}: best fitness {shown}")
 
-        # An executor that runs N jobs at once (``slots``) is handed N at a time, so that
-        # only runs really executing read "running"; without it, all at once.
-        slots = int(getattr(runner, "slots", 0) or 0) or max(len(jobs), 1)
+        def start(job: RunJob) -> bool:
+            head = f"[{index[job.name]}/{len(cells)}] {job.name}"
+            if not results.claim(ids[job.name], host):
+                say(f"{head}: another sweep process holds it, left alone")
+                elsewhere.append(job.name)
+                return False
+            heart.add(ids[job.name])
+            say(f"{head}: {'resuming' if job.resume else 'running'}")
+            return True
+
         with Heartbeat(results, warn=say) as heart:
             try:
-                for start in range(0, len(jobs), slots):
-                    wave = []
-                    for job in jobs[start:start + slots]:
-                        head = f"[{index[job.name]}/{len(cells)}] {job.name}"
-                        if not results.claim(ids[job.name], host):
-                            say(f"{head}: another sweep process holds it, left alone")
-                            elsewhere.append(job.name)
-                            continue
-                        heart.add(ids[job.name])
-                        say(f"{head}: {'resuming' if job.resume else 'running'}")
-                        wave.append(job)
-                    if wave:
-                        runner.run(wave, done)
+                if jobs:
+                    runner.run(jobs, done, start)
             finally:
                 # Stopped (Ctrl-C, an error of the driver): what it held is pending again.
                 results.release(heart.held())
