@@ -19,8 +19,21 @@ generations). Every case runs on one thread (``sim.threads = 1``); each figure i
 of ``--repeats`` rounds, the cases interleaved so load drifts hit all alike. Printed:
 evaluations/s and the ratio to (a). Targets: (c) >= 10x (a), (b) >= 1.5x (a), cold.
 
+What is timed is the same on both sides: (a) from its client's ``resetSimulation`` to the
+last step of the last creature (its one client is connected before, as the framework's
+``Simulation`` is; the DNA's URDF text and motor outputs are made before too, which the
+framework does per creature, so it is timed without that work), (b)/(c) the whole
+``evaluate``, decoding included. A PyBullet backend keeps the DIRECT clients of closed
+worlds for the next worlds, so from the second round on a cold round builds its bodies in
+clients the first round opened, as the generations of a run do.
+
+``--clock cpu`` times the one-thread cases by the process's CPU time instead of the wall
+clock: on a machine shared with other work the wall clock also counts the time other
+processes held the core, differently from round to round. (The cases with several threads
+or worker processes are then left out: their work is not this process's CPU time.)
+
     python benchmarks/creature_eval.py [--individuals 20] [--seconds 10] [--repeats 3]
-                                       [--json] [--quick]
+                                       [--clock wall|cpu] [--json] [--quick]
 """
 
 from __future__ import annotations
@@ -40,6 +53,8 @@ import numpy as np
 
 TARGETS = {"mujoco": 10.0, "pybullet": 1.5}
 GENES = 3
+#: The clocks a run may time its cases by (``--clock``).
+CLOCKS: dict[str, Callable[[], float]] = {"wall": time.perf_counter, "cpu": time.process_time}
 
 
 def _task(engine: str, seconds: float, mode: str = "compat", threads: int = 1) -> Any:
@@ -60,7 +75,8 @@ def population(n: int) -> np.ndarray:
     return np.stack([space.from_genes(rng.random((GENES, 17))) for _ in range(n)])
 
 
-def framework(genomes: np.ndarray, seconds: float) -> Callable[[], float]:
+def framework(genomes: np.ndarray, seconds: float,
+              clock: Callable[[], float] = time.perf_counter) -> Callable[[], float]:
     """(a): seed 001's framework loop on URDF files, our compat decoding of the same DNA."""
     import pybullet as p
 
@@ -83,7 +99,7 @@ def framework(genomes: np.ndarray, seconds: float) -> Callable[[], float]:
 
     def run() -> float:
         client = p.connect(p.DIRECT)
-        t0 = time.perf_counter()
+        t0 = clock()
         for i, (urdf, targets) in enumerate(creatures):
             p.resetSimulation(physicsClientId=client)
             p.setGravity(0, 0, -physics.gravity, physicsClientId=client)
@@ -104,7 +120,7 @@ def framework(genomes: np.ndarray, seconds: float) -> Callable[[], float]:
                                                 physicsClientId=client)
                 p.stepSimulation(physicsClientId=client)
                 p.getBasePositionAndOrientation(cid, physicsClientId=client)
-        elapsed = time.perf_counter() - t0
+        elapsed = clock() - t0
         p.disconnect(physicsClientId=client)
         return elapsed
 
@@ -112,7 +128,8 @@ def framework(genomes: np.ndarray, seconds: float) -> Callable[[], float]:
 
 
 def ours(engine: str, genomes: np.ndarray, seconds: float, mode: str = "compat",
-         threads: int = 1) -> tuple[Callable[[], float], Callable[[], float]]:
+         threads: int = 1, clock: Callable[[], float] = time.perf_counter
+         ) -> tuple[Callable[[], float], Callable[[], float]]:
     """(b)/(c) cold and warm: the environment's ``evaluate`` of the whole batch."""
     from evobots.problem import eval_keys
 
@@ -122,16 +139,16 @@ def ours(engine: str, genomes: np.ndarray, seconds: float, mode: str = "compat",
 
     def cold() -> float:
         task = _task(engine, seconds, mode, threads)
-        t0 = time.perf_counter()
+        t0 = clock()
         task.evaluate(genomes, keys)
-        elapsed = time.perf_counter() - t0
+        elapsed = clock() - t0
         task.close()
         return elapsed
 
     def warm() -> float:
-        t0 = time.perf_counter()
+        t0 = clock()
         warm_task.evaluate(genomes, keys)
-        return time.perf_counter() - t0
+        return clock() - t0
 
     return cold, warm
 
@@ -165,20 +182,27 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--individuals", type=int, default=20)
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--clock", choices=sorted(CLOCKS), default="wall",
+                    help="time by the wall clock or by this process's CPU time (one-thread "
+                         "cases only)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.add_argument("--quick", action="store_true",
                     help="a few short evaluations (a smoke test; the numbers mean little)")
     args = ap.parse_args(argv)
     if args.quick:
         args.individuals, args.seconds, args.repeats = 3, 0.5, 1
+    clock = CLOCKS[args.clock]
     n = args.individuals
     genomes = population(n)
-    cases: dict[str, Callable[[], float]] = {"framework": framework(genomes, args.seconds)}
+    cases: dict[str, Callable[[], float]] = {"framework": framework(genomes, args.seconds,
+                                                                    clock)}
     for engine in ("pybullet", "mujoco"):
-        cases[f"{engine} cold"], cases[f"{engine} warm"] = ours(engine, genomes, args.seconds)
-    cases["mujoco default cold"], _ = ours("mujoco", genomes, args.seconds, "default")
+        cases[f"{engine} cold"], cases[f"{engine} warm"] = ours(engine, genomes, args.seconds,
+                                                                clock=clock)
+    cases["mujoco default cold"], _ = ours("mujoco", genomes, args.seconds, "default",
+                                           clock=clock)
     cores = os.cpu_count() or 1
-    if cores > 1:
+    if cores > 1 and args.clock == "wall":
         cases[f"mujoco cold, {cores} threads"], _ = ours("mujoco", genomes, args.seconds,
                                                          threads=cores)
         cases[f"pybullet cold, {cores} workers"] = pooled("pybullet", genomes, args.seconds,
@@ -195,6 +219,7 @@ def main(argv: list[str] | None = None) -> int:
 
     result: dict[str, Any] = {
         "individuals": n, "genes": GENES, "seconds": args.seconds, "repeats": args.repeats,
+        "clock": args.clock,
         "evaluations_per_s": {k: round(v, 3) for k, v in rate.items()},
         "ratio_to_framework": {k: round(v, 3) for k, v in ratio.items()},
         "targets": {f"{e} cold": t for e, t in TARGETS.items()},
@@ -207,10 +232,10 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(result))
         return 0
     print(f"{n} random {GENES}-gene creature DNAs x {args.seconds:g} s, compat physics on flat "
-          f"ground, 1 thread, best of {args.repeats} ({result['machine']})")
-    print(f"{'case':<22} {'evals/s':>9} {'x framework':>12}")
+          f"ground, 1 thread, best of {args.repeats}, {args.clock} clock ({result['machine']})")
+    print(f"{'case':<26} {'evals/s':>9} {'x framework':>12}")
     for k in cases:
-        print(f"{k:<22} {rate[k]:>9.2f} {ratio[k]:>11.2f}x")
+        print(f"{k:<26} {rate[k]:>9.2f} {ratio[k]:>11.2f}x")
     for k, t in result["targets"].items():
         print(f"target {k} >= {t:g}x the framework: "
               f"{'met' if result['met'][k] else 'NOT met'} ({ratio[k]:.2f}x)")
