@@ -44,6 +44,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/light_seeker.py
 	$(BIN)/python benchmarks/sim_throughput.py
 	$(BIN)/python benchmarks/thesis_full.py --generations 10
+	$(BIN)/python benchmarks/scaling.py
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache .mypy_cache .ruff_cache
