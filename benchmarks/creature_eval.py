@@ -3,7 +3,9 @@
 The same ``--individuals`` random 3-gene DNAs (seed 0; the framework starts with 3 genes)
 are each simulated for ``--seconds`` (10 s: the framework's 2400 steps at 240 Hz) with the
 framework's physics (``sim.mode = "compat"``: velocity motors of force 5 set every 24 steps,
-gravity 10, unlimited revolute joints, dropped from z = 1) on flat ground, three ways:
+gravity 10, unlimited revolute joints) on flat ground, three ways (the framework drops its
+creatures from z = 1; (b) and (c) start theirs just above the floor, since a flat terrain
+leaves ``start_z`` out: a fall of 0.45 s, of contact-free and so cheap steps):
 
 - (a) the framework's approach (its ``Simulation.run_creature``): per creature, write the
   URDF to a file, ``resetSimulation``, a ground plane, ``loadURDF``, then 2400
