@@ -173,3 +173,14 @@ def test_damaged_dna_is_repaired_with_a_reason_and_scored():
         res.info[0]["notes"]
     assert not res.info[1]["notes"]
     env.close()
+
+
+@pytest.mark.parametrize("mode, start_z", [("compat", 1.0), ("default", None)])
+def test_on_flat_ground_compat_creatures_are_dropped_from_one_metre(mode, start_z):
+    # The framework spawns every creature with its root at z = 1, on any ground.
+    config, _ = build_config("creature-walk", [f"sim.mode={mode}", "sim.seconds=0.2"])
+    env = build_environment(config)
+    assert env.terrain().start_z == start_z
+    config, _ = build_config("creature-walk", ["terrain.start_z=0.4"])
+    assert build_environment(config).terrain().start_z == 0.4
+    env.close()

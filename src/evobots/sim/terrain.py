@@ -207,7 +207,9 @@ class TerrainSpec:
 
     def build(self, rng: np.random.Generator | None = None) -> Terrain:
         if self.kind == "flat":
-            return Terrain("flat")
+            # Where on a plane makes no difference; how high does (the framework drops
+            # its creatures from z = 1 on any ground).
+            return Terrain("flat", start_z=self.start_z)
         if self.kind == "stairs":
             return Terrain("stairs", stairs_ring(self.start, self.steps, self.rise, self.tread,
                                                  self.top))
