@@ -10,6 +10,13 @@ scored side by side, the evaluators interleaved so that load drifts hit all alik
 2. pool: ``ProcessPool`` with 2 worker processes;
 3. ray: ``RayEvaluator`` with 2 actors on a local Ray of 2 CPUs started here.
 
+In two rounds, each evaluator as a user runs it: serial against the pool with no Ray
+running, then serial against Ray with Ray running (Ray's own processes, its GCS and raylet,
+take a share of the 2 cores even when idle, and that share is Ray's cost; a pool measured
+beside them ran up to a quarter slower). Serial, on one core, is the anchor between the
+rounds: Ray's ratio to the pool is its speed-up over serial in round 2 over the pool's in
+round 1.
+
 Each evaluator first scores the batch once untimed (workers start, models compile, Ray
 measures a row's cost and sizes its chunks). Printed: evaluations/s, the speed-up over
 serial, ms per evaluation and Ray's overhead per evaluation over the pool. Targets: pool
@@ -22,7 +29,7 @@ the cost a sweep driver pays per run, and what one Ray task costs the driver (no
 calls sent at once). From those it predicts one run's speed-up on 2 to 64 CPUs and how many
 runs at once one database keeps up with (see :func:`scaling_model`).
 
-    python benchmarks/scaling.py [--individuals 32] [--seconds 7] [--repeats 3]
+    python benchmarks/scaling.py [--individuals 64] [--seconds 7] [--repeats 5]
         [--generations 30] [--db URL] [--json] [--quick]
 """
 
@@ -95,24 +102,39 @@ def throughput(individuals: int, seconds: float, repeats: int) -> dict[str, Any]
     task = build_environment(config)
     genomes = task.space.sample(np.random.default_rng(0), individuals)
     keys = eval_keys(0, 1, individuals)
-    ray = _start_ray()
-    evaluators = {"serial": Serial(task), "pool": ProcessPool(task, WORKERS),
-                  "ray": RayEvaluator(task, WORKERS)}
-    try:
-        reference = None
+    reference: list[np.ndarray] = []
+
+    def warmed(evaluators: dict[str, Any]) -> dict[str, Callable[[], float]]:
         for ev in evaluators.values():  # untimed: start, compile, size the chunks
             fit = ev.evaluate(genomes, keys).fitness
-            reference = fit if reference is None else reference
-            assert np.array_equal(fit, reference), "evaluators disagree"
-        best = _best_of({name: _timed(lambda ev=ev: ev.evaluate(genomes, keys))
-                         for name, ev in evaluators.items()}, repeats)
-        chunks = len(ray_chunks(evaluators["ray"], individuals))
-        task_ms = ray_task_ms(ray, 400 if repeats > 1 else 40)
+            reference.append(fit)
+            assert np.array_equal(fit, reference[0]), "evaluators disagree"
+        return {name: _timed(lambda ev=ev: ev.evaluate(genomes, keys))
+                for name, ev in evaluators.items()}
+
+    serial = Serial(task)
+    try:
+        # Round 1, no Ray: serial against the pool.
+        pool = ProcessPool(task, WORKERS)
+        try:
+            first = _best_of(warmed({"serial": serial, "pool": pool}), repeats)
+        finally:
+            pool.close()
+        # Round 2, Ray running: serial against Ray.
+        ray = _start_ray()
+        evaluator = RayEvaluator(task, WORKERS)
+        try:
+            second = _best_of(warmed({"serial": serial, "ray": evaluator}), repeats)
+            chunks = len(ray_chunks(evaluator, individuals))
+            task_ms = ray_task_ms(ray, 400 if repeats > 1 else 40)
+        finally:
+            evaluator.close()
+            ray.shutdown()
     finally:
-        for ev in evaluators.values():
-            ev.close()
         task.close()
-        ray.shutdown()
+    # Ray's time in round 1's terms, by serial's time in both rounds.
+    best = {"serial": first["serial"], "pool": first["pool"],
+            "ray": second["ray"] * first["serial"] / second["serial"]}
     rate = {name: individuals / t for name, t in best.items()}
     ms = {name: 1e3 * t / individuals for name, t in best.items()}
     return {
@@ -120,8 +142,9 @@ def throughput(individuals: int, seconds: float, repeats: int) -> dict[str, Any]
         "evals_per_s": {k: round(v, 2) for k, v in rate.items()},
         "ms_per_eval": {k: round(v, 3) for k, v in ms.items()},
         "speedup": {k: round(rate[k] / rate["serial"], 3) for k in ("pool", "ray")},
-        "ray_vs_pool": round(rate["ray"] / rate["pool"], 3),
+        "ray_vs_pool": round(best["pool"] / best["ray"], 3),
         "ray_overhead_ms_per_eval": round(ms["ray"] - ms["pool"], 3),
+        "round2_ms_per_eval": {k: round(1e3 * v / individuals, 3) for k, v in second.items()},
         "ray_chunks": chunks,
         "ray_task_ms": round(task_ms, 3),
     }
@@ -246,9 +269,9 @@ def _load() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--individuals", type=int, default=32)
+    ap.add_argument("--individuals", type=int, default=64)
     ap.add_argument("--seconds", type=float, default=7.0, help="simulated s per evaluation")
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--generations", type=int, default=30,
                     help="generations of the driver-overhead run")
     ap.add_argument("--db", metavar="URL",
@@ -281,16 +304,22 @@ def main(argv: list[str] | None = None) -> int:
     print(f"quadruped-sine, {t['individuals']} individuals x {t['seconds']:g} s, "
           f"{t['workers']} workers, 1 physics thread each, best of {args.repeats} "
           f"(load {load_before} -> {result['load_average']['after']})")
-    for name in ("serial", "pool", "ray"):
-        line = (f"  {name:<7}: {t['evals_per_s'][name]:>9.2f} evals/s  "
+    print("  round 1, no Ray running:")
+    for name in ("serial", "pool"):
+        line = (f"    {name:<7}: {t['evals_per_s'][name]:>9.2f} evals/s  "
                 f"{t['ms_per_eval'][name]:>9.3f} ms/eval")
-        if name != "serial":
-            target = f" (target >= {TARGETS['pool_speedup']})" if name == "pool" else ""
-            line += f"  speed-up {t['speedup'][name]:.3f}x{target}"
+        if name == "pool":
+            line += f"  speed-up {t['speedup'][name]:.3f}x (target >= {TARGETS['pool_speedup']})"
         print(line)
+    print("  round 2, Ray running:")
+    for name in ("serial", "ray"):
+        ms = t["round2_ms_per_eval"][name]
+        print(f"    {name:<7}: {1e3 / ms:>9.2f} evals/s  {ms:>9.3f} ms/eval")
     print(f"  ray / pool: {t['ray_vs_pool']:.3f} (target >= {TARGETS['ray_vs_pool']}); "
           f"overhead {t['ray_overhead_ms_per_eval']:+.3f} ms/eval over the pool; "
           f"{t['ray_chunks']} chunks per batch")
+    print(f"  ray: speed-up {t['speedup']['ray']:.3f}x over serial (round 2); "
+          f"{t['ms_per_eval']['ray']:.3f} ms/eval in round 1's terms")
     print(f"\ndriver, {d['generations']} generations: {d['ms_per_generation']:.3f} ms per "
           f"generation outside evaluation (ask/tell, history, logs, checkpoint)")
     print(f"results database ({d['db']}): {d['db_write_ms_per_run']:.3f} ms to record one "

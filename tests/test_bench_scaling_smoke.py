@@ -39,6 +39,11 @@ def test_quick_json_has_every_evaluator_and_the_driver_costs():
             t["evals_per_s"][name] / t["evals_per_s"]["serial"], rel=0.01)
     assert t["ray_overhead_ms_per_eval"] == pytest.approx(
         t["ms_per_eval"]["ray"] - t["ms_per_eval"]["pool"], abs=0.01)
+    assert t["ray_vs_pool"] == pytest.approx(
+        t["evals_per_s"]["ray"] / t["evals_per_s"]["pool"], rel=0.01)
+    # Ray's speed-up is the one measured beside serial in round 2.
+    r2 = t["round2_ms_per_eval"]
+    assert t["speedup"]["ray"] == pytest.approx(r2["serial"] / r2["ray"], rel=0.01)
     assert 1 <= t["ray_chunks"] <= t["individuals"]
     d = doc["driver"]
     assert d["generations"] == 3
