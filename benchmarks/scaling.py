@@ -50,6 +50,8 @@ from typing import Any
 
 import numpy as np
 
+from _timing import best_of, timed
+
 TARGETS = {"pool_speedup": 1.8, "ray_vs_pool": 0.9}
 WORKERS = 2
 
@@ -63,23 +65,6 @@ def _config(individuals: int, seconds: float, generations: int = 60) -> Any:
     return config
 
 
-def _timed(fn: Callable[[], object]) -> Callable[[], float]:
-    def run() -> float:
-        t0 = time.perf_counter()
-        fn()
-        return time.perf_counter() - t0
-
-    return run
-
-
-def _best_of(cases: dict[str, Callable[[], float]], repeats: int) -> dict[str, float]:
-    times: dict[str, list[float]] = {name: [] for name in cases}
-    for _ in range(repeats):
-        for name, run in cases.items():
-            times[name].append(run())
-    return {name: min(v) for name, v in times.items()}
-
-
 def _start_ray() -> Any:
     """A local Ray of WORKERS CPUs, its own token (nothing written to ~/.ray)."""
     os.environ.setdefault("RAY_AUTH_TOKEN", secrets.token_hex(16))
@@ -89,6 +74,11 @@ def _start_ray() -> Any:
         ray.init(address="local", num_cpus=WORKERS, include_dashboard=False,
                  log_to_driver=False, configure_logging=False, logging_level="ERROR")
     return ray
+
+
+def _sig(x: float) -> float:
+    """``x`` to 4 significant digits (a ratio of a quick smoke run may be 0.008)."""
+    return float(f"{x:.4g}")
 
 
 def throughput(individuals: int, seconds: float, repeats: int) -> dict[str, Any]:
@@ -109,7 +99,7 @@ def throughput(individuals: int, seconds: float, repeats: int) -> dict[str, Any]
             fit = ev.evaluate(genomes, keys).fitness
             reference.append(fit)
             assert np.array_equal(fit, reference[0]), "evaluators disagree"
-        return {name: _timed(lambda ev=ev: ev.evaluate(genomes, keys))
+        return {name: timed(lambda ev=ev: ev.evaluate(genomes, keys))
                 for name, ev in evaluators.items()}
 
     serial = Serial(task)
@@ -117,14 +107,14 @@ def throughput(individuals: int, seconds: float, repeats: int) -> dict[str, Any]
         # Round 1, no Ray: serial against the pool.
         pool = ProcessPool(task, WORKERS)
         try:
-            first = _best_of(warmed({"serial": serial, "pool": pool}), repeats)
+            first = best_of(warmed({"serial": serial, "pool": pool}), repeats)
         finally:
             pool.close()
         # Round 2, Ray running: serial against Ray.
         ray = _start_ray()
         evaluator = RayEvaluator(task, WORKERS)
         try:
-            second = _best_of(warmed({"serial": serial, "ray": evaluator}), repeats)
+            second = best_of(warmed({"serial": serial, "ray": evaluator}), repeats)
             chunks = len(ray_chunks(evaluator, individuals))
             task_ms = ray_task_ms(ray, 400 if repeats > 1 else 40)
         finally:
@@ -141,8 +131,8 @@ def throughput(individuals: int, seconds: float, repeats: int) -> dict[str, Any]
         "individuals": individuals, "seconds": seconds, "workers": WORKERS,
         "evals_per_s": {k: round(v, 2) for k, v in rate.items()},
         "ms_per_eval": {k: round(v, 3) for k, v in ms.items()},
-        "speedup": {k: round(rate[k] / rate["serial"], 3) for k in ("pool", "ray")},
-        "ray_vs_pool": round(best["pool"] / best["ray"], 3),
+        "speedup": {k: _sig(rate[k] / rate["serial"]) for k in ("pool", "ray")},
+        "ray_vs_pool": _sig(best["pool"] / best["ray"]),
         "ray_overhead_ms_per_eval": round(ms["ray"] - ms["pool"], 3),
         "round2_ms_per_eval": {k: round(1e3 * v / individuals, 3) for k, v in second.items()},
         "ray_chunks": chunks,

@@ -46,6 +46,8 @@ from typing import Any
 
 import numpy as np
 
+from _timing import best_of, timed
+
 TARGETS = {"open": 0.9, "closed": 0.7, "cgp_open": 0.8, "cgp_closed": 0.8}
 
 
@@ -94,24 +96,6 @@ def _raw_replay(world: Any, ctrl_seq: np.ndarray, k: int) -> Callable[[], float]
     return run
 
 
-def _timed(fn: Callable[[], object]) -> Callable[[], float]:
-    def run() -> float:
-        t0 = time.perf_counter()
-        fn()
-        return time.perf_counter() - t0
-
-    return run
-
-
-def _best_of(cases: dict[str, Callable[[], float]], repeats: int) -> dict[str, float]:
-    """Best time of each case, the cases interleaved so that load drifts hit all alike."""
-    times: dict[str, list[float]] = {name: [] for name in cases}
-    for _ in range(repeats):
-        for name, run in cases.items():
-            times[name].append(run())
-    return {name: min(v) for name, v in times.items()}
-
-
 def sine_rows(n: int, seconds: float, repeats: int) -> dict[str, Any]:
     from evobots.controllers.sine import FeedbackSine, SineGait
     from evobots.problem import eval_keys
@@ -132,11 +116,11 @@ def sine_rows(n: int, seconds: float, repeats: int) -> dict[str, Any]:
         sine.open_loop(np.arange(steps_per_ind // k) * task.physics.control_dt))
 
     task.evaluate(genomes, keys)  # warm up: thread pool, buffers
-    best = _best_of({
+    best = best_of({
         "raw": _raw_zero(world, total),
         "same": _raw_replay(world, ctrl_seq, k),
-        "open": _timed(lambda: task.evaluate(genomes, keys)),
-        "closed": _timed(lambda: task.evaluate_controller(closed, keys)),
+        "open": timed(lambda: task.evaluate(genomes, keys)),
+        "closed": timed(lambda: task.evaluate_controller(closed, keys)),
     }, repeats)
     task.close()
     rate = {name: total / t for name, t in best.items()}
@@ -196,10 +180,10 @@ def cgp_rows(n: int, seconds: float, repeats: int) -> dict[str, Any]:
             for c in range(nctrl):
                 ctrl(c * dt, sensors[c])
 
-        cases[name] = _timed(lambda task=task, genomes=genomes: task.evaluate(genomes, keys))
+        cases[name] = timed(lambda task=task, genomes=genomes: task.evaluate(genomes, keys))
         cases[f"{name}_same"] = _raw_replay(world, replay, k)
-        cases[f"{name}_kernel"] = _timed(kernel)
-    best = _best_of(cases, repeats)
+        cases[f"{name}_kernel"] = timed(kernel)
+    best = best_of(cases, repeats)
     for task in tasks.values():
         task.close()
     rate = {name: total / t for name, t in best.items()}

@@ -26,7 +26,7 @@ import math
 import socket
 import threading
 import time
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -381,24 +381,23 @@ class ResultsDB:
 
     def beat(self, run_ids: Sequence[int]) -> None:
         """Stamp the heartbeat of these running runs."""
-        if not run_ids:
-            return
-        with self.begin() as conn:
-            conn.execute(runs.update()
-                         .where(runs.c.id.in_(list(run_ids)))
-                         .where(runs.c.status == "running")
-                         .values(heartbeat=self.now(conn)))
+        self._update_running(run_ids, lambda conn: {"heartbeat": self.now(conn)})
 
     def release(self, run_ids: Sequence[int]) -> None:
         """Runs this driver claimed but never finished (it was stopped): pending again, so
         that --status tells them apart from runs still executing."""
+        self._update_running(run_ids, lambda conn: {"status": "pending", "heartbeat": None})
+
+    def _update_running(self, run_ids: Sequence[int],
+                        values: Callable[[Connection], dict[str, Any]]) -> None:
+        """Set ``values(conn)`` on those of ``run_ids`` that are still running."""
         if not run_ids:
             return
         with self.begin() as conn:
             conn.execute(runs.update()
                          .where(runs.c.id.in_(list(run_ids)))
                          .where(runs.c.status == "running")
-                         .values(status="pending", heartbeat=None))
+                         .values(**values(conn)))
 
     def record(self, run_id: int, *, status: str, error: str | None, host: str | None,
                started: float | None, finished: float | None, data: RunData) -> None:
