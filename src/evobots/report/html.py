@@ -59,6 +59,8 @@ h3 { font-size: 1.05em; margin-bottom: 0.3em; }
 table { border-collapse: collapse; margin: 0.5em 0; font-variant-numeric: tabular-nums; }
 th, td { border: 1px solid #ccc; padding: 3px 8px; text-align: right; }
 th { background: #f0f0f0; } td:first-child, th:first-child { text-align: left; }
+table[id^="comparisons"] td:nth-child(2), table[id^="comparisons"] th:nth-child(2) {
+  text-align: left; }
 tr:nth-child(even) td { background: #fafafa; }
 #facts td { text-align: left; } #facts td:first-child { font-weight: 600; }
 img, video { max-width: 100%; height: auto; border: 1px solid #ddd; }
