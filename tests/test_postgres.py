@@ -23,17 +23,7 @@ import pytest
 
 from evobots import cli
 from evobots.runs.sweep import load_sweep
-
-TINY = """
-base = "onemax"
-seeds = 2
-name = "p{population}-{seed:02d}"
-[set]
-"onemax.bits" = 12
-"ga.generations" = 3
-[grid]
-"ga.population" = [6, 8]
-"""
+from tests.test_results_db import TINY
 
 
 def _unavailable(reason: str) -> None:
