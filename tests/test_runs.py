@@ -214,6 +214,29 @@ def test_resume_before_first_checkpoint_and_after_finish(run_cli, tmp_path):
     assert r.returncode == 0 and "already finished" in r.stdout
 
 
+def test_resume_elsewhere_with_executor_gives_the_same_run(run_cli, tmp_path):
+    ref = tmp_path / "ref"
+    sets = ("--set", "ga.generations=12", "--set", "ga.population=40", "--quiet")
+    assert run_cli("run", "onemax", *sets, "--out", str(ref)).returncode == 0
+    run = tmp_path / "run"
+    assert run_cli("run", "onemax", *sets, "--out", str(run)).returncode == 0
+    config_text = (run / "config.toml").read_text()
+    (run / "checkpoint").unlink()  # back to before generation 0's checkpoint
+    (run / "best.json").unlink()
+    lines = (run / "history.csv").read_text().splitlines(keepends=True)
+    (run / "history.csv").write_text("".join(lines[:2]))
+    r = run_cli("resume", str(run), "--address", "127.0.0.1:1", "--executor", "pool")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1
+    assert "--address 127.0.0.1:1: only for --executor ray" in r.stderr
+    r = run_cli("resume", str(run), "--executor", "nowhere")
+    assert r.returncode == 2 and "--executor nowhere: must be one of" in r.stderr
+    r = run_cli("resume", str(run), "--executor", "pool", "--workers", "2", "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert read_history(run / "history.csv") == read_history(ref / "history.csv")
+    # Where it ran this time is not written into the run: config.toml is as it was.
+    assert (run / "config.toml").read_text() == config_text
+
+
 def test_existing_run_is_not_overwritten_without_force(run_cli, tmp_path):
     out = tmp_path / "r"
     r = run_cli("run", "onemax", "--set", "ga.generations=2", "--out", str(out), "--quiet")

@@ -37,6 +37,11 @@ def register(sub: Any) -> None:
     p = sub.add_parser("resume", help="continue a killed or stopped run exactly")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
     p.add_argument("--workers", type=whole(1))
+    p.add_argument("--executor", metavar="NAME",
+                   help="where evaluation runs this time: auto, serial, pool, ray (default: "
+                        "the run's run.evaluator; the results are the same)")
+    p.add_argument("--address", metavar="HOST:PORT",
+                   help="the Ray cluster's head for --executor ray")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_resume)
 
@@ -105,7 +110,17 @@ def _executor_overrides(args: argparse.Namespace) -> dict[str, Any]:
 def cmd_resume(args: argparse.Namespace) -> int:
     from ..runs import Runner
 
-    runner = Runner.open(args.run_dir, workers=args.workers, resume=True)
+    run = {k.removeprefix("run."): v for k, v in _executor_overrides(args).items()}
+    if args.address and run.get("evaluator", "ray") != "ray":
+        raise UserError(f"--address {args.address}: only for --executor ray")
+    runner = Runner.open(args.run_dir, workers=args.workers, resume=True, run=run)
+    if args.address and runner.config.run.evaluator != "ray":
+        raise UserError(f"--address {args.address}: only for --executor ray (the run's "
+                        f"run.evaluator is {runner.config.run.evaluator!r})")
+    if runner.config.run.evaluator == "ray":
+        from ..evaluation.ray import connect
+
+        connect(runner.config.run.address)  # an unreachable cluster is one line, first
     args.active_run = args.run_dir
     if runner.optimizer.done:
         if runner.store.best.exists():

@@ -183,9 +183,13 @@ class Runner:
         return runner
 
     @classmethod
-    def open(cls, run_dir: Path, workers: int | None = None, *, resume: bool = False) -> Runner:
+    def open(cls, run_dir: Path, workers: int | None = None, *, resume: bool = False,
+             run: dict[str, Any] | None = None) -> Runner:
         """Load a run from its directory. ``resume=True`` also repairs the append-only files
         to match the checkpoint (needed before continuing; read-only commands skip it).
+        ``run``: ``[run]`` keys to use instead of config.toml's this time (where evaluation
+        runs, e.g. ``{"evaluator": "ray", "address": "10.0.0.5:6379"}``); they never change
+        the results, so config.toml is left as it is.
 
         Refused in one line, before anything is written: a config.toml edited since the
         run started (for every caller: the champion would be re-scored under other
@@ -195,6 +199,8 @@ class Runner:
         if not run_dir.is_dir():
             raise UserError(f"{run_dir}: no such run directory")
         config, preset = load_run_config(store.config)
+        if run:
+            config = config.model_copy(update={"run": config.run.model_copy(update=run)})
         runner = cls(config, run_dir, workers, preset)
         state = store.load_checkpoint()
         if state is not None:
