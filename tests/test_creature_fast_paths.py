@@ -2,6 +2,9 @@
 
 - MuJoCo with several threads rolls groups of differently sized worlds out side by side:
   every trajectory equals the one-thread backend's, bit for bit.
+- MuJoCo with several threads rolls each world out as soon as it is compiled, while the
+  next ones compile: the same trajectories again, a body that cannot be built left out, a
+  world given to two individuals simulated for both.
 - MuJoCo simulation models leave out textures, materials and the sun: a world built with
   them settles and steps exactly as one without.
 - PyBullet sets a creature's velocity motors in one ``setJointMotorControlArray`` command:
@@ -65,6 +68,47 @@ def test_groups_rolled_out_side_by_side_match_one_thread():
     for i, (a, b) in enumerate(zip(serial, side_by_side, strict=True)):
         assert_identical(a, b, f"creature {i}")
     # The creatures really differ, so equal trajectories are not one trajectory repeated.
+    assert not np.array_equal(serial[0].root_pos, serial[1].root_pos)
+
+
+def test_worlds_rolled_out_while_the_next_compile_match_one_thread():
+    bodies = creatures(6, seed=5)
+    one, two = MujocoBackend(threads=1), MujocoBackend(threads=2)
+    calls: list[int] = []
+
+    def builder(i: int):
+        def build():
+            calls.append(i)
+            if i == 2:
+                raise ValueError("no body")
+            return two.compile(bodies[i % 6][0], Terrain("flat"), COMPAT)
+        return build
+
+    try:
+        worlds = [one.compile(plan, Terrain("flat"), COMPAT) for plan, _ in bodies]
+        motors = WaveMotors.batch([m for _, m in bodies], COMPAT.control_dt)
+        serial = one.simulate(worlds, motors, SECONDS)
+        # Rows 6 and 7 repeat body 0 (an elite and its clone): one compiled world given
+        # twice, rolled out on two threads at once.
+        shared = two.compile(bodies[0][0], Terrain("flat"), COMPAT)
+        builders = [builder(i) for i in range(6)] + [lambda: shared, lambda: shared]
+        wide = WaveMotors.batch([m for _, m in bodies] + [bodies[0][1], bodies[0][1]],
+                                COMPAT.control_dt)
+        streamed = two.build_and_simulate(builders, wide, SECONDS)
+        # The one-thread backend's own (serial) path gives the same, row for row.
+        plain = one.build_and_simulate(builders, wide, SECONDS)
+    finally:
+        one.close()
+        two.close()
+    assert calls == [0, 1, 2, 3, 4, 5] * 2  # built in order, on the calling thread
+    assert isinstance(streamed[2], ValueError) and isinstance(plain[2], ValueError)
+    body = [0, 1, 2, 3, 4, 5, 0, 0]
+    for i, r in enumerate(streamed):
+        if i == 2:
+            continue
+        assert not isinstance(r, ValueError) and not isinstance(plain[i], ValueError)
+        assert_identical(r[1], serial[body[i]], f"row {i}")
+        assert_identical(plain[i][1], serial[body[i]], f"row {i}, one thread")
     assert not np.array_equal(serial[0].root_pos, serial[1].root_pos)
 
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import os
 from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from importlib import import_module
 from typing import TYPE_CHECKING, Any, ClassVar, Literal
@@ -123,6 +124,28 @@ class Backend(ABC):
                  seconds: float) -> list[Trajectory]:
         """Run ``policy`` (n individuals) for ``seconds`` from the settled start; one world
         for all or one per individual."""
+
+    def build_and_simulate(self, builders: Sequence[Callable[[], World]], policy: Controller,
+                           seconds: float) -> list[tuple[World, Trajectory] | ValueError]:
+        """Build one world per individual (``builders[i]()``, run on the calling thread, in
+        order) and simulate ``policy`` on them: per individual its world and trajectory, or
+        the ``ValueError`` its builder raised (a body no engine can build; the others are
+        simulated all the same). Backends that simulate on threads of their own override
+        this to start simulating the first worlds while the later ones are still built."""
+        built: list[World | ValueError] = []
+        for build in builders:
+            try:
+                built.append(build())
+            except ValueError as e:
+                built.append(e)
+        ok = [i for i, w in enumerate(built) if isinstance(w, World)]
+        out: list[tuple[World, Trajectory] | ValueError] = list(built)  # type: ignore[arg-type]
+        if ok:
+            sub = policy if len(ok) == len(built) else policy.take(np.asarray(ok))
+            worlds: list[World] = [built[i] for i in ok]  # type: ignore[misc]
+            for i, w, t in zip(ok, worlds, self.simulate(worlds, sub, seconds), strict=True):
+                out[i] = (w, t)
+        return out
 
     @abstractmethod
     def record(self, world: World, policy: Controller, seconds: float,

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import hashlib
 from collections import OrderedDict
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
@@ -287,22 +288,31 @@ class Creature(Environment):
         """Each genome's trajectory (None when its body could not be built), its world and
         the decoder's notes."""
         genomes = np.atleast_2d(genomes)
-        built: list[tuple[World | None, Any, list[str]]] = []
-        for g, k in zip(genomes, keys, strict=True):
+        notes: list[list[str]] = []
+        decoded: list[tuple[int, BodyPlan, Any, np.ndarray]] = []
+        for i, (g, k) in enumerate(zip(genomes, keys, strict=True)):
             try:
-                plan, motors, notes = self.body(g)
-                built.append((self.world(plan, self.terrain(k)), motors, notes))
+                plan, motors, why = self.body(g)
             except ValueError as e:  # a body no engine can build: scored 0, the run goes on
-                built.append((None, None, [f"invalid: {e}"]))
-        ok = [i for i, (w, _, _) in enumerate(built) if w is not None]
-        trajs: list[Trajectory | None] = [None] * len(built)
-        if ok:
-            worlds = [built[i][0] for i in ok]
-            ctrl = self.motors([built[i][1] for i in ok])
-            for i, t in zip(ok, self.backend.simulate(worlds, ctrl,  # type: ignore[arg-type]
-                                                      self.settings.sim.seconds), strict=True):
-                trajs[i] = t
-        return [(t, w, notes) for t, (w, _, notes) in zip(trajs, built, strict=True)]
+                notes.append([f"invalid: {e}"])
+                continue
+            notes.append(why)
+            decoded.append((i, plan, motors, k))
+        out: list[tuple[Trajectory | None, World | None, list[str]]] = [
+            (None, None, n) for n in notes]
+        if not decoded:
+            return out
+        # Each world is compiled (or fetched from the cache) when the backend asks for it,
+        # so a backend with threads simulates the first bodies while the rest compile.
+        builders = [partial(self.world, plan, self.terrain(k)) for _, plan, _, k in decoded]
+        ctrl = self.motors([motors for _, _, motors, _ in decoded])
+        results = self.backend.build_and_simulate(builders, ctrl, self.settings.sim.seconds)
+        for (i, _, _, _), r in zip(decoded, results, strict=True):
+            if isinstance(r, ValueError):
+                out[i] = (None, None, [f"invalid: {r}"])
+            else:
+                out[i] = (r[1], r[0], notes[i])
+        return out
 
     def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
         scored = [self.score(t, w, notes) for t, w, notes in self.simulate(genomes, keys)]

@@ -32,8 +32,10 @@ from __future__ import annotations
 import contextlib
 import math
 import sys
-from collections.abc import Iterator
-from concurrent.futures import ThreadPoolExecutor
+import threading
+from collections import OrderedDict
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from typing import ClassVar
 
 from ... import _gl
@@ -85,6 +87,8 @@ class MujocoBackend(Backend):
         # id cannot be reused by a new model while the entry lives; a few entries suffice
         # (one world per terrain; per-individual layouts would otherwise grow it forever).
         self._datas: dict[int, tuple[mujoco.MjModel, list[mujoco.MjData]]] = {}
+        # Per pool thread: MjData of the models it rolled out last (build_and_simulate).
+        self._local = threading.local()
 
     # ------------------------------------------------------------------ compile / export
     def compile(self, plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions) -> MujocoWorld:
@@ -152,6 +156,61 @@ class MujocoBackend(Backend):
                 for i, t in zip(idx, trajs, strict=True):
                     out[i] = t
         return [t for t in out if t is not None]
+
+    def build_and_simulate(self, builders: Sequence[Callable[[], World]], policy: Controller,
+                           seconds: float) -> list[tuple[World, Trajectory] | ValueError]:
+        """With more than one thread and an open-loop policy, each world is rolled out on
+        the thread pool as soon as it is built, so compiling the later worlds (Python, on
+        this thread) overlaps simulating the earlier ones (C, GIL released): the cold
+        evaluation of a population of different bodies. Each rollout starts from its
+        world's settled state on a data of its pool thread's own, so the trajectories are
+        the one-thread backend's, bit for bit."""
+        if self.threads == 1 or policy.reads_sensors or len(builders) < 2:
+            return super().build_and_simulate(builders, policy, seconds)
+        with quiet_divergence():
+            return self._build_and_stream(builders, policy, seconds)
+
+    def _build_and_stream(self, builders: Sequence[Callable[[], World]], policy: Controller,
+                          seconds: float) -> list[tuple[World, Trajectory] | ValueError]:
+        policy.reset()
+        pool = self._group_pool()
+        out: list[tuple[World, Trajectory] | ValueError | None] = [None] * len(builders)
+        running: list[tuple[int, MujocoWorld, Future[list[Trajectory]]]] = []
+        targets: np.ndarray | None = None
+        nctrl = 0
+        for i, build in enumerate(builders):
+            try:
+                w = _mujoco(build())
+            except ValueError as e:
+                out[i] = e
+                continue
+            if targets is None:  # the physics is the first world's, as in simulate
+                nctrl = w.physics.control_steps(seconds)
+                targets = policy.open_loop(np.arange(nctrl) * w.physics.control_dt)
+                if targets is None:
+                    raise ValueError("an open-loop policy gave no targets")
+            running.append((i, w, pool.submit(self._stream_one, w, targets[i : i + 1],
+                                              nctrl)))
+        for i, w, future in running:
+            out[i] = (w, future.result()[0])
+        return out  # type: ignore[return-value]
+
+    def _stream_one(self, world: MujocoWorld, targets: np.ndarray,
+                    nctrl: int) -> list[Trajectory]:
+        """One world's rollout on the calling pool thread, with that thread's own data."""
+        cache: OrderedDict[int, tuple[mujoco.MjModel, mujoco.MjData]] | None = getattr(
+            self._local, "datas", None)
+        if cache is None:
+            cache = self._local.datas = OrderedDict()
+        key = id(world.model)
+        entry = cache.get(key)
+        if entry is None:
+            entry = cache[key] = (world.model, mujoco.MjData(world.model))
+            while len(cache) > DATA_CACHE:
+                cache.popitem(last=False)
+        else:
+            cache.move_to_end(key)
+        return self._open_loop([world], targets, nctrl, [entry[1]])
 
     def _pool(self) -> mj_rollout.Rollout:
         if self._rollout is None:
@@ -359,6 +418,7 @@ class MujocoBackend(Backend):
             self._groups.shutdown()
             self._groups = None
         self._datas.clear()
+        self._local = threading.local()
 
 
 #: Warnings about one individual's numerics (see :func:`quiet_divergence`).
