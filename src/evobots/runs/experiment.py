@@ -12,8 +12,9 @@ evaluation's from its key, so an experiment is a pure function of its config.
 
 from __future__ import annotations
 
+import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -59,17 +60,45 @@ def build_optimizer(config: BaseConfig, environment: Environment) -> Optimizer:
     return optimizer
 
 
+#: Populations up to this size get their statistics in plain Python (see fitness_stats).
+SMALL_STATS = 7
+
+
+def fitness_stats(fit: np.ndarray) -> tuple[float, float, float, float]:
+    """(max, mean, min, std) of a generation's fitness, equal to numpy's to the last bit.
+
+    A (1+4)-ES generation lasts about a quarter of a millisecond, and four numpy reductions
+    of five values took a fifth of it. Below eight values numpy adds them one by one from
+    0, which plain floats repeat exactly; zeros (whose sign numpy's max and min may pick
+    otherwise on ties), NaN and larger populations go to numpy
+    (``tests/test_history_stats.py`` checks the two agree bit for bit)."""
+    xs = fit.tolist()
+    n = len(xs)
+    if 0 < n <= SMALL_STATS and all(x == x and x != 0.0 for x in xs):
+        total = 0.0
+        for x in xs:
+            total += x
+        mean = total / n
+        var = 0.0
+        for x in xs:
+            d = x - mean
+            var += d * d
+        return max(xs), mean, min(xs), math.sqrt(var / n)
+    return float(fit.max()), float(fit.mean()), float(fit.min()), float(fit.std())
+
+
 def history_row(optimizer: Optimizer, wall: float) -> dict[str, Any]:
     """The history.csv row of the generation ``optimizer`` has just been told."""
     fit = optimizer.fitness
     assert fit is not None and optimizer.population is not None
+    best, mean, low, std = fitness_stats(fit)
     return {
         "generation": optimizer.generation,
         "evaluations": optimizer.evaluations,
-        "best": float(fit.max()),
-        "mean": float(fit.mean()),
-        "min": float(fit.min()),
-        "std": float(fit.std()),
+        "best": best,
+        "mean": mean,
+        "min": low,
+        "std": std,
         "diversity": round(optimizer.space.diversity(optimizer.population), 12),
         "best_ever": float(optimizer.best_fitness),
         "wall_s": round(wall, 6),
@@ -97,14 +126,23 @@ class Experiment:
         """One generation: ask, evaluate (in this process unless ``evaluate`` is given),
         tell; returns its history row."""
         t0 = time.perf_counter()
-        opt = self.optimizer
-        genomes = opt.ask()
-        keys = eval_keys(self.config.seed, opt.generation + 1, len(genomes))
+        genomes, keys = self.ask()
         # An optimizer may ask for nothing (every CGP child was neutral): no work to send.
         fitness = ((evaluate or self.environment.evaluate)(genomes, keys).fitness
                    if len(genomes) else np.zeros(0))
-        opt.tell(fitness)
-        return history_row(opt, time.perf_counter() - t0)
+        return self.tell(fitness, time.perf_counter() - t0)
+
+    def ask(self) -> tuple[np.ndarray, np.ndarray]:
+        """The genomes the optimizer wants scored next, and their evaluation keys."""
+        opt = self.optimizer
+        genomes = opt.ask()
+        return genomes, eval_keys(self.config.seed, opt.generation + 1, len(genomes))
+
+    def tell(self, fitness: np.ndarray, wall: float) -> dict[str, Any]:
+        """Tell the optimizer the fitness of what it asked for; returns the history row
+        (``wall``: the generation's seconds)."""
+        self.optimizer.tell(fitness)
+        return history_row(self.optimizer, wall)
 
     def evolve(self, evaluate: Evaluate | None = None) -> list[dict[str, Any]]:
         """Step until the optimizer stops; returns the history rows."""
@@ -135,3 +173,33 @@ class Experiment:
         res = self.environment.evaluate(genome[None], key[None])
         info = res.info[0] if res.info else {}
         return Champion(genome, fitness, gen, idx, key, info)
+
+
+def step_together(experiments: Sequence[Experiment], evaluate: Evaluate,
+                  history: bool = True) -> list[dict[str, Any]]:
+    """One generation of every experiment, all their genomes scored in one ``evaluate``
+    call: what each asks for, keyed by its own seed, then each told its own part. For
+    experiments whose environment is a pure function of its settings and every
+    individual's key (``Environment.seeded`` False) and whose configs differ only in the
+    seed, each gets the history it gets stepped alone, and the batch fills a vectorised
+    environment (the CGP kernel) many times better than one (1+λ)-ES's λ children do.
+    Returns their history rows (``wall_s``: the batch's time, shared out by genomes);
+    ``history=False``: none are made (a benchmark's like-for-like work with a peer that
+    keeps no history)."""
+    t0 = time.perf_counter()
+    asked = [e.ask() for e in experiments]
+    sizes = [len(g) for g, _ in asked]
+    total = sum(sizes)
+    if total:
+        fitness = evaluate(np.concatenate([g for g, _ in asked]),
+                           np.concatenate([k for _, k in asked])).fitness
+    else:
+        fitness = np.zeros(0)
+    parts = np.split(fitness, np.cumsum(sizes)[:-1])
+    if not history:
+        for e, part in zip(experiments, parts, strict=True):
+            e.optimizer.tell(part)
+        return []
+    wall = time.perf_counter() - t0
+    return [e.tell(part, wall * (n / total if total else 1 / len(experiments)))
+            for e, part, n in zip(experiments, parts, sizes, strict=True)]
