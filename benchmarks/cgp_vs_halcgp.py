@@ -13,9 +13,10 @@ Both sides stop at the first perfect truth table or after ``--cap`` evaluations.
   history row included, the run directory's I/O not), one seed after the other.
 * evobots, lockstep: the same experiments, one per seed, each asked and told on its own,
   but all their children scored in ONE call of the environment (one ``Graphs`` batch) per
-  generation: the kernel is built to batch a population's graphs. Bare ask, evaluate, tell,
-  as ``_evolve_lockstep`` in tests/test_light_seeker.py (no history row; hal-cgp keeps none
-  either). Each seed's run is checked to equal its one-at-a-time run, evaluation for
+  generation (``step_together``, as ``evobots sweep`` steps a cell's seeds): the kernel is
+  built to batch a population's graphs. Bare ask, evaluate, tell (no history row; hal-cgp
+  keeps none either), and again with the history rows a sweep's runs log ("+ history
+  rows"). Each seed's run is checked to equal its one-at-a-time run, evaluation for
   evaluation.
 
 Both sides skip a child whose mutations were all silent (hal-cgp keeps its parent's fitness,
@@ -56,9 +57,8 @@ import numpy as np
 
 from evobots.algorithms.selection import ranks
 from evobots.config import BaseConfig, build_config
-from evobots.problem import eval_keys
 from evobots.runs import Experiment
-from evobots.runs.experiment import build_environment, build_optimizer
+from evobots.runs.experiment import build_environment, build_optimizer, step_together
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNNER = Path(__file__).resolve().parent / "_halcgp_runner.py"
@@ -178,13 +178,13 @@ def run_single(config: BaseConfig, cap: int) -> Run:
     return _result(exp, time.perf_counter() - t0, time.process_time() - c0)
 
 
-def run_lockstep(configs: Sequence[BaseConfig], cap: int
+def run_lockstep(configs: Sequence[BaseConfig], cap: int, history: bool = False
                  ) -> tuple[list[Run], tuple[float, float]]:
     """One experiment per config (they differ in the seed only), each asked and told on its
-    own, all their children scored in one call of the environment per generation, as
-    ``_evolve_lockstep`` in tests/test_light_seeker.py does: ask, evaluate, tell, without
-    the history row that ``Experiment.step`` adds. Returns the runs and the batch's wall
-    and CPU time."""
+    own, all their children scored in one call of the environment per generation
+    (``step_together``, as a sweep's local executor steps a cell's seeds): ask, evaluate,
+    tell, without the history row that ``Experiment.step`` adds unless ``history``.
+    Returns the runs and the batch's wall and CPU time."""
     for c in configs[1:]:
         if c.model_dump(exclude={"seed"}) != configs[0].model_dump(exclude={"seed"}):
             raise ValueError("lockstep runs must differ in their seed only")
@@ -195,16 +195,7 @@ def run_lockstep(configs: Sequence[BaseConfig], cap: int
     t0, c0 = time.perf_counter(), time.process_time()
     live = exps
     while live := [e for e in live if not e.done and e.optimizer.evaluations < cap]:
-        asked = [e.optimizer.ask() for e in live]
-        sizes = [len(a) for a in asked]
-        if sum(sizes):
-            keys = np.concatenate([eval_keys(e.config.seed, e.optimizer.generation + 1, n)
-                                   for e, n in zip(live, sizes, strict=True)])
-            fit = env.evaluate(np.concatenate(asked), keys).fitness
-        else:
-            fit = np.zeros(0)
-        for e, part in zip(live, np.split(fit, np.cumsum(sizes)[:-1]), strict=True):
-            e.optimizer.tell(part)
+        step_together(live, env.evaluate, history=history)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     return [_result(e, wall, cpu) for e in exps], (wall, cpu)
 
@@ -321,13 +312,15 @@ def run_setting(setting: Setting, seeds: int, cap: int, peer_python: Path | None
                 cache: PeerCache, log: Any) -> dict[str, Any]:
     configs = [evobots_config(s, setting.sets()) for s in range(seeds)]
     lock_runs, lock_s = run_lockstep(configs, cap)
-    sides = {"evobots_lockstep": Side(lock_runs, lock_s), "evobots": Side()}
+    rows_runs, rows_s = run_lockstep(configs, cap, history=True)
+    sides = {"evobots_lockstep": Side(lock_runs, lock_s),
+             "evobots_lockstep_rows": Side(rows_runs, rows_s), "evobots": Side()}
     if peer_python is not None:
         sides["hal_cgp"] = Side()
     log(f"  {setting.name}: lockstep, {seeds} seeds, {lock_s[0]:.2f} s")
     for seed, config in enumerate(configs):
         one = run_single(config, cap)
-        if not same_run(one, lock_runs[seed]):
+        if not same_run(one, lock_runs[seed]) or not same_run(one, rows_runs[seed]):
             raise RuntimeError(f"{setting.name} seed {seed}: lockstep and one-at-a-time "
                                f"runs disagree: {lock_runs[seed]} vs {one}")
         sides["evobots"].runs.append(one)
@@ -348,9 +341,9 @@ def run_setting(setting: Setting, seeds: int, cap: int, peer_python: Path | None
     if "hal_cgp" in sides:
         peer = sides["hal_cgp"]
         out["ratio"] = {k: sides[k].evals_per_s() / peer.evals_per_s()
-                        for k in ("evobots_lockstep", "evobots")}
+                        for k in EVOBOTS_SIDES}
         out["cpu_ratio"] = {k: sides[k].evals_per_cpu_s() / peer.evals_per_cpu_s()
-                            for k in ("evobots_lockstep", "evobots")}
+                            for k in EVOBOTS_SIDES}
         out["quality"] = compare(sides["evobots"], sides["hal_cgp"])
         out["peer_objective_share"] = sum(r.extra.get("objective_s", 0.0)
                                           for r in sides["hal_cgp"].runs) / \
@@ -360,7 +353,10 @@ def run_setting(setting: Setting, seeds: int, cap: int, peer_python: Path | None
 
 
 LABELS = {"hal_cgp": "hal-cgp", "evobots_lockstep": "evobots lockstep",
-          "evobots": "evobots one at a time"}
+          "evobots_lockstep_rows": "  + history rows", "evobots": "evobots one at a time"}
+#: evobots' sides: lockstep (like for like: neither side keeps a history), lockstep with
+#: the history rows a sweep's runs log, one run at a time (with its history rows).
+EVOBOTS_SIDES = ("evobots_lockstep", "evobots_lockstep_rows", "evobots")
 
 
 def _evals(x: float | None, cap: int) -> str:
@@ -379,7 +375,7 @@ def print_table(results: dict[str, dict[str, Any]], info: dict[str, Any]) -> Non
     print(f"\n{'setting':<11} {'side':<22} {'solved':>7} {'median evals':>13} "
           f"{'IQR':>13} {'evals/s':>8} {'ratio':>6} {'evals/CPU-s':>11} {'ratio':>6}")
     for name, r in results.items():
-        for key in ("hal_cgp", "evobots", "evobots_lockstep"):
+        for key in ("hal_cgp", "evobots", "evobots_lockstep", "evobots_lockstep_rows"):
             if key not in r["sides"]:
                 continue
             s = r["sides"][key]

@@ -33,9 +33,10 @@ def test_evobots_sides_run_in_lockstep_and_one_at_a_time():
     assert set(doc["settings"]) == {"1x100@0.05", "1x300@0.02"}
     for setting in doc["settings"].values():
         sides = setting["sides"]
-        assert set(sides) == {"evobots", "evobots_lockstep"}
+        assert set(sides) == {"evobots", "evobots_lockstep", "evobots_lockstep_rows"}
         # The benchmark checks that lockstep and single runs agree; so do their summaries.
-        assert sides["evobots"]["to_success"] == sides["evobots_lockstep"]["to_success"]
+        assert sides["evobots"]["to_success"] == sides["evobots_lockstep"]["to_success"] \
+            == sides["evobots_lockstep_rows"]["to_success"]
         assert all(_rate(s["evals_per_s"]) and _rate(s["evals_per_cpu_s"])
                    for s in sides.values())
         assert len(sides["evobots"]["to_success"]) == setting["seeds"] == 2

@@ -16,6 +16,7 @@ from evobots.config import build_config
 from evobots.controllers.blocks import EXAMPLE, LIGHT_GA, SCOUT_ROM, expand, parse_behaviour
 from evobots.problem import Champion, eval_keys
 from evobots.report.lasm import lasm_program
+from evobots.runs.experiment import step_together
 from evobots.runs.runner import Runner
 from evobots.sim.field2d import EGA_RGB, PATH_CODE, Arena, World, path_fitness
 from evobots.tasks.light_seeker import UNSEEN_POSITION, run_strings
@@ -417,13 +418,7 @@ def _evolve_lockstep(mode: str, seeds, sets, root: Path) -> list[Runner]:
         runners.append(Runner(cfg, root / f"{mode}-{s}", preset="light-seeker"))
     task = runners[0].environment
     while live := [r for r in runners if not r.optimizer.done]:
-        asked = [r.optimizer.ask() for r in live]
-        keys = np.concatenate([eval_keys(r.config.seed, r.optimizer.generation + 1, len(a))
-                               for r, a in zip(live, asked, strict=True)])
-        fit = task.evaluate(np.concatenate(asked), keys).fitness
-        for r, part in zip(live, np.split(fit, np.cumsum([len(a) for a in asked])[:-1]),
-                           strict=True):
-            r.optimizer.tell(part)
+        step_together([r.experiment for r in live], task.evaluate)
     return runners
 
 

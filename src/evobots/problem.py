@@ -99,6 +99,10 @@ class Environment(ABC):
     dynamic: ClassVar[bool] = False
     #: Formats accepted by ``evobots export RUN_DIR --format F``.
     export_formats: ClassVar[tuple[str, ...]] = ()
+    #: Whether ``evaluate`` depends on the run's seed (a rock layout drawn from it), not
+    #: only on the settings and each individual's key. False lets the runs of one sweep
+    #: cell share one environment and be scored in one batch (evobots.runs.lockstep).
+    seeded: ClassVar[bool] = True
 
     def __init__(self, settings: Any, seed: int) -> None:
         # The whole validated run config: the environment reads its own sections from it.

@@ -128,7 +128,10 @@ def execute(job: RunJob, run_dir: Path | None = None) -> RunOutcome:
 
 
 class LocalExecutor:
-    """Runs the jobs one after another in this process (the default executor)."""
+    """Runs the jobs in this process (the default executor): one after another, except
+    that the seeds of a cell whose environment ignores the run's seed are stepped together,
+    their genomes scored in one batch (:mod:`evobots.runs.lockstep`), each run still the
+    one it is alone."""
 
     #: How many jobs it runs at once.
     slots = 1
@@ -140,9 +143,10 @@ class LocalExecutor:
         self.workers = workers
 
     def run(self, jobs: Sequence[RunJob], done: Done, start: Start | None = None) -> None:
-        for job in jobs:
-            if start is None or start(job):
-                done(execute(job))
+        from .lockstep import groups, run_group
+
+        for group in groups(jobs):
+            run_group(group, done, start)
 
     def close(self) -> None:
         pass

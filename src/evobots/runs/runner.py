@@ -36,7 +36,7 @@ from ..files import writable_folder
 from ..problem import Champion, Environment
 from ..registry import STORES
 from ..sim.backend import available_cores
-from .experiment import Evaluate, Experiment
+from .experiment import Evaluate, Experiment, build_optimizer
 from .store import RunStore, atomic_write_text, compress_sizes, expand_sizes
 
 #: Seconds between two checkpoints: a run of many short generations (a (1+4)-ES) spends
@@ -119,12 +119,16 @@ class Runner:
     """Runs (or resumes) one evolution in one run directory."""
 
     def __init__(self, config: BaseConfig, run_dir: Path, workers: int | None = None,
-                 preset: str | None = None) -> None:
+                 preset: str | None = None, environment: Environment | None = None) -> None:
         self.config = config
         self.store: RunStore = STORES.get(config.run.store)(run_dir)
         self.requested_workers = workers or config.run.workers
         self.preset = preset or config.environment
-        self.experiment = Experiment.assemble(config)
+        # ``environment``: one built for another run of the same settings, shared (runs
+        # stepped together, see evobots.runs.lockstep); the optimizer is always this run's.
+        self.experiment = (Experiment.assemble(config) if environment is None else
+                           Experiment(config, environment,
+                                      build_optimizer(config, environment)))
         #: What of the config the checkpoint keeps, to tell an edited config.toml.
         self.config_data, self.config_sha256 = config_record(config)
         self.rows: list[dict[str, Any]] = []
@@ -154,7 +158,7 @@ class Runner:
     # ---------------------------------------------------------------- lifecycle
     @classmethod
     def create(cls, config: BaseConfig, run_dir: Path, *, preset: str, force: bool = False,
-               workers: int | None = None) -> Runner:
+               workers: int | None = None, environment: Environment | None = None) -> Runner:
         store = RunStore(run_dir)
         if store.is_run():
             if not force:
@@ -167,7 +171,8 @@ class Runner:
             raise UserError(
                 f"--out {run_dir}: the folder holds files and no evobots run ({listed}); "
                 "give a new or empty folder (--force starts over only in a run's folder)")
-        runner = cls(config, run_dir, workers, preset)  # a bad config fails before any I/O
+        # A bad config fails before any I/O.
+        runner = cls(config, run_dir, workers, preset, environment)
         writable_folder(run_dir, f"--out {run_dir}")
         runner._lock = store.lock()
         # --force: nothing of the old run may outlive it (a stale best.json reads "finished",
@@ -184,7 +189,8 @@ class Runner:
 
     @classmethod
     def open(cls, run_dir: Path, workers: int | None = None, *, resume: bool = False,
-             run: dict[str, Any] | None = None) -> Runner:
+             run: dict[str, Any] | None = None,
+             environment: Environment | None = None) -> Runner:
         """Load a run from its directory. ``resume=True`` also repairs the append-only files
         to match the checkpoint (needed before continuing; read-only commands skip it).
         ``run``: ``[run]`` keys to use instead of config.toml's this time (where evaluation
@@ -201,7 +207,7 @@ class Runner:
         config, preset = load_run_config(store.config)
         if run:
             config = config.model_copy(update={"run": config.run.model_copy(update=run)})
-        runner = cls(config, run_dir, workers, preset)
+        runner = cls(config, run_dir, workers, preset, environment)
         state = store.load_checkpoint()
         if state is not None:
             runner._check_config(state)
@@ -256,6 +262,17 @@ class Runner:
                         progress(self.rows[-1])
             finally:
                 evaluator.close()
+        return self.complete(quiet)
+
+    def release(self) -> None:
+        """Let go of the run directory's lock now (another runner in this process may then
+        take the run over); this runner must not write to it again."""
+        if self._lock is not None:
+            self._lock.close()
+            self._lock = None
+
+    def complete(self, quiet: bool = True) -> RunResult:
+        """Write the outputs of a run whose evolution has ended (:meth:`finish`)."""
         self.stop_reason = self.optimizer.stop_reason() or "generations"
         outputs, champ = self.finish(quiet)
         return RunResult(self.store.root, champ.fitness, self.optimizer.generation + 1,
@@ -264,7 +281,11 @@ class Runner:
     def step(self, evaluate: Evaluate | None = None) -> None:
         """One generation of the experiment, appended to the run directory; the checkpoint
         follows at most once a :data:`CHECKPOINT_SECONDS`, and always at the end."""
-        row = self.experiment.step(evaluate)
+        self.record(self.experiment.step(evaluate))
+
+    def record(self, row: dict[str, Any]) -> None:
+        """Append the generation the optimizer was just told (its history ``row``) to the
+        run directory, and checkpoint when due."""
         fitness = self.optimizer.fitness
         assert fitness is not None
         self.rows.append(row)

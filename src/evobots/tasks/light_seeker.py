@@ -137,6 +137,8 @@ class LightField(Environment):
     controllers: ClassVar[tuple[str, ...]] = ("blocks",)
     default_controller: ClassVar[str | None] = "blocks"
     dynamic: ClassVar[bool] = False
+    #: A pure function of the settings and each individual's key (its random numbers).
+    seeded: ClassVar[bool] = False
     export_formats = ("lasm",)
 
     def __init__(self, settings: Any, seed: int) -> None:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from pydantic import Field
@@ -27,6 +27,8 @@ class OneMaxSettings(Section):
 
 
 class OneMax(Environment):
+    #: A pure function of the settings and each individual's key.
+    seeded: ClassVar[bool] = False
     Settings = OneMaxSettings
 
     @property

@@ -51,6 +51,9 @@ class SymbolicSettings(Section):
 class Symbolic(Environment):
     """Fitness cases for CGP programs."""
 
+    #: A pure function of the settings and each individual's key.
+    seeded: ClassVar[bool] = False
+
     Settings = SymbolicSettings
     controllers: ClassVar[tuple[str, ...]] = ("cgp",)
     default_controller: ClassVar[str | None] = "cgp"

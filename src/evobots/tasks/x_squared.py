@@ -9,7 +9,7 @@ may be given as numbers or, as the seed writes them, as bit strings: ``["1100100
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from pydantic import Field, ValidationInfo, field_validator, model_validator
@@ -61,6 +61,8 @@ class XSquaredSettings(Section):
 
 
 class XSquared(Environment):
+    #: A pure function of the settings and each individual's key.
+    seeded: ClassVar[bool] = False
     Settings = XSquaredSettings
 
     @property
