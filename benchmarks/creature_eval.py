@@ -17,9 +17,14 @@ leaves ``start_z`` out: a fall of 0.45 s, of contact-free and so cheap steps):
 
 (b) and (c) are timed cold (a fresh environment: every world compiled, as the framework
 builds every creature anew) and warm (the worlds cached, as elites are in later
-generations). Every case runs on one thread (``sim.threads = 1``); each figure is the best
-of ``--repeats`` rounds, the cases interleaved so load drifts hit all alike. Printed:
-evaluations/s and the ratio to (a). Targets: (c) >= 10x (a), (b) >= 1.5x (a), cold.
+generations). Those cases run on one thread (``sim.threads = 1``); on a machine of several
+cores two more use them all, as a run does by default for MuJoCo (``sim.threads = 0``: one
+simulation thread per core, each world rolled out as soon as it is compiled while the next
+compile) and with ``--workers N`` for PyBullet (a pool of worker processes; PyBullet steps
+holding the GIL). The framework's loop has no way to use a second core. Each figure is the
+best of ``--repeats`` rounds, the cases interleaved so load drifts hit all alike. Printed:
+evaluations/s and the ratio to (a). Targets: (c) >= 10x (a), (b) >= 1.5x (a), cold; each
+is judged on one thread and on all the machine's cores.
 
 What is timed is the same on both sides: (a) from its client's ``resetSimulation`` to the
 last step of the last creature (its one client is connected before, as the framework's
@@ -204,11 +209,12 @@ def main(argv: list[str] | None = None) -> int:
     cases["mujoco default cold"], _ = ours("mujoco", genomes, args.seconds, "default",
                                            clock=clock)
     cores = os.cpu_count() or 1
+    parallel: dict[str, str] = {}
     if cores > 1 and args.clock == "wall":
-        cases[f"mujoco cold, {cores} threads"], _ = ours("mujoco", genomes, args.seconds,
-                                                         threads=cores)
-        cases[f"pybullet cold, {cores} workers"] = pooled("pybullet", genomes, args.seconds,
-                                                          cores)
+        parallel = {"mujoco": f"mujoco cold, {cores} threads",
+                    "pybullet": f"pybullet cold, {cores} workers"}
+        cases[parallel["mujoco"]], _ = ours("mujoco", genomes, args.seconds, threads=cores)
+        cases[parallel["pybullet"]] = pooled("pybullet", genomes, args.seconds, cores)
     times: dict[str, list[float]] = {k: [] for k in cases}
     for _ in range(args.repeats):
         for name, run in cases.items():
@@ -225,7 +231,11 @@ def main(argv: list[str] | None = None) -> int:
         "evaluations_per_s": {k: round(v, 3) for k, v in rate.items()},
         "ratio_to_framework": {k: round(v, 3) for k, v in ratio.items()},
         "targets": {f"{e} cold": t for e, t in TARGETS.items()},
+        # Per engine: met on one thread, and on the machine's cores (MuJoCo's threads, a
+        # pool of PyBullet worker processes), where this run timed those.
         "met": {f"{e} cold": ratio[f"{e} cold"] >= t for e, t in TARGETS.items()},
+        "met_all_cores": {f"{e} cold": ratio[parallel[e]] >= t
+                          for e, t in TARGETS.items() if parallel.get(e) in ratio},
         "versions": {"mujoco": mujoco.__version__, "pybullet_api": pybullet.getAPIVersion()},
         "machine": f"{platform.machine()} {platform.processor() or platform.system()}, "
                    f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}",
@@ -238,9 +248,14 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'case':<26} {'evals/s':>9} {'x framework':>12}")
     for k in cases:
         print(f"{k:<26} {rate[k]:>9.2f} {ratio[k]:>11.2f}x")
-    for k, t in result["targets"].items():
-        print(f"target {k} >= {t:g}x the framework: "
-              f"{'met' if result['met'][k] else 'NOT met'} ({ratio[k]:.2f}x)")
+    for engine, t in TARGETS.items():
+        k = f"{engine} cold"
+        line = (f"target {k} >= {t:g}x the framework: on 1 thread "
+                f"{'met' if result['met'][k] else 'NOT met'} ({ratio[k]:.2f}x)")
+        if k in result["met_all_cores"]:
+            line += (f"; on {cores} cores {'met' if result['met_all_cores'][k] else 'NOT met'}"
+                     f" ({ratio[parallel[engine]]:.2f}x)")
+        print(line)
     return 0
 
 
