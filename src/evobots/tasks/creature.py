@@ -303,7 +303,11 @@ class Creature(Environment):
         if not decoded:
             return out
         # Each world is compiled (or fetched from the cache) when the backend asks for it,
-        # so a backend with threads simulates the first bodies while the rest compile.
+        # so a backend with threads simulates the first bodies while the rest compile. The
+        # bodies with the most links (the longest to simulate) go first, so that threads
+        # end together instead of one waiting on the last big body; each individual's
+        # result is its own whatever the order.
+        decoded.sort(key=lambda d: -len(d[1].links))
         builders = [partial(self.world, plan, self.terrain(k)) for _, plan, _, k in decoded]
         ctrl = self.motors([motors for _, _, motors, _ in decoded])
         results = self.backend.build_and_simulate(builders, ctrl, self.settings.sim.seconds)

@@ -59,6 +59,8 @@ from .world import MujocoWorld, compile_world, settle
 CHUNK = 32
 #: Models whose per-thread MjData are kept between calls.
 DATA_CACHE = 4
+#: World signatures whose MjData each pool thread keeps (build_and_simulate).
+STREAM_DATAS = 4
 
 
 def _print_warning(message: str) -> None:
@@ -197,20 +199,22 @@ class MujocoBackend(Backend):
 
     def _stream_one(self, world: MujocoWorld, targets: np.ndarray,
                     nctrl: int) -> list[Trajectory]:
-        """One world's rollout on the calling pool thread, with that thread's own data."""
-        cache: OrderedDict[int, tuple[mujoco.MjModel, mujoco.MjData]] | None = getattr(
+        """One world's rollout on the calling pool thread, with that thread's own data:
+        one per world signature, which serves every model of that signature as it serves a
+        group's rollout (a new data costs more than half a millisecond: its arena is 14 MB)."""
+        cache: OrderedDict[tuple[object, ...], mujoco.MjData] | None = getattr(
             self._local, "datas", None)
         if cache is None:
             cache = self._local.datas = OrderedDict()
-        key = id(world.model)
-        entry = cache.get(key)
-        if entry is None:
-            entry = cache[key] = (world.model, mujoco.MjData(world.model))
-            while len(cache) > DATA_CACHE:
+        key = world.signature
+        data = cache.get(key)
+        if data is None:
+            data = cache[key] = mujoco.MjData(world.model)
+            while len(cache) > STREAM_DATAS:
                 cache.popitem(last=False)
         else:
             cache.move_to_end(key)
-        return self._open_loop([world], targets, nctrl, [entry[1]])
+        return self._open_loop([world], targets, nctrl, [data])
 
     def _pool(self) -> mj_rollout.Rollout:
         if self._rollout is None:
