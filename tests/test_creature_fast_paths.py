@@ -160,3 +160,29 @@ def test_velocity_motors_set_at_once_move_the_body_as_one_by_one():
     assert pose_a == pose_b
     # It fell and moved: there was physics to compare.
     assert a.start is not None and not np.allclose(pose_a[0], a.start.root_pos, atol=1e-3)
+
+
+def test_one_subtree_contact_sensor_says_whether_any_link_touches_the_ground():
+    import mujoco
+
+    from evobots.sim.mujoco.world import settled_data
+
+    backend = MujocoBackend(threads=1)
+    dropped = PhysicsOptions(timestep=1 / 240, control_dt=0.1, settle=0.0, gravity=10.0)
+    seen = set()
+    try:
+        for plan, _ in creatures(4, seed=11):
+            world = backend.compile(plan, Terrain("flat", start_z=0.6), dropped)
+            m = world.model
+            assert len(world.index.body) == 1  # no feet: the whole body in one sensor
+            d = settled_data(world)
+            for _ in range(480):
+                mujoco.mj_step(m, d)
+                touching = any(
+                    (m.geom_bodyid[c.geom1] == 0) != (m.geom_bodyid[c.geom2] == 0)
+                    for c in d.contact[: d.ncon])
+                assert (d.sensordata[world.index.body[0]] > 0.5) == touching
+                seen.add(touching)
+    finally:
+        backend.close()
+    assert seen == {True, False}  # in the air after the drop, then on the ground

@@ -261,10 +261,14 @@ class Creature(Environment):
                 np.random.SeedSequence([self.seed, ROCK_STREAM])))
         return self._terrain
 
-    def world(self, plan: BodyPlan, terrain: Terrain) -> World:
-        """The compiled world of a body on a terrain (cached by their content)."""
-        digest = hashlib.sha256((plan.to_json(None) + terrain.name
-                                 + str(len(terrain.boxes))).encode()).hexdigest()
+    def world(self, plan: BodyPlan, terrain: Terrain, genome: np.ndarray | None = None) -> World:
+        """The compiled world of a body on a terrain (cached by their content; ``genome``:
+        the DNA ``plan`` was decoded from, which names the same body and is cheaper to key
+        by than the plan's JSON)."""
+        body = (b"dna:" + np.ascontiguousarray(genome).tobytes() if genome is not None
+                else plan.to_json(None).encode())
+        digest = hashlib.sha256(body + (terrain.name + str(len(terrain.boxes))).encode()
+                                ).hexdigest()
         if terrain is not self._terrain:
             digest += hashlib.sha256(terrain.to_json(None).encode()).hexdigest()
         w = self._worlds.get(digest)
@@ -289,7 +293,7 @@ class Creature(Environment):
         the decoder's notes."""
         genomes = np.atleast_2d(genomes)
         notes: list[list[str]] = []
-        decoded: list[tuple[int, BodyPlan, Any, np.ndarray]] = []
+        decoded: list[tuple[int, BodyPlan, Any, np.ndarray, np.ndarray]] = []
         for i, (g, k) in enumerate(zip(genomes, keys, strict=True)):
             try:
                 plan, motors, why = self.body(g)
@@ -297,7 +301,7 @@ class Creature(Environment):
                 notes.append([f"invalid: {e}"])
                 continue
             notes.append(why)
-            decoded.append((i, plan, motors, k))
+            decoded.append((i, plan, motors, k, g))
         out: list[tuple[Trajectory | None, World | None, list[str]]] = [
             (None, None, n) for n in notes]
         if not decoded:
@@ -308,10 +312,11 @@ class Creature(Environment):
         # end together instead of one waiting on the last big body; each individual's
         # result is its own whatever the order.
         decoded.sort(key=lambda d: -len(d[1].links))
-        builders = [partial(self.world, plan, self.terrain(k)) for _, plan, _, k in decoded]
-        ctrl = self.motors([motors for _, _, motors, _ in decoded])
+        builders = [partial(self.world, plan, self.terrain(k), g)
+                    for _, plan, _, k, g in decoded]
+        ctrl = self.motors([motors for _, _, motors, _, _ in decoded])
         results = self.backend.build_and_simulate(builders, ctrl, self.settings.sim.seconds)
-        for (i, _, _, _), r in zip(decoded, results, strict=True):
+        for (i, _, _, _, _), r in zip(decoded, results, strict=True):
             if isinstance(r, ValueError):
                 out[i] = (None, None, [f"invalid: {r}"])
             else:

@@ -53,7 +53,7 @@ from ..replay import Poses
 from ..sensors import TOUCH_THRESHOLD, SensorLayout
 from ..terrain import Terrain
 from .build import build_spec
-from .world import MujocoWorld, compile_world, settle
+from .world import MujocoWorld, compile_settled, compile_world, settle
 
 #: Individuals per rollout call: bounds the per-step state buffers to a few tens of MB.
 CHUNK = 32
@@ -91,11 +91,16 @@ class MujocoBackend(Backend):
         self._datas: dict[int, tuple[mujoco.MjModel, list[mujoco.MjData]]] = {}
         # Per pool thread: MjData of the models it rolled out last (build_and_simulate).
         self._local = threading.local()
+        # The model compiled last and the data it was settled in (see compile).
+        self._spare: tuple[mujoco.MjModel, mujoco.MjData] | None = None
 
     # ------------------------------------------------------------------ compile / export
     def compile(self, plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions) -> MujocoWorld:
         with quiet_divergence():  # a settle that explodes makes every individual unstable
-            return compile_world(plan, terrain, physics)
+            world, data = compile_settled(plan, terrain, physics)
+        # The last compile's data, for build_and_simulate to roll that world out in.
+        self._spare = (world.model, data)
+        return world
 
     def export(self, plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions,
                fmt: str) -> str:
@@ -191,29 +196,33 @@ class MujocoBackend(Backend):
                 targets = policy.open_loop(np.arange(nctrl) * w.physics.control_dt)
                 if targets is None:
                     raise ValueError("an open-loop policy gave no targets")
+            spare = None
+            if self._spare is not None and self._spare[0] is w.model:  # compiled just now
+                spare, self._spare = self._spare[1], None
             running.append((i, w, pool.submit(self._stream_one, w, targets[i : i + 1],
-                                              nctrl)))
+                                              nctrl, spare)))
         for i, w, future in running:
             out[i] = (w, future.result()[0])
         return out  # type: ignore[return-value]
 
-    def _stream_one(self, world: MujocoWorld, targets: np.ndarray,
-                    nctrl: int) -> list[Trajectory]:
+    def _stream_one(self, world: MujocoWorld, targets: np.ndarray, nctrl: int,
+                    spare: mujoco.MjData | None = None) -> list[Trajectory]:
         """One world's rollout on the calling pool thread, with that thread's own data:
         one per world signature, which serves every model of that signature as it serves a
-        group's rollout (a new data costs more than half a millisecond: its arena is 14 MB)."""
+        group's rollout (a new data costs more than half a millisecond: its arena is 14 MB);
+        ``spare``, the data the world was just settled in, is taken for it first."""
         cache: OrderedDict[tuple[object, ...], mujoco.MjData] | None = getattr(
             self._local, "datas", None)
         if cache is None:
             cache = self._local.datas = OrderedDict()
         key = world.signature
-        data = cache.get(key)
+        data = spare if spare is not None else cache.get(key)
         if data is None:
-            data = cache[key] = mujoco.MjData(world.model)
-            while len(cache) > STREAM_DATAS:
-                cache.popitem(last=False)
-        else:
-            cache.move_to_end(key)
+            data = mujoco.MjData(world.model)
+        cache[key] = data
+        cache.move_to_end(key)
+        while len(cache) > STREAM_DATAS:
+            cache.popitem(last=False)
         return self._open_loop([world], targets, nctrl, [data])
 
     def _pool(self) -> mj_rollout.Rollout:
@@ -423,6 +432,7 @@ class MujocoBackend(Backend):
             self._groups = None
         self._datas.clear()
         self._local = threading.local()
+        self._spare = None
 
 
 #: Warnings about one individual's numerics (see :func:`quiet_divergence`).

@@ -68,6 +68,8 @@ PAIRED_TYPE, PAIRED_AFFINITY, PAIRED_SELF_AFFINITY = 4, 0, 2
 #: Torsional and rolling friction of robot contacts (MuJoCo's defaults).
 SPIN_FRICTION, ROLL_FRICTION = 0.005, 0.0001
 CONTACT_PREFIX = "_contact_"
+#: The terrain-contact sensor of a whole body without feet (its root's subtree).
+BODY_CONTACT = "_contact_body"
 HFIELD = "terrain_hfield"
 #: Depth (m) of a height field's base below its lowest sample when that lies on the floor.
 HFIELD_BASE = 0.05
@@ -99,7 +101,10 @@ def build_spec(plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions, *,
     own drawing model from the replay), so simulation models are built without them.
     """
     spec = mujoco.MjSpec()
-    spec.modelname = f"{plan.name}-{terrain.name}"
+    # A simulation model's name is left the same for every body: names are part of the
+    # model's buffer size, which decides which worlds may share per-thread data, and two
+    # bodies of equal arrays must not be kept apart by their names' lengths.
+    spec.modelname = f"{plan.name}-{terrain.name}" if visuals or drawing else "evobots"
     _options(spec, physics)
     if visuals or drawing:
         visuals = True
@@ -379,16 +384,25 @@ def _sensors(spec: mujoco.MjSpec, plan: BodyPlan, drawing: bool = False) -> None
             ray.intprm[0] = 1 << mujoco.mjtRayDataField.mjRAYDATA_DIST.value  # distance only
     if drawing:
         return  # the rays are drawn; contacts are not
-    for link in plan.links:
-        # Contacts of this link's geoms with the world body's (the terrain's): "found" is
-        # their number, so > 0 means the link touches the ground or an obstacle.
-        c = spec.add_sensor(name=f"{CONTACT_PREFIX}{link.name}",
-                            type=mujoco.mjtSensor.mjSENS_CONTACT,
-                            objtype=mujoco.mjtObj.mjOBJ_BODY, objname=link.name,
-                            reftype=mujoco.mjtObj.mjOBJ_BODY, refname="world")
-        c.intprm[0] = 1 << mujoco.mjtConDataField.mjCONDATA_FOUND.value
-        c.intprm[1] = 0  # no reduction: any matching contact
-        c.intprm[2] = 1  # one contact is enough to say "touching"
+    # Contacts with the world body's geoms (the terrain's): "found" is their number, so > 0
+    # means touching the ground or an obstacle. Feet get one sensor each; the other links
+    # are read only together (does any touch?), so a body without feet has one sensor for
+    # its whole subtree: a sensor per link cost 6 % of every physics step.
+    if plan.feet:
+        for link in plan.links:
+            _contact_sensor(spec, f"{CONTACT_PREFIX}{link.name}", mujoco.mjtObj.mjOBJ_BODY,
+                            link.name)
+    else:
+        _contact_sensor(spec, BODY_CONTACT, mujoco.mjtObj.mjOBJ_XBODY, plan.root.name)
+
+
+def _contact_sensor(spec: mujoco.MjSpec, name: str, objtype: mujoco.mjtObj,
+                    objname: str) -> None:
+    c = spec.add_sensor(name=name, type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=objtype,
+                        objname=objname, reftype=mujoco.mjtObj.mjOBJ_BODY, refname="world")
+    c.intprm[0] = 1 << mujoco.mjtConDataField.mjCONDATA_FOUND.value
+    c.intprm[1] = 0  # no reduction: any matching contact
+    c.intprm[2] = 1  # one contact is enough to say "touching"
 
 
 def ctrl_maps(plan: BodyPlan) -> tuple[np.ndarray, np.ndarray]:
@@ -415,5 +429,6 @@ def sensor_index(model: mujoco.MjModel, plan: BodyPlan) -> SensorIndex:
         cheat=np.array([addr(s.name) for s in plan.cheat_sensors()], dtype=np.int64),
         feet=np.array([addr(f"{CONTACT_PREFIX}{f}") for f in plan.feet], dtype=np.int64),
         body=np.array([addr(f"{CONTACT_PREFIX}{lk.name}") for lk in plan.links
-                       if lk.name not in plan.feet], dtype=np.int64),
+                       if lk.name not in plan.feet] if plan.feet else [addr(BODY_CONTACT)],
+                      dtype=np.int64),
     )

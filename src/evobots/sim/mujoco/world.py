@@ -101,6 +101,13 @@ def compile_world(plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions,
                   spec: mujoco.MjSpec | None = None) -> MujocoWorld:
     """Compile (``spec``: the already built spec of this plan and terrain, else one without
     visuals, which only pictures use) and settle."""
+    return compile_settled(plan, terrain, physics, spec)[0]
+
+
+def compile_settled(plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions,
+                    spec: mujoco.MjSpec | None = None) -> tuple[MujocoWorld, mujoco.MjData]:
+    """:func:`compile_world`, and the MjData it settled in (free for a first rollout:
+    making one costs more than half a millisecond, its arena being 14 MB)."""
     spec = spec or build_spec(plan, terrain, physics, visuals=False)
     model = spec.compile()
     mid, half = ctrl_maps(plan)
@@ -109,14 +116,13 @@ def compile_world(plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions,
     world = MujocoWorld(plan, terrain, physics, model, sensor_index(model, plan),
                         SensorLayout.from_plan(plan), mid, half, slices=state_slices(model),
                         hinge_dofs=hinge_dofs)
-    settle(world)
-    return world
+    return world, settle(world)
 
 
-def settle(world: MujocoWorld) -> None:
+def settle(world: MujocoWorld) -> mujoco.MjData:
     """Drop the robot with its hinges at their start angles, position servos holding
     mid-range and velocity servos speed 0 (both are ``ctrl_mid``), and let it come to rest;
-    store the state."""
+    store the state. Returns the data it settled in."""
     m = world.model
     d = mujoco.MjData(m)
     for name, angle in start_angles(world.plan).items():
@@ -133,6 +139,7 @@ def settle(world: MujocoWorld) -> None:
     mujoco.mj_getState(m, d, world.init_state, FULL)
     world.init_warmstart = d.qacc_warmstart.copy()
     world.init_sensordata = d.sensordata.copy()
+    return d
 
 
 def settled_data(world: MujocoWorld) -> mujoco.MjData:
