@@ -8,8 +8,8 @@ one evaluator, and every generation all their genomes go to it at once
 own optimizer, run directory, history, checkpoints and outputs, exactly those it gets run
 alone (``tests/test_lockstep.py``). What it buys is a full batch for a vectorised
 environment: one (1+4)-ES asks for 4 CGP graphs a generation and pays Python's cost per
-generation for them; 20 seeds fill one kernel call with 80 (``docs/benchmarks.md``: about
-twice the evaluations per second).
+generation for them; 20 seeds fill one kernel call with 80 (``docs/benchmarks.md``: 1.4 to
+1.6 times the evaluations per second, history rows included).
 
 If anything in a batch raises, which run caused it cannot be told: the runs that had not
 finished let go of their folders and are run one at a time instead, each resuming from its
