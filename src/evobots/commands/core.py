@@ -117,7 +117,7 @@ def cmd_resume(args: argparse.Namespace) -> int:
     if args.address and runner.config.run.evaluator != "ray":
         raise UserError(f"--address {args.address}: only for --executor ray (the run's "
                         f"run.evaluator is {runner.config.run.evaluator!r})")
-    if runner.config.run.evaluator == "ray":
+    if runner.config.run.evaluator == "ray" and not runner.optimizer.done:
         from ..evaluation.ray import connect
 
         connect(runner.config.run.address)  # an unreachable cluster is one line, first
