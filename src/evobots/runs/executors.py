@@ -94,6 +94,19 @@ def error_line(e: BaseException) -> str:
     return f"{type(e).__name__}: {text[0]}" if text else type(e).__name__
 
 
+def open_runner(job: RunJob, where: Path, environment: Any = None) -> Any:
+    """The job's :class:`~evobots.runs.runner.Runner` in ``where``: its checkpoint resumed,
+    or the run started over (``environment``: one to share, see evobots.runs.lockstep)."""
+    from ..config import validate
+    from .runner import Runner
+
+    if job.resume:
+        return Runner.open(where, workers=job.workers, resume=True, environment=environment)
+    config = validate(job.config, f"run {job.name}")
+    return Runner.create(config, where, preset=job.preset, workers=job.workers, force=True,
+                         environment=environment)
+
+
 def execute(job: RunJob, run_dir: Path | None = None) -> RunOutcome:
     """Run one job in this process, in ``run_dir`` (default: the job's own run_dir).
 
@@ -101,27 +114,20 @@ def execute(job: RunJob, run_dir: Path | None = None) -> RunOutcome:
     environment raising, a full disk) is a ``"failed"`` outcome with its one-line error.
     KeyboardInterrupt (and SystemExit) do propagate: stopping the sweep is not a run failing.
     """
-    from ..config import validate
     from ..registry import register_parts
-    from .runner import Runner
 
     where = Path(run_dir) if run_dir is not None else Path(job.run_dir)
     host = socket.gethostname()
     started = time.time()
     try:
         register_parts(job.parts)
-        if job.resume:
-            runner = Runner.open(where, workers=job.workers, resume=True)
-        else:
-            config = validate(job.config, f"run {job.name}")
-            runner = Runner.create(config, where, preset=job.preset, workers=job.workers,
-                                   force=True)
+        runner = open_runner(job, where)
         try:
             runner.run(quiet=True)
         finally:
             # The runner holds the run directory's lock: let go of it now, not whenever
             # the garbage collector gets to it, so a retry in this process can take it.
-            del runner
+            runner.release()
     except Exception as e:  # noqa: BLE001 - any failure of the run is the run's outcome
         return RunOutcome(job.name, "failed", error_line(e), host, started, time.time())
     return RunOutcome(job.name, "finished", None, host, started, time.time())

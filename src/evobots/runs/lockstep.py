@@ -2,7 +2,7 @@
 
 A sweep repeats each cell over seeds. Where the environment is a pure function of its
 settings and every individual's key (``Environment.seeded`` False: the CGP benchmarks, the
-light field, OneMax, x², a user's function), the seeds of a cell share one environment and
+light field, OneMax, x²), the seeds of a cell share one environment and
 one evaluator, and every generation all their genomes go to it at once
 (:func:`~evobots.runs.experiment.step_together`). Each run is still a run of its own: its
 own optimizer, run directory, history, checkpoints and outputs, exactly those it gets run
@@ -85,22 +85,10 @@ def run_group(jobs: Sequence[RunJob], done: Done, start: Start | None = None,
     _stepped_together(claimed, done, alone)
 
 
-def _open(job: RunJob, environment: Any) -> Runner:
-    from ..config import validate
-    from .runner import Runner
-
-    where = Path(job.run_dir)
-    if job.resume:
-        return Runner.open(where, workers=job.workers, resume=True, environment=environment)
-    config = validate(job.config, f"run {job.name}")
-    return Runner.create(config, where, preset=job.preset, workers=job.workers, force=True,
-                         environment=environment)
-
-
 def _stepped_together(jobs: Sequence[RunJob], done: Done,
                       alone: Callable[[RunJob], Any]) -> None:
     from ..evaluation import make_evaluator
-    from .executors import RunOutcome, error_line
+    from .executors import RunOutcome, error_line, open_runner
     from .experiment import step_together
     from .runner import worker_count
 
@@ -110,7 +98,7 @@ def _stepped_together(jobs: Sequence[RunJob], done: Done,
     environment = None
     for job in jobs:
         try:
-            runner = _open(job, environment)
+            runner = open_runner(job, Path(job.run_dir), environment)
         except Exception as e:  # noqa: BLE001 - this run's failure, the others go on
             done(RunOutcome(job.name, "failed", error_line(e), host, started, time.time()))
             continue

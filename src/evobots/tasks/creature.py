@@ -364,7 +364,7 @@ class Creature(Environment):
     # ------------------------------------------------------------------ outputs
     def champion_world(self, champion: Champion) -> tuple[World, Controller]:
         plan, motors, _ = self.body(champion.genome)
-        world = self.world(plan, self.terrain(np.asarray(champion.key)))
+        world = self.world(plan, self.terrain(np.asarray(champion.key)), champion.genome)
         return world, self.motors([motors])
 
     def replay(self, champion: Champion, seconds: float | None = None, fps: int = 30) -> Replay:
