@@ -16,9 +16,13 @@ and one robot's control step for a controller: the same kernel serves both.
   :meth:`CGPController.reset` forgets them.
 
 :class:`CGPEncoding` is the ``[controller] kind = "cgp"`` part: graph inputs are the
-environment's sensors (or 0.5 each when ``controller.sensors`` is off, seed 002 3.3.1),
-outputs are clipped to [-1, 1]. A graph that reads no sensors is a function of time only, so
-its whole output sequence is computed up front for the batch and simulated open loop.
+environment's sensors (or 0.5 each when ``controller.sensors`` is off, seed 002 3.3.1; a
+list such as ``["joints"]`` names the sensor groups to read where the environment offers a
+choice), outputs are clipped to [-1, 1] (``controller.output_scaling = "clip"``) or scaled
+onto it by tanh (``"tanh"``: seed 002, 3.3.1, "both the inputs and outputs of the graph are
+scaled to between -1 and +1"; the thesis names no map, see docs/thesis.md). A graph that
+reads no sensors is a function of time only, so its whole output sequence is computed up
+front for the batch and simulated open loop.
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
+from ..errors import UserError
 from ..genomes.cgp import MODES, CGPSpace, Mode
 from ..settings import Section
 from .base import Controller, ControllerIO, Encoding
@@ -52,6 +57,27 @@ def _lookup_template(n: int, ni: int, nn: int) -> tuple[np.ndarray, np.ndarray]:
     bases = np.arange(0, n * w, w)[:, None]
     where.flags.writeable = bases.flags.writeable = False  # shared: copied to be filled
     return where.reshape(-1), bases
+
+
+def node_params(space: CGPSpace, table: tuple[Function, ...], genomes: np.ndarray,
+                active: np.ndarray) -> np.ndarray | None:
+    """Every node's parameters as its function reads them, ``(n, N, P)`` in [0, 1] (None
+    without parameters): the genes, except that a node whose function ``shares`` another's
+    takes those of its graph's first active node of that function, when there is one
+    (``wave2-shared``, seed 002 4.6.1)."""
+    if not space.n_params:
+        return None
+    fn, _, par, _ = space.split(genomes)
+    p = par.astype(np.float64) / max(space.param_levels - 1, 1)
+    names = [f.name for f in table]
+    for i, f in enumerate(table):
+        if f.shares is None or f.shares not in names:
+            continue
+        source = active & (fn == names.index(f.shares))
+        has = source.any(axis=1)
+        r, c = np.nonzero((fn == i) & has[:, None])
+        p[r, c] = p[r, source.argmax(axis=1)[r]]
+    return p
 
 
 def _lookup(n: int, ni: int, nn: int) -> tuple[np.ndarray, np.ndarray]:
@@ -107,9 +133,15 @@ class Graphs:
         # (Genes out of range, which this space never makes, read the last node.)
         self._outputs = where.take(bases + np.minimum(self.outputs, w - 1))
         reads = where.take(base + np.minimum(genes[:, 1 : 1 + a].T, w - 1))
+        #: (n, N, P) parameters when a function takes another node's (else None: each
+        #: node's own genes, read below).
+        self.node_params = (node_params(space, table, genomes, self.active)
+                            if any(f.shares for f in table) else None)
         # Without parameters every group gets the same empty ones (no function reads them).
         params = ((genes[:, 1 + a :].astype(np.float64) / max(space.param_levels - 1, 1)
                    )[:, None, :] if space.n_params else None)
+        if self.node_params is not None:
+            params = self.node_params[rows, nodes][:, None, :]
         no_params = np.zeros((0, 1, 0))
         # Groups and stages end where the function or the stage changes (a few hundred
         # nodes at most: quicker as lists than in numpy's calls).
@@ -218,7 +250,8 @@ class StepKernel:
         self.n, self.n_inputs, self.passes = n, ni, graphs.passes
         self.size = n * (ni + space.n_nodes)
         fn, src, par, _ = space.split(graphs.genomes)
-        params = par.astype(np.float64) / max(space.param_levels - 1, 1)
+        params = (par.astype(np.float64) / max(space.param_levels - 1, 1)
+                  if graphs.node_params is None else graphs.node_params)
         self.outputs = graphs.outputs * n + np.arange(n)[:, None]
         fixed: dict[Function, list[tuple[np.ndarray, np.ndarray]]] = {}
         slots = []
@@ -287,8 +320,16 @@ class StepKernel:
 
 
 # ---------------------------------------------------------------------------- config
-FunctionSetName = Literal["basic", "const", "compare", "sincos", "log", "two-sine", "boolean",
-                          "boolean-xor", "arithmetic"]
+FunctionSetName = Literal["basic", "const", "const-integer", "compare", "sincos", "log",
+                          "two-sine", "two-sine-shared", "boolean", "boolean-xor",
+                          "arithmetic"]
+#: How graph outputs become actuator values in [-1, 1]: clipped, or scaled by tanh.
+OutputScaling = Literal["clip", "tanh"]
+
+
+def scale_outputs(x: np.ndarray, how: OutputScaling) -> np.ndarray:
+    """Graph outputs as actuator values in [-1, 1] (``controller.output_scaling``)."""
+    return np.tanh(x) if how == "tanh" else np.clip(x, -1.0, 1.0)
 
 
 class CGPSettings(Section):
@@ -306,7 +347,10 @@ class CGPSettings(Section):
     #: One named set, or several combined (``["sincos", "two-sine"]``).
     functions: FunctionSetName | list[FunctionSetName] = "basic"
     #: Graph inputs: the environment's sensors; off, each input is 0.5 (seed 002, 3.3.1).
-    sensors: bool = False
+    #: A list names the sensor groups to read (the quadruped's: joints, touch, rays).
+    sensors: bool | list[str] = False
+    #: Outputs to [-1, 1]: "clip", or "tanh" (seed 002, 3.3.1: outputs "scaled").
+    output_scaling: OutputScaling = "clip"
     #: Inputs without sensors (seed 002 has eight).
     inputs: int = Field(8, ge=1, le=1000)
     #: Quantisation of node parameters (wave attack and decay, constants).
@@ -318,6 +362,14 @@ class CGPSettings(Section):
         if isinstance(v, list) and not v:
             raise ValueError("controller.functions: name at least one function set (one of "
                              f"{', '.join(FUNCTION_SETS)})")
+        return v
+
+    @field_validator("sensors")
+    @classmethod
+    def _groups(cls, v: Any) -> Any:
+        if isinstance(v, list) and (not v or len(set(v)) != len(v)):
+            raise ValueError("controller.sensors: name each sensor group once (or give true "
+                             "or false)")
         return v
 
     @model_validator(mode="after")
@@ -341,12 +393,14 @@ class CGPSettings(Section):
 # ---------------------------------------------------------------------------- controller
 class CGPController(Controller):
     """A batch of CGP graphs driving a simulator: inputs are its sensors (or 0.5 each),
-    outputs its actuators, clipped to [-1, 1]."""
+    outputs its actuators, clipped or scaled to [-1, 1] (``scaling``)."""
 
-    def __init__(self, graphs: Graphs, reads_sensors: bool, n_inputs: int) -> None:
+    def __init__(self, graphs: Graphs, reads_sensors: bool, n_inputs: int,
+                 scaling: OutputScaling = "clip") -> None:
         self.graphs = graphs
         self.reads_sensors = reads_sensors
         self.n_inputs = n_inputs
+        self.scaling: OutputScaling = scaling
         self._memory: np.ndarray | None = None
         self._kernel: StepKernel | None = None
         self._still: np.ndarray | None = None  # the inputs without sensors
@@ -386,14 +440,15 @@ class CGPController(Controller):
             if self._still is None:
                 self._still = np.full((self.n, self.n_inputs), DEFAULT_INPUT)
             x = self._still
-        return np.clip(self._kernel.run(x, t, memory), -1.0, 1.0)
+        return scale_outputs(self._kernel.run(x, t, memory), self.scaling)
 
     def open_loop(self, times: np.ndarray) -> np.ndarray | None:
         if self.reads_sensors:
             return None
         times = np.asarray(times, dtype=np.float64)
         if not self.recurrent:  # a function of time only: every step in one run
-            return np.clip(self.graphs.run(self._inputs(None, len(times)), times), -1.0, 1.0)
+            return scale_outputs(self.graphs.run(self._inputs(None, len(times)), times),
+                                 self.scaling)
         self.reset()
         out = np.stack([self(float(t), np.empty((self.n, 0))) for t in times], axis=1)
         self.reset()
@@ -402,7 +457,7 @@ class CGPController(Controller):
     def take(self, rows: np.ndarray) -> CGPController:
         g = self.graphs
         return CGPController(Graphs(g.space, g.table, g.genomes[np.asarray(rows)]),
-                             self.reads_sensors, self.n_inputs)
+                             self.reads_sensors, self.n_inputs, self.scaling)
 
 
 class CGPEncoding(Encoding):
@@ -414,8 +469,12 @@ class CGPEncoding(Encoding):
     def __init__(self, settings: CGPSettings, io: ControllerIO) -> None:
         super().__init__(settings, io)
         self.table = settings.table()
-        self.reads = settings.sensors or io.fixed_inputs
+        self.reads = bool(settings.sensors) or io.fixed_inputs
         self.n_inputs = io.n_inputs if self.reads else settings.inputs
+        if isinstance(settings.sensors, list) and not io.fixed_inputs and not getattr(
+                io, "selected", False):
+            raise UserError(f"controller.sensors = {settings.sensors!r}: this environment "
+                            "offers no choice of sensors; give true or false")
         if self.reads and io.n_inputs == 0:
             raise ValueError("controller.sensors = true: this environment has no sensors")
         self._space = settings.space(self.n_inputs, io.n_outputs)
@@ -428,7 +487,8 @@ class CGPEncoding(Encoding):
         return Graphs(self._space, self.table, genomes)
 
     def controller(self, genomes: np.ndarray, keys: np.ndarray | None = None) -> CGPController:
-        return CGPController(self.graphs(genomes), self.reads, self.n_inputs)
+        return CGPController(self.graphs(genomes), self.reads, self.n_inputs,
+                             self.settings.output_scaling)
 
     def input_names(self) -> tuple[str, ...]:
         if self.reads:

@@ -16,8 +16,19 @@ seconds, then falls back along half a cosine in ``decay`` seconds, so its period
 in ``WAVE_SECONDS`` (s); the ``two-sine`` set's second wave node (4.6) is the same wave
 half a cycle earlier.
 
-**The constant node** "gives one evolved integer as output"; with the graph's values
-scaled to [-1, 1] (3.3.1), here its parameter maps onto [-1, 1].
+**The constant node** "gives one evolved integer as output". ``const`` maps its parameter
+onto a float in [-1, 1] instead; ``const-int`` (the ``const-integer`` set, which the thesis
+sweeps use) gives the integer: one of ``CONST_INTEGERS`` (-10..10), each about equally
+likely. The thesis gives no range: its nodes are three genes long (function and two sources,
+3.3.1), so its integer is probably a spare gene's value; ours is the node's parameter.
+
+**The second wave node (seed 002, 4.6.1)** "uses all the same settings as the first, but
+the phase is half a cycle earlier". ``wave2`` (the ``two-sine`` set) is a wave half a cycle
+earlier with its own evolved attack and decay. ``wave2-shared`` (the ``two-sine-shared`` set,
+used by the thesis sweeps) is the thesis's: it takes the attack and decay of the graph's
+first active ``wave`` node (the lowest-numbered), so the two run exactly half a cycle apart;
+only a graph without an active ``wave`` node gives it its own. A function's ``shares`` names
+whose parameters it takes this way; the kernels apply it when they decode a batch.
 """
 
 from __future__ import annotations
@@ -29,6 +40,8 @@ import numpy as np
 
 #: Range (s) of a wave node's attack and decay parameters.
 WAVE_SECONDS = (0.1, 2.5)
+#: The integers ``const-int`` gives (seed 002, 4.2.1: "one evolved integer").
+CONST_INTEGERS = (-10, 10)
 #: Below this magnitude a divisor or a logarithm's argument counts as zero.
 TINY = 1e-9
 #: exp's argument is capped here (e^20 is about 5e8).
@@ -50,6 +63,9 @@ class Function:
     #: code export; helpers they call are defined by the exporter.
     c: str = ""
     py: str = ""
+    #: Takes its parameters from the graph's first active node of this function, when the
+    #: graph has one (``wave2-shared``: the first wave's attack and decay, seed 002 4.6.1).
+    shares: str | None = None
 
 
 def _div(a: np.ndarray, b: np.ndarray, p: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -88,6 +104,13 @@ def _wave(shift: float) -> Fn:
     return f
 
 
+def _const_int(a: np.ndarray, b: np.ndarray, p: np.ndarray, t: np.ndarray) -> np.ndarray:
+    lo, hi = CONST_INTEGERS
+    span = float(hi - lo)
+    return np.broadcast_to(np.minimum(np.floor(_param(p, 0) * (span + 1.0)), span) + lo,
+                           a.shape)
+
+
 def _seconds(u: np.ndarray) -> np.ndarray:
     lo, hi = WAVE_SECONDS
     return lo + (hi - lo) * u
@@ -108,6 +131,13 @@ FUNCTIONS: dict[str, Function] = {f.name: f for f in [
              py="wave({t}, {p0}, {p1}, 0.5)"),
     Function("const", 0, lambda a, b, p, t: np.broadcast_to(2.0 * _param(p, 0) - 1.0, a.shape),
              params=True, c="(2.0 * {p0} - 1.0)", py="(2.0 * {p0} - 1.0)"),
+    Function("wave2-shared", 0, _wave(0.5), params=True, shares="wave",
+             c="wave({t}, {p0}, {p1}, 0.5)", py="wave({t}, {p0}, {p1}, 0.5)"),
+    Function("const-int", 0, _const_int, params=True,
+             c=f"(fmin(floor({{p0}} * {CONST_INTEGERS[1] - CONST_INTEGERS[0] + 1}.0), "
+               f"{CONST_INTEGERS[1] - CONST_INTEGERS[0]}.0) + {CONST_INTEGERS[0]}.0)",
+             py=f"(min(math.floor({{p0}} * {CONST_INTEGERS[1] - CONST_INTEGERS[0] + 1}.0), "
+                f"{CONST_INTEGERS[1] - CONST_INTEGERS[0]}.0) + {CONST_INTEGERS[0]}.0)"),
     Function("abs", 1, lambda a, b, p, t: np.abs(a), c="fabs({a})", py="abs({a})"),
     Function("compare", 2, lambda a, b, p, t: np.sign(a - b), c="cmp({a}, {b})",
              py="cmp({a}, {b})"),
@@ -133,14 +163,17 @@ FUNCTIONS: dict[str, Function] = {f.name: f for f in [
 
 _BASIC = ("add", "sub", "mul", "div", "wave", "min", "max")
 #: The named function sets. Seed 002's (4.2.1) all hold the basic set; ``two-sine`` (4.6)
-#: adds the second wave node to whichever sets it is combined with.
+#: adds the second wave node to whichever sets it is combined with; ``const-integer`` and
+#: ``two-sine-shared`` are the thesis's own constant and second wave (see above).
 FUNCTION_SETS: dict[str, tuple[str, ...]] = {
     "basic": _BASIC,
     "const": (*_BASIC, "const"),
+    "const-integer": (*_BASIC, "const-int"),
     "compare": (*_BASIC, "abs", "compare"),
     "sincos": (*_BASIC, "sin", "cos"),
     "log": (*_BASIC, "exp", "ln", "log10"),
     "two-sine": (*_BASIC, "wave2"),
+    "two-sine-shared": (*_BASIC, "wave2-shared"),
     "boolean": ("and", "or", "nand", "nor"),
     "boolean-xor": ("and", "or", "nand", "nor", "xor"),
     "arithmetic": ("add", "sub", "mul", "div"),

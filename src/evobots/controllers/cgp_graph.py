@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .cgp_functions import WAVE_SECONDS
+from .cgp_functions import CONST_INTEGERS, FUNCTIONS, WAVE_SECONDS
 
 if TYPE_CHECKING:
     from .cgp import CGPEncoding
@@ -56,14 +56,18 @@ class ActiveGraph:
 def active_graph(encoding: CGPEncoding, genome: np.ndarray) -> ActiveGraph:
     space = encoding.space
     g = np.asarray(genome, dtype=np.int64)[None]
-    fn, src, par, outs = space.split(g)
+    from .cgp import node_params
+
+    fn, src, _, outs = space.split(g)
     act = space.active(g)[0]
-    scale = max(space.param_levels - 1, 1)
+    # The parameters as the kernel reads them (a wave2-shared node's are its first wave's).
+    par = node_params(space, encoding.table, g, act[None])
     nodes = []
     for k in np.flatnonzero(act):
         fun = encoding.table[int(fn[0, k])]
         nodes.append(Node(int(k), fun.name, tuple(int(s) for s in src[0, k, : fun.arity]),
-                          tuple(float(p) / scale for p in par[0, k]) if fun.params else ()))
+                          tuple(float(p) for p in par[0, k])
+                          if fun.params and par is not None else ()))
     return ActiveGraph(encoding.input_names(), encoding.io.outputs, tuple(nodes),
                        tuple(int(o) for o in outs[0]), space.mode, space.rows)
 
@@ -78,6 +82,10 @@ def param_text(node: Node) -> str:
         return f"attack {a:.2f} s, decay {d:.2f} s"
     if node.function == "const":
         return f"{2.0 * node.params[0] - 1.0:.3f}"
+    if node.function == "const-int":
+        value = FUNCTIONS["const-int"].fn(np.zeros(1), np.zeros(1),
+                                          np.array([node.params]), np.zeros(1))
+        return f"{int(value[0]):d} (of {CONST_INTEGERS[0]}..{CONST_INTEGERS[1]})"
     return ", ".join(f"{p:.3f}" for p in node.params)
 
 

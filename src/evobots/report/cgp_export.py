@@ -12,7 +12,8 @@ C, run both on inputs recorded from a simulation and compare to 1e-9):
 
 ``t`` is the time in seconds since the start of the episode (the wave nodes' clock);
 ``in`` holds the sensor values in the order the comment lists (ignored, every input 0.5,
-when the graph was evolved without sensors); ``out`` gets one value in [-1, 1] per output.
+when the graph was evolved without sensors); ``out`` gets one value in [-1, 1] per output,
+clipped or scaled by tanh as the controller's ``output_scaling`` says.
 Only active nodes are written; parameters are baked in as exact decimal constants.
 """
 
@@ -59,6 +60,7 @@ C_HELPERS = {
     "clampv": "static double clampv(double x) { return x > EVOBOTS_BIG ? EVOBOTS_BIG : "
               "(x < -EVOBOTS_BIG ? -EVOBOTS_BIG : x); }",
     "clip1": "static double clip1(double x) { return x > 1.0 ? 1.0 : (x < -1.0 ? -1.0 : x); }",
+    "tanh1": "static double tanh1(double x) { return tanh(x); }",
     "pdiv": f"static double pdiv(double a, double b) {{ return fabs(b) > {TINY!r} ? a / b "
             ": 0.0; }",
     "plog": f"static double plog(double a) {{ return fabs(a) > {TINY!r} ? log(fabs(a)) "
@@ -82,6 +84,8 @@ PY_HELPERS = {
     return BIG if x > BIG else (-BIG if x < -BIG else x)""",
     "clip1": """def clip1(x):
     return 1.0 if x > 1.0 else (-1.0 if x < -1.0 else x)""",
+    "tanh1": """def tanh1(x):
+    return math.tanh(x)""",
     "pdiv": f"""def pdiv(a, b):
     return a / b if abs(b) > {TINY!r} else 0.0""",
     "plog": f"""def plog(a):
@@ -108,8 +112,9 @@ def _helpers(table: dict[str, str], code: list[str], sep: str) -> str:
                     if re.search(rf"\b{name}\(", text)) + "\n"
 
 
-def _lines(graph: ActiveGraph, lang: str) -> tuple[list[str], list[str]]:
-    """(node assignments of one pass, output expressions)."""
+def _lines(graph: ActiveGraph, lang: str, scaling: str = "clip"
+           ) -> tuple[list[str], list[str]]:
+    """(node assignments of one pass, output expressions, clipped or tanh-scaled)."""
     ni = len(graph.inputs)
     inputs = "in_" if lang == "python" else "x"
 
@@ -117,13 +122,14 @@ def _lines(graph: ActiveGraph, lang: str) -> tuple[list[str], list[str]]:
         return f"{inputs}[{s}]" if s < ni else f"v[{s - ni}]"
 
     body = [f"v[{node.index}] = clampv({_expr(node, lang, ref)})" for node in graph.nodes]
-    return body, [f"clip1({ref(s)})" for s in graph.output_sources]
+    wrap = "tanh1" if scaling == "tanh" else "clip1"
+    return body, [f"{wrap}({ref(s)})" for s in graph.output_sources]
 
 
 def to_c(encoding: CGPEncoding, genome: np.ndarray, note: str = "") -> str:
     graph = active_graph(encoding, genome)
     reads = encoding.reads
-    body, outs = _lines(graph, "c")
+    body, outs = _lines(graph, "c", encoding.settings.output_scaling)
     nn = encoding.space.n_nodes
     ni = len(graph.inputs)
     passes = 2 if graph.mode == "cyclic" else 1
@@ -186,7 +192,7 @@ def to_c(encoding: CGPEncoding, genome: np.ndarray, note: str = "") -> str:
 def to_python(encoding: CGPEncoding, genome: np.ndarray, note: str = "") -> str:
     graph = active_graph(encoding, genome)
     reads = encoding.reads
-    body, outs = _lines(graph, "python")
+    body, outs = _lines(graph, "python", encoding.settings.output_scaling)
     nn = encoding.space.n_nodes
     ni = len(graph.inputs)
     passes = 2 if graph.mode == "cyclic" else 1

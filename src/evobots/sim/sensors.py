@@ -10,7 +10,9 @@ controller's vector (thesis 3.1.2):
   (the thesis's 0..500 cm scaled to 0.00..1.00).
 
 Only ``role="control"`` sensors are in the vector; the anti-cheat sensors are read separately
-by the fitness and never reach the controller.
+by the fitness and never reach the controller. :data:`SENSOR_GROUPS` names the kinds a
+controller may pick (``controller.sensors = ["joints"]``): seed 002's 4.9 experiment reads
+the eight leg-joint angles only, and its distance sensors "were never used" in runs (3.1.3).
 """
 
 from __future__ import annotations
@@ -20,6 +22,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .plan import BodyPlan
+
+#: The sensor groups a controller may read, by the kind of sensor each holds.
+SENSOR_GROUPS = {"joints": "joint_angle", "touch": "touch", "rays": "range"}
 
 #: Newtons of summed normal force above which a touch sensor reads 1 (filters solver noise).
 TOUCH_THRESHOLD = 1e-3
@@ -75,4 +80,10 @@ class SensorLayout:
 
     def index(self, name: str) -> int:
         return self.names.index(name)
+
+    def columns(self, groups: list[str]) -> np.ndarray:
+        """The positions in the vector of the sensors of ``groups`` (names of
+        :data:`SENSOR_GROUPS`), group by group in the order given, plan order within one."""
+        return np.array([i for g in groups for i, kind in enumerate(self.kinds)
+                         if kind == SENSOR_GROUPS[g]], dtype=np.int64)
 

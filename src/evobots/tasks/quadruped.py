@@ -17,6 +17,7 @@ direction or along ``fitness.heading_deg``. The anti-cheat sensor on the back ze
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar, Literal
 
@@ -47,7 +48,7 @@ from ..sim.labels import (
 )
 from ..sim.plan import BodyPlan
 from ..sim.replay import Replay
-from ..sim.sensors import SensorLayout
+from ..sim.sensors import SENSOR_GROUPS, SensorLayout
 from ..sim.terrain import Terrain, TerrainSpec
 
 #: Random stream of terrain layouts (apart from anything else seeded by a key or the run).
@@ -187,6 +188,41 @@ class QuadrupedSettings(Section):
     fitness: FitnessSection = Field(default_factory=FitnessSection)  # type: ignore[arg-type]
 
 
+@dataclass(frozen=True)
+class SelectedIO(ControllerIO):
+    """The inputs of a controller that reads a chosen part of the robot's sensors."""
+
+    selected: bool = True
+
+
+class SelectedSensors(Controller):
+    """A controller batch fed only some columns of the robot's sensor vector."""
+
+    def __init__(self, inner: Controller, columns: np.ndarray) -> None:
+        self.inner, self.columns = inner, columns
+        self.reads_sensors = inner.reads_sensors
+
+    @property
+    def n(self) -> int:
+        return self.inner.n
+
+    @property
+    def n_outputs(self) -> int:
+        return self.inner.n_outputs
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+    def __call__(self, t: float, sensors: np.ndarray) -> np.ndarray:
+        return self.inner(t, np.asarray(sensors)[:, self.columns])
+
+    def open_loop(self, times: np.ndarray) -> np.ndarray | None:
+        return self.inner.open_loop(times)
+
+    def take(self, rows: np.ndarray) -> SelectedSensors:
+        return SelectedSensors(self.inner.take(rows), self.columns)
+
+
 class Quadruped(Environment):
     """The physics, fitness and outputs of quadruped walking, for any controller kind."""
 
@@ -204,14 +240,32 @@ class Quadruped(Environment):
         self.check_terrain()
 
     # ------------------------------------------------------------------ controller
+    def sensor_columns(self) -> np.ndarray | None:
+        """The control sensors the controller reads when ``controller.sensors`` names groups
+        (seed 002, 4.9: the joint angles only), as positions in the robot's sensor vector;
+        None when it reads all of them or none."""
+        groups = getattr(self.settings.controller, "sensors", None)
+        if not isinstance(groups, list):
+            return None
+        for g in groups:
+            if g not in SENSOR_GROUPS:
+                raise UserError(f"controller.sensors: unknown sensor {g!r}; the quadruped's "
+                                f"are {', '.join(SENSOR_GROUPS)}")
+        return SensorLayout.from_plan(self.plan).columns(groups)
+
     def controller_io(self) -> ControllerIO:
-        return ControllerIO(SensorLayout.from_plan(self.plan).names,
-                            tuple(a.joint for a in self.plan.actuators),
-                            self.physics.control_dt)
+        names = SensorLayout.from_plan(self.plan).names
+        outputs = tuple(a.joint for a in self.plan.actuators)
+        columns = self.sensor_columns()
+        if columns is None:
+            return ControllerIO(names, outputs, self.physics.control_dt)
+        return SelectedIO(tuple(names[i] for i in columns), outputs, self.physics.control_dt)
 
     def controller(self, genomes: np.ndarray) -> Controller:
-        """The controllers of a batch of genomes."""
-        return self.encoding.controller(genomes)
+        """The controllers of a batch of genomes (reading only the sensors they select)."""
+        ctrl = self.encoding.controller(genomes)
+        columns = self.sensor_columns()
+        return ctrl if columns is None else SelectedSensors(ctrl, columns)
 
     # ------------------------------------------------------------------ pickling
     def __getstate__(self) -> dict[str, Any]:
