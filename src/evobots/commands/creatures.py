@@ -25,6 +25,9 @@ from .argtypes import whole
 
 #: The preset an imported DNA is evaluated under unless --preset names another.
 IMPORT_PRESET = "creature-climb"
+#: ``--fitness`` choices: every measure (see :mod:`evobots.tasks.creature`).
+MEASURE_CHOICES = ("distance", "framework-distance", "max-distance", "final-height",
+                   "max-height", "climb", "height-naive")
 #: Fitness ratios between engines beyond which a creature is engine-dependent.
 RATIO_RANGE = (0.5, 2.0)
 
@@ -58,8 +61,12 @@ def register(sub: Any) -> None:
 def _sim_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--engine", choices=("mujoco", "pybullet"))
     p.add_argument("--mode", choices=("compat", "default"))
-    p.add_argument("--terrain", choices=("flat", "mountain"))
-    p.add_argument("--fitness", choices=("distance", "height-naive", "climb"))
+    p.add_argument("--terrain", choices=("flat", "mountain", "framework-mountain"))
+    p.add_argument("--fitness", choices=MEASURE_CHOICES)
+    p.add_argument("--gene-spec", metavar="NAME",
+                   help="how the CSV's genes decode: a variant of the framework's "
+                        "get_gene_spec (1/4, 2/3, 2/2, 1/3-r0.5; default: the run's, "
+                        "else 1/4)")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config key (repeatable)")
 
@@ -67,7 +74,8 @@ def _sim_flags(p: argparse.ArgumentParser) -> None:
 def _overrides(args: argparse.Namespace) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for flag, key in (("engine", "sim.engine"), ("mode", "sim.mode"),
-                      ("terrain", "terrain.kind"), ("fitness", "fitness.measure")):
+                      ("terrain", "terrain.kind"), ("fitness", "fitness.measure"),
+                      ("gene_spec", "dna.gene_spec")):
         if getattr(args, flag, None) is not None:
             out[key] = getattr(args, flag)
     return out
@@ -93,6 +101,7 @@ def cmd_import_dna(args: argparse.Namespace) -> int:
     from ..sim.dna_csv import read_dna_csv
 
     genes = read_dna_csv(args.csv)
+    _say_spec(args, args.csv)
     base, _ = build_config(args.preset)
     _check_creature(base, f"--preset {args.preset}")
     over = _dna_overrides(genes) | _overrides(args)
@@ -107,10 +116,28 @@ def cmd_import_dna(args: argparse.Namespace) -> int:
     result = runner.run(quiet=True)
     best = runner.store.read_best()
     info = best.get("info") or {}
-    print(f"imported {len(genes)} genes from {args.csv}: fitness {result.best_fitness:.6g} "
+    print(f"imported {len(genes)} genes from {args.csv} (gene spec "
+          f"{info.get('gene_spec', '1/4')}): fitness {result.best_fitness:.6g} "
           f"({config.fitness.measure}), labels: {', '.join(info.get('labels') or []) or 'none'}")
     print(f"run: {out}")
     return 0
+
+
+def _say_spec(args: argparse.Namespace, csv: Path) -> None:
+    """Read the gene spec a DNA file's sidecar names (``FILE.csv.json``, written by
+    ``export --format dna-csv``) when ``--gene-spec`` is not given, or say in one line
+    which spec is assumed: a CSV does not record its spec."""
+    if getattr(args, "gene_spec", None) is not None:
+        return
+    from ..sim.dna_csv import read_gene_spec
+
+    spec = read_gene_spec(csv)
+    if spec is not None:
+        args.gene_spec = spec
+        return
+    print(f"{csv}: assuming gene spec 1/4 (the common get_gene_spec); a CSV does not "
+          "record its spec: pass --gene-spec 2/3 (or another) for files of other framework "
+          "copies")
 
 
 # ---------------------------------------------------------------------------- evaluate
@@ -153,6 +180,8 @@ def _source(args: argparse.Namespace) -> tuple[Any, np.ndarray, np.ndarray, str]
     from ..sim.dna_csv import read_dna_csv
 
     genes = read_dna_csv(src)
+    _say_spec(args, src)
+    over |= _overrides(args)
     config, _ = build_config(IMPORT_PRESET, args.sets, overrides=_dna_overrides(genes) | over,
                              overrides_from="the command line")
     env = _environment(config)
@@ -165,9 +194,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     config, genome, key, name = _source(args)
     fitness, info = score_genome(config, genome, key)
     sim, fit = config.sim, config.fitness
-    print(f"{name}: {sim.engine}, {sim.mode} mode, {config.terrain.kind} terrain")
+    print(f"{name}: {sim.engine}, {sim.mode} mode, {config.terrain.kind} terrain, gene spec "
+          f"{info.get('gene_spec', '1/4')}")
     print(f"  fitness   {fitness:.6g} ({fit.measure})")
-    print(f"  distance  {info.get('distance', 0.0):.4f} m")
+    print(f"  distance  {info.get('distance', 0.0):.4f} m (horizontal, start to end)")
+    if "framework_distance" in info:
+        print(f"  framework {info['framework_distance']!r} m (the framework's distance "
+              "travelled: 3-D, first to last step)")
     print(f"  climb     {info.get('climb', 0.0):.4f} m")
     print(f"  height    {info.get('max_height', 0.0):.4f} m (highest root)")
     print(f"  labels    {', '.join(info.get('labels') or []) or 'none'}")

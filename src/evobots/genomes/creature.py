@@ -69,9 +69,54 @@ GENE_LENGTH = len(GENE_SPEC)
 GENE_NAMES: tuple[str, ...] = tuple(name for name, _ in GENE_SPEC)
 GENE_INDEX: dict[str, int] = {name: i for i, name in enumerate(GENE_NAMES)}
 GENE_SCALES = np.array([scale for _, scale in GENE_SPEC])
+#: Public copies of the framework differ in ``get_gene_spec``: the scales of link-length,
+#: link-radius and link-recurrence were changed between course versions, so one elite CSV
+#: decodes to different bodies under different copies. A CSV does not record which; these
+#: are the variants seen in public copies, named ``length/recurrence`` (radius 1 unless
+#: named). ``"1/4"`` is the common one and :data:`GENE_SPEC`.
+GENE_SPEC_VARIANTS: dict[str, dict[str, float]] = {
+    "1/4": {},
+    "2/3": {"link-length": 2.0, "link-recurrence": 3.0},
+    "2/2": {"link-length": 2.0, "link-recurrence": 2.0},
+    "1/3-r0.5": {"link-radius": 0.5, "link-recurrence": 3.0},
+}
+DEFAULT_GENE_SPEC = "1/4"
 #: The largest value a gene holds: the framework clips mutated values to 0.9999, which keeps
 #: ``int(joint-parent * n)`` below n and ``int(recurrence)`` below the scale.
 TOP = 0.9999
+
+
+
+def gene_scales(spec: str | dict[str, float] = DEFAULT_GENE_SPEC) -> np.ndarray:
+    """The 17 scales of a gene spec: a variant's name (:data:`GENE_SPEC_VARIANTS`) or a
+    table of per-gene scales, each gene named as in :data:`GENE_NAMES`, the rest as in the
+    common spec. Raises ``ValueError`` naming the unknown variant or gene."""
+    if isinstance(spec, str):
+        if spec not in GENE_SPEC_VARIANTS:
+            raise ValueError(f"gene spec {spec!r}: must be one of "
+                             f"{', '.join(GENE_SPEC_VARIANTS)} or a table of per-gene scales")
+        table = GENE_SPEC_VARIANTS[spec]
+    else:
+        table = spec
+    scales = GENE_SCALES.copy()
+    for name, scale in table.items():
+        if name not in GENE_INDEX:
+            raise ValueError(f"gene spec: no gene {name!r} (genes: {', '.join(GENE_NAMES)})")
+        if not (math.isfinite(scale) and scale > 0):
+            raise ValueError(f"gene spec: {name} = {scale!r} must be a positive number")
+        scales[GENE_INDEX[name]] = float(scale)
+    return scales
+
+
+def gene_spec_name(spec: str | dict[str, float]) -> str:
+    """A spec as one short string: the variant's name, or ``name=scale`` pairs."""
+    if isinstance(spec, str):
+        return spec
+    for name, table in GENE_SPEC_VARIANTS.items():
+        if np.array_equal(gene_scales(table), gene_scales(spec)):
+            return name
+    return ",".join(f"{k}={v:g}" for k, v in sorted(spec.items()))
+
 
 PointMode = Literal["step", "framework"]
 CrossoverStyle = Literal["splice", "framework"]

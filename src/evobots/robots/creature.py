@@ -184,11 +184,13 @@ def repair_dna(dna: np.ndarray | Sequence[Sequence[float]], repair: Repair = "cl
     return g, notes
 
 
-def decode_dna(dna: np.ndarray | Sequence[Sequence[float]]) -> list[FlatLink]:
+def decode_dna(dna: np.ndarray | Sequence[Sequence[float]],
+               scales: np.ndarray | None = None) -> list[FlatLink]:
     """The flat links of DNA (values outside [0, 1) are clipped first, silently; use
-    :func:`repair_dna` to hear about them)."""
+    :func:`repair_dna` to hear about them), decoded with ``scales`` (a gene spec's 17
+    scales, :func:`evobots.genomes.creature.gene_scales`; the common spec by default)."""
     g, _ = repair_dna(dna, "clip")
-    s = g * GENE_SCALES
+    s = g * (GENE_SCALES if scales is None else scales)
     k = len(g)
     # Gene i (i >= 1) picks among the i links before it; the root's own pick is discarded.
     parents = np.floor(g[:, _I["joint-parent"]] * np.arange(k)).astype(np.int64)
@@ -361,15 +363,17 @@ def creature_plan(
     speed_limit: float | None = None,
     kp: float | None = None,
     update_dt: float = UPDATE_DT,
+    scales: np.ndarray | None = None,
 ) -> tuple[BodyPlan, Motors, list[str]]:
     """``(plan, motors, notes)`` of one creature's DNA (``(k, 17)`` genes or a flat genome
     row). ``notes`` lists every repair (clipped values, raised sizes, links dropped by the
     cap). ``torque_limit``, ``speed_limit`` and ``kp`` override the mode's servo (compat:
-    velocity servo 5 N·m, 1 rad/s; default: position servo 20 N·m, 6 rad/s, kp 100)."""
+    velocity servo 5 N·m, 1 rad/s; default: position servo 20 N·m, 6 rad/s, kp 100).
+    ``scales``: the gene spec's 17 scales (the common spec by default)."""
     if mode not in ("compat", "default"):
         raise ValueError(f"unknown creature mode {mode!r}")
     genes, notes = repair_dna(dna, repair)
-    flat = decode_dna(genes)
+    flat = decode_dna(genes, scales)
     links, total = expand_links(flat, max_links)
     if total > len(links):
         notes.append(f"{total} links after recurrence, more than max_links = {max_links}: "
@@ -431,7 +435,8 @@ def creature_plan(
         pulse=np.array([flat[g].waveform <= 0.5 for g in hinge_genes], dtype=bool),
         amp=amp,
         freq=np.array([flat[g].freq for g in hinge_genes]),
-        gain=np.ones(hg.size) if compat else amp / GENE_SCALES[_I["control-amp"]],
+        gain=np.ones(hg.size) if compat else amp / (
+            GENE_SCALES if scales is None else scales)[_I["control-amp"]],
         mode=mode,
         update_dt=update_dt,
     )

@@ -94,6 +94,9 @@ class Trajectory:
     root_speed: np.ndarray  # (T,) |root linear velocity| m/s
     sensors: np.ndarray  # (T, S)
     diverged: bool = False
+    #: The root position after every physics step, where a backend records it (PyBullet's
+    #: framework runs do: the framework measures its distance from these).
+    positions: np.ndarray | None = None
 
     @property
     def seconds(self) -> float:

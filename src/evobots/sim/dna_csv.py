@@ -13,6 +13,7 @@ read back gives the same array bit for bit.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -72,8 +73,34 @@ def format_dna_csv(genes: np.ndarray) -> str:
     return "".join("".join(f"{float(v)!r}," for v in gene) + "\n" for gene in g)
 
 
-def write_dna_csv(genes: np.ndarray, path: str | Path) -> Path:
-    """Write DNA to ``path`` in the framework's format; returns the path."""
+def write_dna_csv(genes: np.ndarray, path: str | Path,
+                  gene_spec: str | dict[str, float] | None = None) -> Path:
+    """Write DNA to ``path`` in the framework's format; returns the path. With
+    ``gene_spec``, the spec goes beside it in ``PATH.json`` (the framework's format has no
+    room for it: its ``from_csv`` reads every field as a number)."""
     p = Path(path)
     p.write_text(format_dna_csv(genes), encoding="utf-8")
+    if gene_spec is not None:
+        spec_path(p).write_text(json.dumps({"gene_spec": gene_spec}) + "\n", encoding="utf-8")
     return p
+
+
+def spec_path(path: Path) -> Path:
+    """Where a DNA file's gene spec is kept: ``FILE.csv.json``."""
+    return path.with_name(path.name + ".json")
+
+
+def read_gene_spec(path: str | Path) -> str | dict[str, float] | None:
+    """The gene spec recorded beside a DNA file, or None when there is none; a
+    :class:`UserError` for a sidecar that is not one."""
+    sp = spec_path(Path(path))
+    if not sp.exists():
+        return None
+    try:
+        data = json.loads(sp.read_text(encoding="utf-8"))
+        spec = data["gene_spec"]
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise UserError(f"{sp}: not a gene spec file ({type(e).__name__})") from None
+    if not isinstance(spec, str | dict):
+        raise UserError(f"{sp}: gene_spec must be a name or a table of scales")
+    return spec

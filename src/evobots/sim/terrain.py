@@ -39,7 +39,8 @@ from typing import Any, Literal, cast
 import numpy as np
 from pydantic import TypeAdapter
 
-TerrainKind = Literal["flat", "stairs", "room", "corridor", "pile", "mountain"]
+TerrainKind = Literal["flat", "stairs", "room", "corridor", "pile", "mountain",
+                      "framework-mountain"]
 
 STEP_RGBA = (0.55, 0.6, 0.7, 1.0)
 BOX_RGBA = (0.75, 0.55, 0.35, 1.0)
@@ -218,6 +219,8 @@ class TerrainSpec:
                            + box_pile(self.length))
         if self.kind == "mountain" and not self.random:
             return self.mountain(())
+        if self.kind == "framework-mountain":
+            return framework_mountain_terrain(self.arena, self.start_xy, self.start_z)
         if rng is None:
             raise ValueError(f"terrain {self.kind} is random: give an rng")
         if self.kind == "mountain":
@@ -249,6 +252,40 @@ class TerrainSpec:
 
 
 # --------------------------------------------------------------------------- builders
+#: Metres between samples of the framework mountain's hull top.
+FRAMEWORK_HULL_RESOLUTION = 0.05
+
+
+def framework_mountain_terrain(arena: float, start: tuple[float, float],
+                               start_z: float | None) -> Terrain:
+    """The coursework's ``cw-envt.py`` arena (seed 001): walls 1 m high and 0.5 m thick
+    centred on the edges of an ``arena`` m square floor, and the ``gaussian_pyramid`` mesh
+    at (0, 0, -1) as PyBullet collides with it, its convex hull
+    (:mod:`evobots.sim.framework_mountain`), here as that hull's top sampled every
+    :data:`FRAMEWORK_HULL_RESOLUTION` m (above the floor only). PyBullet's compat mode
+    loads the mesh itself; engines and measures that take a height field use this."""
+    from .framework_mountain import FrameworkMountain
+
+    m = FrameworkMountain()
+    lo, hi = -m.size / 2, -m.size / 2 + (m.n - 1) * m.resolution
+    n = round((hi - lo) / FRAMEWORK_HULL_RESOLUTION) + 1
+    c = np.linspace(lo, hi, n)
+    x, y = np.meshgrid(c, c)
+    h = np.maximum(m.hull_heights(x, y), 0.0)
+    half = (hi - lo) / 2
+    field = Heightfield(n, n, (half, half), tuple(float(v) for v in h.ravel()),
+                        pos=((lo + hi) / 2, (lo + hi) / 2))
+    t, wh, a = 0.25, 0.5, arena / 2
+    walls = (
+        Box((0.0, a, wh), (a, t, wh), rgba=WALL_RGBA, name="wall_py"),
+        Box((0.0, -a, wh), (a, t, wh), rgba=WALL_RGBA, name="wall_ny"),
+        Box((a, 0.0, wh), (t, a, wh), rgba=WALL_RGBA, name="wall_px"),
+        Box((-a, 0.0, wh), (t, a, wh), rgba=WALL_RGBA, name="wall_nx"),
+    )
+    return Terrain("framework-mountain", walls, floor_size=arena + 2.0, heightfield=field,
+                   start=start, start_z=start_z)
+
+
 def gaussian_mountain(peak: float, sigma: float, size: float,
                       resolution: float) -> Heightfield:
     """A Gaussian hill ``peak`` · exp(-r² / 2σ²) sampled every ``resolution`` m over a

@@ -61,6 +61,33 @@ ROCK_STREAM = 0xC0C7
 #: Compiled worlds kept per process (elites are re-simulated in replays and crosschecks).
 WORLD_CACHE = 64
 Mode = Literal["compat", "default"]
+Measure = Literal["distance", "framework-distance", "max-distance", "final-height",
+                  "max-height", "climb"]
+#: Every measure a creature's info records, by name (each described in the module docstring).
+MEASURES: tuple[str, ...] = ("distance", "framework-distance", "max-distance",
+                             "final-height", "max-height", "climb")
+
+
+def measures(traj: Trajectory, ground: np.ndarray, settle: float) -> dict[str, float]:
+    """Every fitness measure of one finite run (``ground``: the terrain height under the
+    root at each sample); ``settle`` s at the start are ignored by the maxima."""
+    pos = traj.root_pos
+    every = traj.positions if traj.positions is not None else pos
+    after = traj.time - traj.time[0] >= settle
+    late = after & np.asarray(traj.body_contact, bool)
+    start = pos[0]
+    reach = np.linalg.norm(pos[after] - start, axis=1) if after.any() else np.zeros(1)
+    return {
+        "distance": float(np.linalg.norm(pos[-1, :2] - pos[0, :2])),
+        # The framework's get_distance_travelled: 3-D, between the first and the last
+        # positions update_position was given (every step's, where they were recorded).
+        "framework-distance": float(np.linalg.norm(np.asarray(every[0]) -
+                                                   np.asarray(every[-1]))),
+        "max-distance": float(reach.max()),
+        "final-height": float(pos[-1, 2]),
+        "max-height": float(pos[after, 2].max()) if after.any() else 0.0,
+        "climb": float(ground[late].max()) if late.any() else 0.0,
+    }
 
 
 class DnaSection(Section):
@@ -78,6 +105,23 @@ class DnaSection(Section):
     #: Seed generation 0 with this DNA (a list of genes of 17 values in [0, 1)), as
     #: ``evobots import-dna`` does; empty: random creatures.
     initial: list[list[float]] = Field(default_factory=list)
+    #: How genes decode: a named variant of the framework's ``get_gene_spec`` ("1/4", the
+    #: common one; "2/3", "2/2", "1/3-r0.5") or a table of per-gene scales, e.g.
+    #: ``{ "link-length" = 2, "link-recurrence" = 3 }`` (see docs/creatures.md).
+    gene_spec: str | dict[str, float] = "1/4"
+
+    @field_validator("gene_spec")
+    @classmethod
+    def _spec(cls, v: str | dict[str, float]) -> str | dict[str, float]:
+        from ..genomes.creature import gene_scales
+
+        gene_scales(v)  # a ValueError names the unknown variant or gene
+        return v
+
+    def scales(self) -> np.ndarray:
+        from ..genomes.creature import gene_scales
+
+        return gene_scales(self.gene_spec)
 
     @model_validator(mode="after")
     def _counts(self) -> DnaSection:
@@ -120,6 +164,14 @@ class SimSection(Section):
         if k < 1 - 1e-9 or abs(k - round(k)) > 1e-6:
             raise UserError(f"sim.control_hz = {self.control_hz:g}: the control period must "
                             f"be a whole number of physics steps of {timestep:g} s")
+        if compat and self.engine == "pybullet" and self.timestep not in (None, 1 / 240):
+            raise UserError(f"sim.timestep = {self.timestep:g}: compat mode on PyBullet "
+                            "steps as the framework does, at PyBullet's 1/240 s; unset it "
+                            "or use sim.mode = \"default\"")
+        if compat and self.engine == "pybullet" and self.settle:
+            raise UserError(f"sim.settle = {self.settle:g}: compat mode on PyBullet starts "
+                            "the clock as the framework does, at the drop; unset it or use "
+                            "sim.mode = \"default\"")
         settle = self.settle if self.settle is not None else (0.0 if compat else 0.5)
         gravity = self.gravity if self.gravity is not None else (10.0 if compat else 9.81)
         return PhysicsOptions(timestep=timestep, control_dt=round(k) * timestep,
@@ -131,7 +183,9 @@ class ArenaSection(Section):
     """``[terrain]``: flat ground or seed 001's mountain arena (see
     :mod:`evobots.sim.terrain`)."""
 
-    kind: Literal["flat", "mountain"] = "mountain"
+    #: ``framework-mountain``: the coursework's own arena and ``gaussian_pyramid`` mesh
+    #: (in compat mode on PyBullet, loaded as the framework loads it).
+    kind: Literal["flat", "mountain", "framework-mountain"] = "mountain"
     peak: float = Field(5.0, gt=0, le=50)
     sigma: float = Field(2.5, gt=0, le=50)
     #: The square the height field covers. Compat: the framework's 10 m mesh, whose edge
@@ -144,26 +198,43 @@ class ArenaSection(Section):
     rocks: int = Field(0, ge=0, le=500)
     #: Rocks laid out once per run ("run") or anew for every individual ("individual").
     layout: Literal["run", "individual"] = "run"
-    #: Where the creature starts (x, y) and, when set, its root's height (the framework
-    #: drops it from z = 1; unset: just above the ground there; compat mode: 1).
-    start: tuple[float, float] = (5.0, -4.0)
+    #: Where the creature starts (x, y) and, when set, its root's height. Unset: the
+    #: framework's spawns in compat mode, (0, 0, 2.5) on flat ground (``run_creature``)
+    #: and (5, -4, 1) on a mountain; in default mode (5, -4) just above the ground.
+    start: tuple[float, float] | None = None
     start_z: float | None = Field(None, ge=0, le=100)
 
+    def start_xy(self, compat: bool) -> tuple[float, float]:
+        if self.start is not None:
+            return self.start
+        return (0.0, 0.0) if compat and self.kind == "flat" else (5.0, -4.0)
+
+    def spawn_z(self, compat: bool) -> float | None:
+        if self.start_z is not None or not compat:
+            return self.start_z
+        return 2.5 if self.kind == "flat" else 1.0
+
     def spec(self, compat: bool) -> TerrainSpec:
-        start_z = self.start_z if self.start_z is not None else (1.0 if compat else None)
         size = self.mountain_size or (10.0 if compat else self.arena)
         return TerrainSpec(kind=self.kind, arena=self.arena, peak=self.peak, sigma=self.sigma,
                            mountain_size=size, resolution=self.resolution or size / 100,
-                           rocks=self.rocks, start_xy=self.start, start_z=start_z)
+                           rocks=self.rocks, start_xy=self.start_xy(compat),
+                           start_z=self.spawn_z(compat))
 
 
 class FitnessSection(Section):
     """``[fitness]``: what the creature is bred for."""
 
-    measure: Literal["distance", "height-naive", "climb"] = "climb"
-    #: Seconds at the start that ``climb`` and ``height-naive`` ignore (a creature dropped
-    #: on a slope must not score the height it was dropped at).
+    measure: Measure = "climb"
+    #: Seconds at the start that ``climb``, ``max-height`` and ``max-distance`` ignore (a
+    #: creature dropped on a slope must not score the height it was dropped at).
     settle: float = Field(1.0, ge=0, le=600)
+
+    @field_validator("measure", mode="before")
+    @classmethod
+    def _alias(cls, v: Any) -> Any:
+        # "height-naive" was this measure's first name; it is the highest root, not pos[2].
+        return "max-height" if v == "height-naive" else v
     #: Labels that set the fitness to 0 ("unstable" always does).
     zero_on: list[str] = Field(default_factory=lambda: ["unstable"])
 
@@ -227,13 +298,46 @@ class Creature(Environment):
         from ..robots.creature import creature_plan
 
         genes = self.space.genes(genome)
-        return creature_plan(genes, mode=self.mode, max_links=self.settings.dna.max_links)
+        return creature_plan(genes, mode=self.mode, max_links=self.settings.dna.max_links,
+                             scales=self.settings.dna.scales())
+
+    @property
+    def gene_spec(self) -> str:
+        from ..genomes.creature import gene_spec_name
+
+        return gene_spec_name(self.settings.dna.gene_spec)
 
     def decode(self, genome: np.ndarray) -> dict[str, Any]:
         plan, _, notes = self.body(genome)
         return {"genes": int(len(self.space.genes(genome))), "links": len(plan.links),
                 "joints": len(plan.hinges), "mass_kg": round(plan.total_mass, 4),
-                "notes": notes}
+                "gene_spec": self.gene_spec, "notes": notes}
+
+    @property
+    def framework(self) -> bool:
+        """Run as the coursework framework does (compat mode on PyBullet, on flat ground
+        or the framework's mountain): :mod:`evobots.sim.pybullet.framework`."""
+        return (self.mode == "compat" and self.settings.sim.engine == "pybullet"
+                and self.settings.terrain.kind in ("flat", "framework-mountain"))
+
+    def framework_world(self, genome: np.ndarray, key: np.ndarray) -> World:
+        """The framework's body for one genome, to be run call for call as it runs it."""
+        from ..robots.framework import framework_body
+        from ..sim.pybullet.framework import FrameworkWorld
+
+        plan, _, _ = self.body(genome)
+        body = framework_body(self.space.genes(genome), self.settings.dna.scales(),
+                              self.settings.dna.max_links)
+        motors = body.motors
+        t = self.settings.terrain
+        # On flat ground the framework's run_creature drops every creature at (0, 0):
+        # x and y change nothing there but the last bits of every position.
+        x, y = (0.0, 0.0) if t.kind == "flat" else t.start_xy(True)
+        z = t.spawn_z(True)
+        return FrameworkWorld(plan=plan, terrain=self.terrain(key), physics=self.physics,
+                              urdf=body.urdf, pulse=motors.pulse, freq=motors.freq,
+                              ground="plane" if t.kind == "flat" else "mountain",
+                              start=(x, y, 2.5 if z is None else z), arena=t.arena)
 
     # ------------------------------------------------------------------ engine
     @property
@@ -292,6 +396,8 @@ class Creature(Environment):
         """Each genome's trajectory (None when its body could not be built), its world and
         the decoder's notes."""
         genomes = np.atleast_2d(genomes)
+        if self.framework:
+            return [self._simulate_framework(g, k) for g, k in zip(genomes, keys, strict=True)]
         notes: list[list[str]] = []
         decoded: list[tuple[int, BodyPlan, Any, np.ndarray, np.ndarray]] = []
         for i, (g, k) in enumerate(zip(genomes, keys, strict=True)):
@@ -323,6 +429,19 @@ class Creature(Environment):
                 out[i] = (r[1], r[0], notes[i])
         return out
 
+    def _simulate_framework(self, genome: np.ndarray, key: np.ndarray
+                            ) -> tuple[Trajectory | None, World | None, list[str]]:
+        from ..sim.pybullet.framework import FrameworkWorld
+
+        try:
+            world = self.framework_world(genome, key)
+            _, _, notes = self.body(genome)
+            assert isinstance(world, FrameworkWorld)
+            run = world.run(self.settings.sim.seconds)
+        except ValueError as e:  # a body PyBullet cannot load: scored 0, the run goes on
+            return None, None, [f"invalid: {e}"]
+        return run.trajectory(self.physics.timestep), world, notes
+
     def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
         scored = [self.score(t, w, notes) for t, w, notes in self.simulate(genomes, keys)]
         return EvalResult(np.array([f for f, _ in scored]), [info for _, info in scored])
@@ -340,18 +459,18 @@ class Creature(Environment):
         labels = creature_labels(m, self.thresholds)
         if getattr(world, "unstable_start", False) and "unstable" not in labels:
             labels.append("unstable")
-        finite = m["finite"]
-        distance = float(np.linalg.norm(pos[-1, :2] - pos[0, :2])) if finite else 0.0
-        after = traj.time - traj.time[0] >= f.settle
-        height = float(pos[after, 2].max()) if finite and after.any() else 0.0
-        late = after & np.asarray(traj.body_contact, bool)
-        climb = float(ground[late].max()) if finite and late.any() else 0.0
-        value = {"distance": distance, "height-naive": height, "climb": climb}[f.measure]
+        values = measures(traj, ground, f.settle) if m["finite"] else dict.fromkeys(
+            MEASURES, 0.0)
+        value = values[f.measure]
         zeroed = "unstable" in labels or any(lb in labels for lb in f.zero_on)
         info = {
-            "distance": round(distance, 5),
-            "max_height": round(height, 5),
-            "climb": round(climb, 5),
+            "distance": round(values["distance"], 5),
+            "max_height": round(values["max-height"], 5),
+            "climb": round(values["climb"], 5),
+            "framework_distance": values["framework-distance"],
+            "max_distance": round(values["max-distance"], 5),
+            "final_height": round(values["final-height"], 5),
+            "gene_spec": self.gene_spec,
             "labels": labels,
             "contact_fraction": round(m["contact_fraction"], 4),
             "longest_free_s": round(m["longest_free_s"], 4),
@@ -369,9 +488,18 @@ class Creature(Environment):
 
     def replay(self, champion: Champion, seconds: float | None = None, fps: int = 30) -> Replay:
         """Re-simulate the champion as it was evaluated, recording poses at ``fps``."""
-        world, ctrl = self.champion_world(champion)
         secs = self.settings.sim.seconds if seconds is None else seconds
-        poses, traj = self.backend.record(world, ctrl, secs, fps)
+        if self.framework:
+            from ..sim.pybullet.framework import FrameworkWorld
+
+            world = self.framework_world(champion.genome, np.asarray(champion.key))
+            assert isinstance(world, FrameworkWorld)
+            run = world.run(secs, fps=fps)
+            assert run.poses is not None
+            poses, traj = run.poses, run.trajectory(self.physics.timestep)
+        else:
+            world, ctrl = self.champion_world(champion)
+            poses, traj = self.backend.record(world, ctrl, secs, fps)
         info = self.score(traj, world, [])[1] if secs == self.settings.sim.seconds else {}
         return Replay.of(world.plan, world.terrain, poses, fps, track_body=world.plan.root.name,
                          meta={"fitness": champion.fitness,
@@ -386,7 +514,8 @@ class Creature(Environment):
         plan, _, _ = self.body(champion.genome)
         robot = run_dir / "robot.json"
         robot.write_text(plan.to_json() + "\n")
-        dna = write_dna_csv(self.space.genes(champion.genome), run_dir / "dna.csv")
+        dna = write_dna_csv(self.space.genes(champion.genome), run_dir / "dna.csv",
+                            self.settings.dna.gene_spec)
         saved = self.replay(champion).save(run_dir / "replay.npz")
         return [robot, Path(dna), saved, *champion_media(Replay.load(saved), run_dir,
                                                          basename="champion", quiet=quiet,
@@ -397,7 +526,8 @@ class Creature(Environment):
         if fmt == "dna-csv":
             from ..sim.dna_csv import write_dna_csv
 
-            return Path(write_dna_csv(self.space.genes(champion.genome), out))
+            return Path(write_dna_csv(self.space.genes(champion.genome), out,
+                                      self.settings.dna.gene_spec))
         plan, _, _ = self.body(champion.genome)
         if fmt == "urdf":
             from ..sim.urdf import plan_to_urdf
