@@ -25,7 +25,7 @@ from pydantic import Field, model_validator
 
 from ..genomes import GenomeSpace
 from .base import Optimizer, OptimizerSettings
-from .selection import SelectionKind, sanitise, select
+from .selection import ScalingKind, SelectionKind, sanitise, select
 
 
 class GASettings(OptimizerSettings):
@@ -40,8 +40,11 @@ class GASettings(OptimizerSettings):
     mutation_probability: float = Field(1.0, ge=0.0, le=1.0)
     selection: SelectionKind = "tournament"
     tournament_size: int = Field(3, ge=1, le=10_000_000)
-    scaling: Literal["none", "linear"] = "none"
+    #: Roulette's fitness scaling: ``linear`` (Goldberg: mean kept, max = scaling_c·mean) or
+    #: ``range`` (seed 000: max - min = scaling_range, the worst at 1; docs/seed000.md).
+    scaling: ScalingKind = "none"
     scaling_c: float = Field(2.0, ge=1.0, le=100.0)
+    scaling_range: float = Field(9.0, gt=0.0, le=1e6, allow_inf_nan=False)
     generation_gap: float = Field(1.0, gt=0.0, le=1.0)
     elitism: int = Field(1, ge=0, le=10_000_000)
 
@@ -205,6 +208,7 @@ class GA(Optimizer):
             tournament_size=s.tournament_size,
             scaling=s.scaling,
             scaling_c=s.scaling_c,
+            scaling_range=s.scaling_range,
         )
         a, b = self.population[idx[0::2]], self.population[idx[1::2]]
         c1, c2 = self.space.crossover(self.rng, a, b, s.crossover, s.crossover_rate)

@@ -1,4 +1,5 @@
-"""Parent selection and Goldberg linear fitness scaling, vectorised.
+"""Parent selection and fitness scaling (Goldberg's linear scaling, seed 000's range
+scaling), vectorised.
 
 Every method accepts any fitness: negative values and all-equal populations work and never
 divide by zero, and non-finite values (NaN, ±inf: an exploded simulation) rank as the worst.
@@ -11,7 +12,8 @@ from typing import Literal
 
 import numpy as np
 
-SelectionKind = Literal["roulette", "tournament", "truncation", "rank"]
+SelectionKind = Literal["roulette", "tournament", "truncation", "rank", "best"]
+ScalingKind = Literal["none", "linear", "range"]
 
 #: Truncation selection breeds from this top fraction of the population.
 TRUNCATION_FRACTION = 0.5
@@ -59,6 +61,42 @@ def linear_scaling(fitness: np.ndarray, c: float = 2.0) -> np.ndarray:
     return np.maximum(a * f + b, 0.0)
 
 
+def range_scaling(fitness: np.ndarray, difference: float = 9.0,
+                  floor: float = 1.0) -> np.ndarray:
+    """Seed 000's scaling: the generation's fitness re-scaled so that max - min = ``difference``.
+
+    Seed 000 (000_bb4c17d2725c2faa.txt, "Genetic algorithm robot breeding", mechanism 3,
+    "Scaling"): "fitnesses of a run are 're-scaled' to a fixed maximum difference between
+    max and min fitness. The selection mechanism is therefor more even throughout the
+    entire run." The map is affine and increasing, ``f' = floor + difference·(f - min) /
+    (max - min)``: the worst maps to ``floor``, the best to ``floor + difference``, in every
+    generation. The seed fixes only the difference; where the range sits is our reading
+    (docs/seed000.md): a fixed floor above 0, so that roulette's chances of the best and
+    the worst keep the same ratio ``(floor + difference) / floor`` all run long and the
+    worst never has none. An all-equal population maps to ``floor`` everywhere (uniform
+    roulette), with no division by zero. Roulette is blind to a common factor, so only
+    ``difference / floor`` matters to selection.
+    """
+    f = np.asarray(fitness, dtype=np.float64)
+    if f.size == 0:
+        return f.copy()
+    fmin, fmax = float(f.min()), float(f.max())
+    span = fmax - fmin
+    if not span > 1e-12 * max(1.0, abs(fmax), abs(fmin)):
+        return np.full(f.shape, float(floor))
+    return floor + difference * ((f - fmin) / span)
+
+
+def scale(fitness: np.ndarray, scaling: ScalingKind, *, scaling_c: float = 2.0,
+          scaling_range: float = 9.0) -> np.ndarray:
+    """The roulette weights' fitness under ``scaling`` (``none`` returns it as it is)."""
+    if scaling == "linear":
+        return linear_scaling(fitness, scaling_c)
+    if scaling == "range":
+        return range_scaling(fitness, scaling_range)
+    return np.asarray(fitness, dtype=np.float64)
+
+
 def roulette_weights(fitness: np.ndarray) -> np.ndarray:
     """Selection probabilities proportional to fitness (shifted to >= 0); uniform if all 0."""
     f = np.asarray(fitness, dtype=np.float64)
@@ -92,20 +130,25 @@ def select(
     kind: SelectionKind,
     *,
     tournament_size: int = 3,
-    scaling: Literal["none", "linear"] = "none",
+    scaling: ScalingKind = "none",
     scaling_c: float = 2.0,
+    scaling_range: float = 9.0,
 ) -> np.ndarray:
-    """Indices of ``n`` selected parents (with replacement).
+    """Indices of ``n`` selected parents (with replacement, except ``best``).
 
     ``scaling`` only matters to roulette: the other methods depend on the order of the
-    fitness values alone, which linear scaling keeps.
+    fitness values alone, which both scalings keep. ``best`` takes the ``n`` best in order
+    (best first, cycling when ``n`` exceeds the population), so the GA's pairs are the best
+    with the second best, the third with the fourth...: seed 000's x² example, where "the
+    best performers (parent1 and child2) are selected to cross over again"
+    (000_bb4c17d2725c2faa.txt, "Genetic Algorithms").
     """
     f = sanitise(fitness)
     size = f.size
     if n <= 0:
         return np.zeros(0, dtype=np.int64)
     if kind == "roulette":
-        weights = linear_scaling(f, scaling_c) if scaling == "linear" else f
+        weights = scale(f, scaling, scaling_c=scaling_c, scaling_range=scaling_range)
         return rng.choice(size, size=n, p=roulette_weights(weights))
     if kind == "tournament":
         entrants = rng.integers(0, size, size=(n, max(1, tournament_size)))
@@ -118,4 +161,7 @@ def select(
     if kind == "rank":
         r = ranks(f)
         return rng.choice(size, size=n, p=r / r.sum())
+    if kind == "best":
+        order = np.argsort(-f, kind="stable")
+        return order[np.arange(n) % size]
     raise ValueError(f"unknown selection {kind!r}")
