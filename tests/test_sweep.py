@@ -112,9 +112,11 @@ def test_every_named_sweep_assembles_its_runs():
             build_config(sweep.spec.base, seed=c.seed, overrides=c.overrides)
         quick = sweep.cells(quick=True)
         assert all(c.overrides["ga.generations"] <= 3 for c in quick)
+    # Table 4.2's names, its stairs rows included (seed 002, 4.2.2 and 4.7.1).
     nf = [c.name for c in load_sweep("thesis-node-functions").cells()]
-    assert len(nf) == 15 and nf[:3] == ["BasicFunc01", "BasicFunc02", "BasicFunc03"]
-    assert "SineCosFunc02" in nf and "LogarithmFunc03" in nf
+    assert len(nf) == 18 and nf[:3] == ["Basic01", "Basic02", "Basic03"]
+    assert "SineCos02" in nf and "Logarithm03" in nf and "Stairs03" in nf
+    assert "SineCosFunc02" in [c.name for c in load_sweep("thesis-anti-cheat").cells()]
     with pytest.raises(UserError, match="unknown sweep 'nope'"):
         load_sweep("nope")
 
