@@ -11,8 +11,9 @@ controller's vector (thesis 3.1.2):
 
 Only ``role="control"`` sensors are in the vector; the anti-cheat sensors are read separately
 by the fitness and never reach the controller. :data:`SENSOR_GROUPS` names the kinds a
-controller may pick (``controller.sensors = ["joints"]``): seed 002's 4.9 experiment reads
-the eight leg-joint angles only, and its distance sensors "were never used" in runs (3.1.3).
+controller may pick (``controller.sensors = ["joints"]``): seed 002's 4.9 ("Joint angle
+sensors") reads the joint angles, one per leg joint (3.1.2), and its distance sensors "were
+never used" in runs (3.1.3).
 """
 
 from __future__ import annotations
