@@ -11,6 +11,7 @@ SEED = 7
 SHORT: dict[str, list[str]] = {
     "x-squared": [],
     "x-squared-inbreeding": [],
+    "x-squared-two-peaks": [],
     "onemax": ["ga.population=40", "ga.generations=8"],
     "light-seeker": ["ga.population=20", "ga.generations=6"],
     "light-seeker-fixed": ["ga.population=20", "ga.generations=6"],

@@ -5,11 +5,17 @@ their children by one-point crossover, as in the seed's table (200 and 86 give 7
 ``[200, 86]`` with crossover only and a population of 4 replays the seed's inbreeding story:
 the ones of 11001000 and 01010110 can never make 255 (at best 11011110 = 222). The parents
 may be given as numbers or, as the seed writes them, as bit strings: ``["11001000", "01010110"]``.
+
+``x_squared.curve = "two-peaks"`` swaps x² for the seed's curve with two peaks ("If instead of
+the fitness in our example the fitness would be a curve like this", same section): its
+picture is lost, so the curve is ours (:func:`two_peaks`, docs/seed000.md), a lower peak at
+x = 64 and the higher one at x = 192, one flip of the top bit apart, the "jump" that mutation
+can make.
 """
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import Field, ValidationInfo, field_validator, model_validator
@@ -19,9 +25,35 @@ from ..genomes.operators import crossover
 from ..problem import Environment, EvalResult
 from ..settings import Section
 
+#: The two-peak curve (seed 000, "Genetic Algorithms"): where its peaks are, how high and wide.
+#: For 8 bits; other widths stretch it over [0, 2**bits - 1] by x's fraction of the range.
+WRONG_PEAK, RIGHT_PEAK = 64.0, 192.0
+WRONG_HEIGHT, RIGHT_HEIGHT = 75.0, 100.0
+PEAK_WIDTH = 24.0
+
+
+def two_peaks(x: np.ndarray, bits: int = 8) -> np.ndarray:
+    """Two Gaussian peaks: 75 at x = 64 (the wrong one), 100 at x = 192 (the right one),
+    each with standard deviation 24, for 8-bit x. Fitness is the sum of the two, so the
+    valley between them (at x = 126, fitness 4.9) is never quite 0."""
+    u = np.asarray(x, dtype=np.float64) * (255.0 / ((1 << bits) - 1))
+    return (WRONG_HEIGHT * np.exp(-0.5 * ((u - WRONG_PEAK) / PEAK_WIDTH) ** 2)
+            + RIGHT_HEIGHT * np.exp(-0.5 * ((u - RIGHT_PEAK) / PEAK_WIDTH) ** 2))
+
+
+def on_right_peak(x: np.ndarray, bits: int = 8) -> np.ndarray:
+    """Whether each x lies on the right (higher) peak's side of the valley between them."""
+    xs = np.arange(1 << bits)
+    f = two_peaks(xs, bits)
+    lo, hi = (int(round(p * ((1 << bits) - 1) / 255.0)) for p in (WRONG_PEAK, RIGHT_PEAK))
+    valley = lo + int(np.argmin(f[lo:hi + 1]))
+    return np.asarray(x) > valley
+
 
 class XSquaredSection(Section):
     bits: int = Field(8, ge=1, le=62)
+    #: The fitness of x: ``square`` (x²) or ``two-peaks`` (:func:`two_peaks`).
+    curve: Literal["square", "two-peaks"] = "square"
     #: Numbers that make up generation 0 (cycled to fill the population); empty = random.
     #: Each is an integer or a string of ``bits`` 0s and 1s ("11001000" = 200).
     initial: list[int] = Field(default_factory=list)
@@ -89,8 +121,16 @@ class XSquared(Environment):
 
     def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
         x = bits_to_int(genomes).astype(np.float64)
+        s = self.settings.x_squared
+        if s.curve == "two-peaks":
+            return EvalResult(two_peaks(x, s.bits))
         return EvalResult(x * x)
 
     def decode(self, genome: np.ndarray) -> dict[str, Any]:
+        s = self.settings.x_squared
         x = int(bits_to_int(genome[None])[0])
-        return {"x": x, "bits": "".join(map(str, genome.tolist())), "x_squared": x * x}
+        out: dict[str, Any] = {"x": x, "bits": "".join(map(str, genome.tolist()))}
+        if s.curve == "two-peaks":
+            return out | {"fitness": float(two_peaks(np.array([x]), s.bits)[0]),
+                          "right_peak": bool(on_right_peak(np.array([x]), s.bits)[0])}
+        return out | {"x_squared": x * x}
