@@ -97,7 +97,10 @@ def test_import_dna_makes_a_run_that_evaluate_scores_on_pybullet_compat(tmp_path
     # The DNA file itself can be evaluated, and scores as its imported run does.
     direct = _run(capsys, "evaluate", str(ELITE), "--set", "sim.seconds=1")
     again = _run(capsys, "evaluate", str(imp))
-    assert direct.splitlines()[1:] == again.splitlines()[1:]
+    # A CSV does not record its gene spec: evaluating one says which spec it assumed.
+    assumed, *direct_lines = direct.splitlines()
+    assert "assuming gene spec 1/4" in assumed and "--gene-spec" in assumed
+    assert direct_lines[1:] == again.splitlines()[1:]
     # dna-csv export writes the framework's format back, value for value.
     out = tmp_path / "back.csv"
     _run(capsys, "export", str(imp), "--format", "dna-csv", "--out", str(out))
@@ -175,10 +178,14 @@ def test_damaged_dna_is_repaired_with_a_reason_and_scored():
     env.close()
 
 
-@pytest.mark.parametrize("mode, start_z", [("compat", 1.0), ("default", None)])
-def test_on_flat_ground_compat_creatures_are_dropped_from_one_metre(mode, start_z):
-    # The framework spawns every creature with its root at z = 1, on any ground.
-    config, _ = build_config("creature-walk", [f"sim.mode={mode}", "sim.seconds=0.2"])
+@pytest.mark.parametrize("mode, kind, start_z", [("compat", "flat", 2.5),
+                                                   ("compat", "framework-mountain", 1.0),
+                                                   ("default", "flat", None)])
+def test_compat_creatures_are_dropped_where_the_framework_drops_them(mode, kind, start_z):
+    # run_creature resets every creature to (0, 0, 2.5) on its plane; the mountain runs
+    # start it at (5, -4, 1). Default mode puts it just above the ground instead.
+    config, _ = build_config("creature-walk", [f"sim.mode={mode}", "sim.seconds=0.2",
+                                               f"terrain.kind='{kind}'"])
     env = build_environment(config)
     assert env.terrain().start_z == start_z
     config, _ = build_config("creature-walk", ["terrain.start_z=0.4"])

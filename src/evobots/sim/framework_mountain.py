@@ -112,7 +112,7 @@ class FrameworkMountain:
                 z = self.height * math.exp(-((x ** 2 + y ** 2) / (2 * self.sigma ** 2)))
                 z += pnoise2(x * self.noise_scale, y * self.noise_scale) * self.noise_factor
                 top.append((x, y, z))
-        return top + [(x, y, 0) for x, y, _ in top]  # type: ignore[misc]
+        return top + [(x, y, 0) for x, y, _ in top]
 
     def faces(self) -> list[tuple[int, int, int]]:
         """Zero-based triangles in file order: top, bottom, then the sides."""

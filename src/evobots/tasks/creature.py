@@ -115,7 +115,10 @@ class DnaSection(Section):
     def _spec(cls, v: str | dict[str, float]) -> str | dict[str, float]:
         from ..genomes.creature import gene_scales
 
-        gene_scales(v)  # a ValueError names the unknown variant or gene
+        try:
+            gene_scales(v)
+        except ValueError as e:
+            raise ValueError(f"dna.gene_spec: {e}") from None
         return v
 
     def scales(self) -> np.ndarray:
