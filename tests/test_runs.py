@@ -320,6 +320,23 @@ def test_a_run_being_written_is_locked_against_a_second_writer(run_cli, tmp_path
     assert run_cli("resume", str(out), "--quiet").returncode == 0
 
 
+def test_a_finished_run_leaves_no_lock_file_behind(run_cli, tmp_path):
+    from evobots.runs import RunStore
+
+    out = tmp_path / "r"
+    assert run_cli("run", "x-squared", "--seed", "1", "--out", str(out), "--quiet").returncode == 0
+    assert not (out / ".lock").exists()
+    assert run_cli("resume", str(out), "--quiet").returncode == 0
+    assert not (out / ".lock").exists()
+    # A lock taken and let go removes its file; a new one can be taken after it.
+    store = RunStore(out)
+    held = store.lock()
+    assert (out / ".lock").read_text() == str(os.getpid())
+    store.unlock(held)
+    assert not (out / ".lock").exists()
+    store.unlock(store.lock())
+
+
 @pytest.mark.parametrize("args", [
     ["run", "x-squared", "--out", "{file}"],
     ["run", "x-squared", "--out", "{file}/sub"],

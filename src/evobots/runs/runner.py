@@ -268,13 +268,15 @@ class Runner:
         """Let go of the run directory's lock now (another runner in this process may then
         take the run over); this runner must not write to it again."""
         if self._lock is not None:
-            self._lock.close()
+            self.store.unlock(self._lock)
             self._lock = None
 
     def complete(self, quiet: bool = True) -> RunResult:
         """Write the outputs of a run whose evolution has ended (:meth:`finish`)."""
         self.stop_reason = self.optimizer.stop_reason() or "generations"
         outputs, champ = self.finish(quiet)
+        # The run is written: its lock (and the lock file with this process's id) goes.
+        self.release()
         return RunResult(self.store.root, champ.fitness, self.optimizer.generation + 1,
                          self.optimizer.evaluations, self.stop_reason, outputs)
 

@@ -10,6 +10,7 @@ gap (:meth:`RunStore.check_appends`).
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -186,11 +187,30 @@ class RunStore:
             who = f" (pid {pid})" if pid else ""
             raise UserError(f"{self.root}: another evobots process{who} is writing this run; "
                             "wait for it to finish or stop it first") from None
+        try:
+            same = os.fstat(f.fileno()).st_ino == os.stat(self.root / ".lock").st_ino
+        except OSError:
+            same = False
+        if not same:
+            # The holder removed the file (its run ended) between our open and our lock:
+            # this lock guards nothing, so take the run's new lock file instead.
+            f.close()
+            return self.lock()
         f.seek(0)
         f.truncate()
         f.write(str(os.getpid()))
         f.flush()
         return f
+
+    def unlock(self, lock: Any) -> None:
+        """Let go of a lock from :meth:`lock`: the lock file is removed while still held
+        (so a finished run leaves no ``.lock`` with a stale process id behind), then
+        closed."""
+        if lock is None:
+            return
+        with contextlib.suppress(OSError):
+            (self.root / ".lock").unlink()
+        lock.close()
 
     # ---------------------------------------------------------------- appends
     def start_files(self) -> bytes:
