@@ -1,43 +1,37 @@
-"""Creature evaluation: seed 001's framework approach against our two backends, side by side.
+"""Creature evaluation: seed 001's framework, its own code, against our two backends.
 
 The same ``--individuals`` random 3-gene DNAs (seed 0; the framework starts with 3 genes)
-are each simulated for ``--seconds`` (10 s: the framework's 2400 steps at 240 Hz) with the
-framework's physics (``sim.mode = "compat"``: velocity motors of force 5 set every 24 steps,
-gravity 10, unlimited revolute joints) on flat ground, three ways (the framework drops its
-creatures from z = 1; (b) and (c) start theirs just above the floor, since a flat terrain
-leaves ``start_z`` out: a fall of 0.45 s, of contact-free and so cheap steps):
+are each simulated for ``--seconds`` (10 s: the framework's 2400 steps at 240 Hz) on flat
+ground, decoded under gene spec 2/3 (that of the framework copy used) on both sides, so
+every side builds the same bodies:
 
-- (a) the framework's approach (its ``Simulation.run_creature``): per creature, write the
-  URDF to a file, ``resetSimulation``, a ground plane, ``loadURDF``, then 2400
-  ``stepSimulation`` calls, the motors set every 24 steps and the base position read
-  every step (the framework tracks it for its fitness);
-- (b) our PyBullet backend: the ``creature`` environment's ``evaluate`` (decode, build each
-  body with ``createMultiBody``, settle-and-save once, simulate, fitness and labels);
-- (c) our MuJoCo backend: the same ``evaluate`` on MuJoCo.
+- (a) the framework's own ``Simulation.run_creature`` on its own ``Creature`` objects, as
+  its GA runs a generation: per DNA a ``Creature``, ``update_dna``, ``run_creature``
+  (``resetSimulation``, a plane, ``to_xml`` written to ``temp0.urdf`` and ``loadURDF``\ ed,
+  the drop to (0, 0, 2.5), 2400 steps, the motors every 24) and
+  ``get_distance_travelled``; its modules come from ``.venv-peers/creature-framework``
+  (``benchmarks/creature_fidelity.py`` says which public copy), run in a scratch folder
+  that is removed afterwards. Without them, evobots' copy of the procedure stands in and
+  the output says so (the ratios then compare us with ourselves);
+- (b) our PyBullet backend in compat mode: the ``creature`` environment's ``evaluate``,
+  which runs the framework's procedure call for call (:mod:`evobots.sim.pybullet.framework`)
+  and scores and labels each creature;
+- (c) our MuJoCo backend: the same ``evaluate``, in compat mode and in default mode.
 
 (b) and (c) are timed cold (a fresh environment: every world compiled, as the framework
-builds every creature anew) and warm (the worlds cached, as elites are in later
-generations). Those cases run on one thread (``sim.threads = 1``); on a machine of several
-cores two more use them all, as a run does by default for MuJoCo (``sim.threads = 0``: one
-simulation thread per core, each world rolled out as soon as it is compiled while the next
-compile) and with ``--workers N`` for PyBullet (a pool of worker processes; PyBullet steps
-holding the GIL). The framework's loop has no way to use a second core. Each figure is the
-best of ``--repeats`` rounds, the cases interleaved so load drifts hit all alike. Printed:
-evaluations/s and the ratio to (a). Targets: (c) >= 10x (a), (b) >= 1.5x (a), cold; each
-is judged on one thread and on all the machine's cores.
-
-What is timed is the same on both sides: (a) from its client's ``resetSimulation`` to the
-last step of the last creature (its one client is connected before, as the framework's
-``Simulation`` is; the DNA's URDF text and motor outputs are made before too, which the
-framework does per creature, so it is timed without that work), (b)/(c) the whole
-``evaluate``, decoding included. A PyBullet backend keeps the DIRECT clients of closed
-worlds for the next worlds, so from the second round on a cold round builds its bodies in
-clients the first round opened, as the generations of a run do.
+builds every creature anew) and warm (MuJoCo's worlds cached, as elites are in later
+generations; PyBullet's compat runs rebuild every creature, as the framework does). Those
+cases run on one thread; on a machine of several cores more cases use them all, as a run
+does by default for MuJoCo (``sim.threads = 0``: a simulation thread per core, each world
+rolled out as soon as it is compiled) and with ``--workers N`` for PyBullet (a pool of
+worker processes; PyBullet steps holding the GIL). The framework's loop has no way to use
+a second core. Each figure is the best of ``--repeats`` rounds, the cases interleaved so
+load drifts hit all alike. Printed: evaluations/s and the ratio to (a). Targets: (c) >=
+10x (a), (b) >= 1.5x (a), cold; each judged on one thread and on all the machine's cores.
 
 ``--clock cpu`` times the one-thread cases by the process's CPU time instead of the wall
-clock: on a machine shared with other work the wall clock also counts the time other
-processes held the core, differently from round to round. (The cases with several threads
-or worker processes are then left out: their work is not this process's CPU time.)
+clock (for a machine shared with other work; the cases with several threads or worker
+processes are then left out).
 
     python benchmarks/creature_eval.py [--individuals 20] [--seconds 10] [--repeats 3]
                                        [--clock wall|cpu] [--json] [--quick]
@@ -60,6 +54,16 @@ import numpy as np
 
 TARGETS = {"mujoco": 10.0, "pybullet": 1.5}
 GENES = 3
+#: The framework copy (``benchmarks/creature_fidelity.py`` names it) and its gene spec,
+#: which our side decodes with too, so both sides build the same bodies.
+FRAMEWORK_DIR = Path(__file__).resolve().parents[1] / ".venv-peers" / "creature-framework"
+SPEC = "2/3"
+
+
+def _spec_scales() -> np.ndarray:
+    from evobots.genomes.creature import gene_scales
+
+    return gene_scales(SPEC)
 #: The clocks a run may time its cases by (``--clock``).
 CLOCKS: dict[str, Callable[[], float]] = {"wall": time.perf_counter, "cpu": time.process_time}
 
@@ -70,7 +74,7 @@ def _task(engine: str, seconds: float, mode: str = "compat", threads: int = 1) -
 
     config, _ = build_config("creature-walk", [
         f"sim.engine={engine}", f"sim.mode={mode}", f"sim.seconds={seconds}",
-        f"sim.threads={threads}", "terrain.kind='flat'", "terrain.start=[0.0, 0.0]"])
+        f"sim.threads={threads}", "terrain.kind='flat'", f"dna.gene_spec='{SPEC}'"])
     return build_environment(config)
 
 
@@ -83,55 +87,61 @@ def population(n: int) -> np.ndarray:
 
 
 def framework(genomes: np.ndarray, seconds: float,
-              clock: Callable[[], float] = time.perf_counter) -> Callable[[], float]:
-    """(a): seed 001's framework loop on URDF files, our compat decoding of the same DNA."""
-    import pybullet as p
+              clock: Callable[[], float] = time.perf_counter,
+              folder: Path = FRAMEWORK_DIR) -> tuple[Callable[[], float], str]:
+    """(a): the framework's own ``Simulation.run_creature`` on its own ``Creature``
+    objects, as its GA evaluates a generation (a ``Creature`` per DNA, ``update_dna``, then
+    ``run_creature``, which writes its URDF file and loads it, and
+    ``get_distance_travelled``), run in a scratch folder removed afterwards. Without the
+    framework's modules in ``folder``, evobots' copy of its procedure
+    (:mod:`evobots.sim.pybullet.framework`, the same calls) stands in, and says so."""
+    from evobots.genomes.creature import CreatureSpace
 
-    from evobots.controllers.creature_motors import WaveMotors
-    from evobots.robots.creature import creature_plan
-    from evobots.sim.urdf import plan_to_urdf
+    space = CreatureSpace(max_genes=12)
+    dnas = [space.genes(g).tolist() for g in genomes]
+    steps = round(seconds * 240)
+    if (folder / "simulation.py").exists():
+        if str(folder) not in sys.path:
+            sys.path.insert(0, str(folder))
+        import creature
+        import simulation
 
-    task = _task("pybullet", seconds)
-    physics = task.physics
-    steps = round(seconds / physics.timestep)
-    every = physics.substeps
-    creatures = []
-    for g in genomes:
-        plan, motors, _ = creature_plan(task.space.genes(g), mode="compat")
-        times = np.arange(steps // every) * physics.control_dt
-        targets = WaveMotors.batch([motors], physics.control_dt).open_loop(times)[0]
-        creatures.append((plan_to_urdf(plan), targets))
-    task.close()
-    folder = Path(tempfile.mkdtemp(prefix="evobots-urdf-"))
+        sim = simulation.Simulation()
 
-    def run() -> float:
-        client = p.connect(p.DIRECT)
-        t0 = clock()
-        for i, (urdf, targets) in enumerate(creatures):
-            p.resetSimulation(physicsClientId=client)
-            p.setGravity(0, 0, -physics.gravity, physicsClientId=client)
-            plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=client)
-            p.createMultiBody(0, plane, physicsClientId=client)
-            path = folder / f"temp{i}.urdf"
-            path.write_text(urdf)
-            cid = p.loadURDF(str(path), physicsClientId=client)
-            p.resetBasePositionAndOrientation(cid, [0, 0, 1], [0, 0, 0, 1],
-                                              physicsClientId=client)
-            joints = p.getNumJoints(cid, physicsClientId=client)
-            for step in range(steps):
-                if step % every == 0:
-                    u = targets[step // every]
-                    for j in range(min(joints, len(u))):
-                        p.setJointMotorControl2(cid, j, p.VELOCITY_CONTROL,
-                                                targetVelocity=float(u[j]), force=5,
-                                                physicsClientId=client)
-                p.stepSimulation(physicsClientId=client)
-                p.getBasePositionAndOrientation(cid, physicsClientId=client)
-        elapsed = clock() - t0
-        p.disconnect(physicsClientId=client)
-        return elapsed
+        def run() -> float:
+            with tempfile.TemporaryDirectory(prefix="evobots-framework-") as tmp:
+                old = os.getcwd()
+                os.chdir(tmp)
+                try:
+                    t0 = clock()
+                    for dna in dnas:
+                        cr = creature.Creature(1)
+                        cr.update_dna(dna)
+                        sim.run_creature(cr, steps)
+                        cr.get_distance_travelled()
+                    return clock() - t0
+                finally:
+                    os.chdir(old)
 
-    return run
+        return run, f"the framework's own code ({folder})"
+
+    from evobots.robots.framework import framework_body
+    from evobots.sim.pybullet.framework import FrameworkRunner
+
+    def stand_in() -> float:
+        runner = FrameworkRunner()
+        try:
+            t0 = clock()
+            for dna in dnas:
+                body = framework_body(np.asarray(dna), _spec_scales())
+                m = body.motors
+                runner.run(body.urdf, m.pulse, m.freq, steps=steps)
+            return clock() - t0
+        finally:
+            runner.close()
+
+    return stand_in, ("NOT the framework: its modules are not in "
+                      f"{folder}, evobots' copy of its procedure stands in")
 
 
 def ours(engine: str, genomes: np.ndarray, seconds: float, mode: str = "compat",
@@ -201,8 +211,8 @@ def main(argv: list[str] | None = None) -> int:
     clock = CLOCKS[args.clock]
     n = args.individuals
     genomes = population(n)
-    cases: dict[str, Callable[[], float]] = {"framework": framework(genomes, args.seconds,
-                                                                    clock)}
+    baseline, baseline_is = framework(genomes, args.seconds, clock)
+    cases: dict[str, Callable[[], float]] = {"framework": baseline}
     for engine in ("pybullet", "mujoco"):
         cases[f"{engine} cold"], cases[f"{engine} warm"] = ours(engine, genomes, args.seconds,
                                                                 clock=clock)
@@ -214,6 +224,8 @@ def main(argv: list[str] | None = None) -> int:
         parallel = {"mujoco": f"mujoco cold, {cores} threads",
                     "pybullet": f"pybullet cold, {cores} workers"}
         cases[parallel["mujoco"]], _ = ours("mujoco", genomes, args.seconds, threads=cores)
+        cases[f"mujoco default cold, {cores} threads"], _ = ours(
+            "mujoco", genomes, args.seconds, "default", threads=cores)
         cases[parallel["pybullet"]] = pooled("pybullet", genomes, args.seconds, cores)
     times: dict[str, list[float]] = {k: [] for k in cases}
     for _ in range(args.repeats):
@@ -227,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
 
     result: dict[str, Any] = {
         "individuals": n, "genes": GENES, "seconds": args.seconds, "repeats": args.repeats,
-        "clock": args.clock,
+        "clock": args.clock, "baseline": baseline_is, "gene_spec": SPEC,
         "evaluations_per_s": {k: round(v, 3) for k, v in rate.items()},
         "ratio_to_framework": {k: round(v, 3) for k, v in ratio.items()},
         "targets": {f"{e} cold": t for e, t in TARGETS.items()},
@@ -243,8 +255,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(result))
         return 0
-    print(f"{n} random {GENES}-gene creature DNAs x {args.seconds:g} s, compat physics on flat "
-          f"ground, 1 thread, best of {args.repeats}, {args.clock} clock ({result['machine']})")
+    print(f"{n} random {GENES}-gene creature DNAs (gene spec {SPEC}) x {args.seconds:g} s on "
+          f"flat ground, best of {args.repeats}, {args.clock} clock ({result['machine']})")
+    print(f"baseline: {baseline_is}")
     print(f"{'case':<26} {'evals/s':>9} {'x framework':>12}")
     for k in cases:
         print(f"{k:<26} {rate[k]:>9.2f} {ratio[k]:>11.2f}x")
