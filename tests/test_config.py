@@ -16,7 +16,8 @@ from .conftest import read_history
         (["--set", "ga.crossover_rate=1.7"], "ga.crossover_rate = 1.7: must be in [0, 1]"),
         (["--set", "ga.mutation_rate=-0.1"], "ga.mutation_rate = -0.1: must be in [0, 1]"),
         (["--set", "ga.population=1"], "ga.population = 1: must be in [2,"),
-        (["--set", "ga.selection=best"], "must be one of roulette, tournament, truncation, rank"),
+        (["--set", "ga.selection=fittest"],
+         "must be one of roulette, tournament, truncation, rank, best"),
         (["--set", "ga.crossover=three_point"], "ga.crossover = 'three_point'"),
         (["--set", "ga.generation_gap=0"], "ga.generation_gap = 0: must be in (0, 1]"),
         (["--set", "ga.colour=red"], "ga.colour = 'red': unknown key (allowed: crossover,"),
@@ -92,14 +93,15 @@ def test_ga_keys_are_the_issues_shared_list():
     assert set(fields) == {
         "population", "generations", "crossover_rate", "crossover", "mutation_rate",
         "mutations_per_generation", "selection", "tournament_size", "scaling", "scaling_c",
+        "scaling_range",  # seed 000's scaling: max - min fixed (docs/seed000.md)
         "generation_gap", "elitism", "target_fitness", "stagnation",
         "mutation_probability",  # DEAP's mutpb, for the benchmark's like-for-like settings
     }
     choices = {k: set(get_args(fields[k].annotation)) for k in ("crossover", "selection",
                                                               "scaling")}
     assert choices == {"crossover": {"one_point", "two_point", "uniform"},
-                       "selection": {"roulette", "tournament", "truncation", "rank"},
-                       "scaling": {"none", "linear"}}
+                       "selection": {"roulette", "tournament", "truncation", "rank", "best"},
+                       "scaling": {"none", "linear", "range"}}
     assert fields["scaling_c"].default == 2.0
 
 
