@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import atexit
 import math
+import os
 import shutil
 import tempfile
 import weakref
@@ -50,6 +51,7 @@ from ..framework_mountain import FrameworkMountain
 from ..plan import BodyPlan
 from ..replay import Poses
 from ..terrain import Terrain
+from . import _drop_renderer
 from .build import p
 
 Ground = Literal["plane", "mountain"]
@@ -133,10 +135,12 @@ class FrameworkRunner:
     ``Simulation``: one creature at a time, the world rebuilt for each."""
 
     def __init__(self) -> None:
+        self.pid = os.getpid()
         self.client = int(p.connect(p.DIRECT))
+        _drop_renderer(self.client)
         self.dir = Path(tempfile.mkdtemp(prefix="evobots-framework-"))
         self._mountains: dict[FrameworkMountain, Path] = {}
-        self._finalizer = weakref.finalize(self, _cleanup, self.client, self.dir)
+        self._finalizer = weakref.finalize(self, _cleanup, self.client, self.dir, self.pid)
 
     def close(self) -> None:
         self._finalizer()
@@ -296,7 +300,9 @@ class _Frames:
         return Poses(np.array(pos), np.array(quat))
 
 
-def _cleanup(client: int, folder: Path) -> None:
+def _cleanup(client: int, folder: Path, pid: int) -> None:
+    if os.getpid() != pid:  # a forked worker's copy: the folder is its parent's
+        return
     try:
         if p.isConnected(physicsClientId=client):
             p.disconnect(physicsClientId=client)
@@ -311,7 +317,7 @@ _RUNNER: FrameworkRunner | None = None
 def runner() -> FrameworkRunner:
     """This process's runner (made on first use, closed at exit)."""
     global _RUNNER
-    if _RUNNER is None:
+    if _RUNNER is None or _RUNNER.pid != os.getpid():  # a forked worker makes its own
         _RUNNER = FrameworkRunner()
         atexit.register(_RUNNER.close)
     return _RUNNER
