@@ -8,16 +8,25 @@ engine-neutral body plan plus one wave motor per joint
 body, so each gets its own compiled world (kept in a small cache, since elites come back
 every generation); the whole batch is still simulated in one backend call.
 
-``sim.mode`` picks the physics: ``compat`` reproduces the framework on PyBullet (240 Hz,
-motors updated every 24 steps, velocity motors of force 5, gravity 10, the spawn at
-(5, -4, 1), 2400 steps), ``default`` fixes what is physically wrong in it (see
-docs/creatures.md). ``sim.engine`` picks MuJoCo (the default) or PyBullet.
+``sim.mode`` picks the physics: ``compat`` is the framework. On PyBullet, on flat ground or
+the framework's mountain (``terrain.kind = "framework-mountain"``), each creature is run as
+the framework's ``Simulation.run_creature`` runs it, call for call
+(:mod:`evobots.sim.pybullet.framework`: its URDF text, ``loadURDF``, the drop to (0, 0, 2.5)
+or (5, -4, 1), 2400 steps of 1/240 s, velocity motors of force 5 set every 24 steps, gravity
+10); on MuJoCo it is a body plan as close to that as MuJoCo allows. ``default`` fixes what
+is physically wrong in it (see docs/creatures.md). ``sim.engine`` picks MuJoCo (the default)
+or PyBullet. ``dna.gene_spec`` says how genes decode (public copies of the framework differ).
 
-Fitness (``fitness.measure``):
+Fitness (``fitness.measure``), each named for what it measures:
 
-- ``distance``: the framework's distance travelled, start to end (m, horizontal);
-- ``height-naive``: seed 001's ``pos[2]``, the highest root height reached after
-  ``fitness.settle`` s (so not the height it was dropped from);
+- ``distance``: the root's horizontal distance from start to end (m);
+- ``framework-distance``: the framework's ``get_distance_travelled``, the 3-D distance
+  between the first and the last recorded root positions (the drop included);
+- ``max-distance``: seed 001's 4.3 as written, the largest 3-D distance from the start the
+  root reaches after ``fitness.settle`` s;
+- ``final-height``: the root's final height ``pos[2]``, the framework's mountain fitness;
+- ``max-height`` (formerly ``height-naive``): the highest root height after
+  ``fitness.settle`` s;
 - ``climb`` (the default): the highest terrain height under the creature while it touches
   the terrain, after ``fitness.settle`` s: a tall creature that falls over gains nothing,
   nor does one launched into the air.
