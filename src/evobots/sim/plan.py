@@ -3,7 +3,8 @@
 A :class:`BodyPlan` is a tree of :class:`Link` s. Each link has a frame relative to its
 parent, the :class:`Joint` that connects it (a hinge; the root link floats free), a mass and
 primitive :class:`Geom` s (box, capsule, cylinder, sphere). The inertia of a link is computed
-here from its geoms (uniform density over their volumes), not set by hand, so every backend
+here from its geoms (uniform density over their volumes), or, where a plan must reproduce
+another engine's numbers, given explicitly (``Link.inertia``), so every backend
 (MJCF now, URDF later, which needs explicit inertia) sees the same numbers. Position servos
 (:class:`Actuator`: gain, torque limit, speed limit) drive joints; :class:`Sensor` s say what
 the robot can feel (joint angles, touch zones, distance rays) and whether the controller may
@@ -196,7 +197,15 @@ class Joint:
 
 @dataclass(frozen=True)
 class Link:
-    """A rigid part. ``pos``/``quat`` place its frame in its parent's; the root floats free."""
+    """A rigid part. ``pos``/``quat`` place its frame in its parent's; the root floats free.
+
+    ``inertia``: an explicit diagonal inertia (kg·m², about the centre of mass, along the
+    link frame's axes) instead of the one computed from the geoms (``None``, the default).
+    ``velocity_damping``: Bullet's multibody link damping k (PyBullet's default 0.04; 0, the
+    default, is none): every step the link feels ``-m k (1 + |v|) v`` at its centre of mass
+    and ``-I k (1 + |ω|) ω`` (its own velocities, in its frame), as ``btMultiBody`` applies
+    its linear and angular damping (seed 001's framework keeps PyBullet's default).
+    """
 
     name: str
     mass: float
@@ -205,24 +214,36 @@ class Link:
     pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
     quat: tuple[float, float, float, float] = IDENTITY
     joint: Joint | None = None
+    inertia: tuple[float, float, float] | None = None
+    velocity_damping: float = 0.0
 
     def __post_init__(self) -> None:
         if self.mass <= 0:
             raise ValueError(f"link {self.name}: mass must be > 0")
         if not self.geoms:
             raise ValueError(f"link {self.name}: needs at least one geom")
+        if self.inertia is not None and (
+                len(self.inertia) != 3
+                or not all(math.isfinite(i) and i > 0 for i in self.inertia)):
+            raise ValueError(f"link {self.name}: inertia must be three positive moments, "
+                             f"got {self.inertia}")
+        if not self.velocity_damping >= 0 or not math.isfinite(self.velocity_damping):
+            raise ValueError(f"link {self.name}: velocity_damping must be >= 0")
 
     def mass_properties(self) -> tuple[np.ndarray, np.ndarray]:
         """(centre of mass, 3×3 inertia about it) in the link frame.
 
         The link's mass is spread over its geoms in proportion to their volumes (a uniform
         density); each geom's tensor is rotated into the link frame and moved to the common
-        centre of mass with the parallel-axis theorem.
+        centre of mass with the parallel-axis theorem. An explicit ``inertia`` replaces that
+        tensor (the centre of mass is still the geoms').
         """
         vols = np.array([g.volume for g in self.geoms])
         masses = self.mass * vols / vols.sum()
         centres = np.array([g.pos for g in self.geoms], dtype=np.float64)
         com = (masses[:, None] * centres).sum(axis=0) / self.mass
+        if self.inertia is not None:
+            return com, np.diag(np.asarray(self.inertia, dtype=np.float64))
         total = np.zeros((3, 3))
         for g, m, c in zip(self.geoms, masses, centres, strict=True):
             r = quat_to_mat(g.quat)

@@ -8,7 +8,14 @@ Mapping of the engine-neutral plan:
   :class:`~evobots.sim.plan.Actuator`), armature and friction loss, or no joint at all for a
   ``fixed`` joint (the child body is welded to its parent);
 - inertia is explicit (mass, centre of mass, full tensor) from
-  :meth:`~evobots.sim.plan.Link.mass_properties`, so MuJoCo and any other backend agree;
+  :meth:`~evobots.sim.plan.Link.mass_properties` (the plan's explicit ``Link.inertia``
+  where it has one), so MuJoCo and any other backend agree;
+- a link's ``velocity_damping`` k (Bullet's multibody damping: ``-m k (1 + |v|) v`` and
+  ``-I k (1 + |ω|) ω`` per link) is carried by MuJoCo's ellipsoid fluid model, the only
+  per-body velocity-dependent force MuJoCo has (see :func:`_fluid_damping`): the force is
+  Bullet's exactly, the torque of the same form and order but not equal; the world then
+  has a fluid (``option.viscosity``, ``option.density``), which no plan without damping
+  gets;
 - a position servo is a ``position`` actuator with gain ``kp``, force range ±torque limit and
   control range = the joint range (not clamped on an unlimited hinge); a velocity servo a
   ``velocity`` actuator with gain ``kv = kp``, control range ±speed limit and force range
@@ -116,6 +123,7 @@ def build_spec(plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions, *,
         spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
     else:
         _robot(spec, plan, terrain_geoms, start, physics.self_collision)
+        _fluid_damping(spec, plan)
     if visuals:
         _sun(spec, plan, start, drawing)
     if not drawing:
@@ -288,6 +296,71 @@ def _inertial(body: mujoco.MjsBody, link: Link) -> None:
     body.ipos = com.tolist()
     body.fullinertia = [inertia[0, 0], inertia[1, 1], inertia[2, 2],
                         inertia[0, 1], inertia[0, 2], inertia[1, 2]]
+
+
+#: The fluid that carries links' velocity damping: a viscosity of 1 (the per-geom
+#: interaction coefficient then scales each geom's force to its link's mass) and a density
+#: so small that the fluid's added-mass forces (density × the geom's virtual mass) vanish;
+#: the quadratic drag coefficients are scaled up by as much.
+DAMPING_VISCOSITY = 1.0
+DAMPING_DENSITY = 1e-9
+#: The interaction coefficient of an undamped geom in a damped world: it must be > 0
+#: (0 would hand its body to the inertia-box model, which no coefficient scales).
+UNDAMPED_INTERACTION = 1e-300
+
+
+def geom_semiaxes(g: Geom) -> tuple[float, float, float]:
+    """The semi-axes of the ellipsoid MuJoCo's fluid model gives a geom
+    (``mju_geomSemiAxes``)."""
+    s = g.size
+    if g.kind == "sphere":
+        return (s[0], s[0], s[0])
+    if g.kind == "capsule":
+        return (s[0], s[0], s[1] + s[0])
+    if g.kind == "cylinder":
+        return (s[0], s[0], s[1])
+    return (s[0], s[1], s[2])
+
+
+def fluid_damping_coefs(g: Geom, mass: float, k: float) -> tuple[float, list[float]]:
+    """``(interaction, [blunt, slender, angular, kutta, magnus])`` of one geom carrying
+    ``mass`` of a link with velocity damping ``k``.
+
+    MuJoCo's ellipsoid model pushes a geom moving at ``v`` (its centre, its frame) with
+    ``-c (μ 3π D + ρ |v| (A_proj C_blunt + (A_max - A_proj) C_slender)) v`` (``c`` the
+    interaction coefficient, ``D`` = 2/3 of the semi-axes' sum, ``A_max`` the largest
+    cross-section). With ``C_blunt = C_slender = C`` the projection drops out and
+    ``c μ 3π D = m k``, ``c ρ C A_max = m k`` give Bullet's ``-m k (1 + |v|) v`` exactly.
+    The torque is ``-c (μ π D³ + ρ |C I_max ω|) ω`` with ``C_angular = C``: isotropic
+    where Bullet's is ``-k I (1 + |ω|) ω`` per principal axis, the same order for the
+    framework's links (its linear part is ``m k D² / 3`` against ``k I``).
+    """
+    a = geom_semiaxes(g)
+    d_eq = 2.0 / 3.0 * sum(a)
+    hi, mid = sorted(a)[2], sorted(a)[1]
+    area = math.pi * hi * mid
+    if k <= 0:
+        return UNDAMPED_INTERACTION, [0.0] * 5
+    c = mass * k / (DAMPING_VISCOSITY * 3.0 * math.pi * d_eq)
+    drag = DAMPING_VISCOSITY * 3.0 * math.pi * d_eq / (DAMPING_DENSITY * area)
+    return c, [drag, drag, drag, 0.0, 0.0]
+
+
+def _fluid_damping(spec: mujoco.MjSpec, plan: BodyPlan) -> None:
+    """Every link's ``velocity_damping`` as MuJoCo fluid forces on its geoms (the link's
+    mass shared among them by volume, as :meth:`Link.mass_properties` shares it). A plan
+    without damping leaves the world without a fluid."""
+    if not any(lk.velocity_damping > 0 for lk in plan.links):
+        return
+    spec.option.viscosity = DAMPING_VISCOSITY
+    spec.option.density = DAMPING_DENSITY
+    for link in plan.links:
+        vols = np.array([g.volume for g in link.geoms])
+        for k, (g, share) in enumerate(zip(link.geoms, vols / vols.sum(), strict=True)):
+            mg = spec.geom(f"{link.name}_g{k}" if not g.name else g.name)
+            mg.fluid_ellipsoid, coefs = fluid_damping_coefs(g, link.mass * float(share),
+                                                            link.velocity_damping)
+            mg.fluid_coefs = coefs
 
 
 def _mocap_robot(spec: mujoco.MjSpec, plan: BodyPlan, terrain_geoms: list[str],
