@@ -13,7 +13,10 @@ from evobots.controllers.creature_motors import WaveMotors
 from evobots.errors import UserError
 from evobots.genomes.creature import GENE_INDEX, GENE_LENGTH, TOP, CreatureSpace
 from evobots.robots.creature import (
+    COMPAT_MIN_MASS,
+    MIN_LENGTH,
     MIN_MASS,
+    MIN_RADIUS,
     CreatureError,
     creature_plan,
     decode_dna,
@@ -181,11 +184,17 @@ def test_nan_and_out_of_range_values_are_repaired_or_rejected():
 
 
 def test_tiny_links_get_minimum_sizes_and_mass():
+    # Compat keeps the framework's sizes; only exact zeros are raised (to what MuJoCo takes).
     dna = np.array([gene(link_length=0.0, link_radius=0.0)])
     plan, motors, notes = creature_plan(dna)
     (g,) = plan.root.geoms
-    assert min(g.size) > 0 and plan.root.mass == MIN_MASS and motors.n == 0
+    assert min(g.size) > 0 and plan.root.mass == COMPAT_MIN_MASS and motors.n == 0
     assert len(notes) == 3
+    # Default mode raises small links to its minimum sizes and mass.
+    dna = np.array([gene(link_length=0.001, link_radius=0.001, link_shape=0.1)])
+    plan, _, notes = creature_plan(dna, "default")
+    assert plan.root.geoms[0].size == (MIN_RADIUS, MIN_LENGTH / 2)
+    assert plan.root.mass >= MIN_MASS and len(notes) == 2
 
 
 @pytest.mark.parametrize("mode", ["compat", "default"])

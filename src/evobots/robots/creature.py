@@ -6,11 +6,14 @@ module decodes the same DNA into an engine-neutral :class:`~evobots.sim.plan.Bod
 two modes (``docs/creatures.md`` tabulates every difference):
 
 - ``compat`` reproduces the framework's body on PyBullet: every link a cylinder whatever
-  its link-shape gene, mass ``π r² l`` (a density of 1 kg/m³; the mass gene is ignored),
-  revolute joints left unlimited (the framework writes lower 3.1415 > upper -3.1415, and
-  PyBullet then enforces no limit), axis x/y/z by the thresholds 0.33/0.66, velocity motors
-  with force 5 N·m and target speeds of at most 1 rad/s (the framework's ``force=5`` and
-  motor outputs in [-1, 1]).
+  its link-shape gene, of the decoded size however small, mass ``π r² l`` (a density of
+  1 kg/m³; the mass gene is ignored), the inertia PyBullet computes for it (its convex
+  mesh's padded bounding box, :func:`bullet_cylinder_inertia`; the URDF's 0.03 is ignored
+  by ``loadURDF``), friction 0.25 (PyBullet's 0.5 of link and plane, multiplied), PyBullet's
+  default link damping 0.04, revolute joints left unlimited (the framework writes lower
+  3.1415 > upper -3.1415, and PyBullet then enforces no limit), axis x/y/z by the
+  thresholds 0.33/0.66, velocity motors with force 5 N·m and target speeds of at most
+  1 rad/s (the framework's ``force=5`` and motor outputs in [-1, 1]).
 - ``default`` fixes what is physically wrong: mass from the mass gene, the link-shape gene
   honoured (cylinder, sphere or box by thirds), the joint-type gene honoured (below 0.5 a
   fixed joint, the branch the framework writes but never takes), joints limited to ±90° and
@@ -38,8 +41,9 @@ Decoding (the framework's ``genome_to_links`` and ``expandLinks``):
 3. **Validity**: more than ``max_links`` links after recurrence are cut back to the first
    ``max_links`` in breadth-first order (whole generations near the root kept, the deepest
    links dropped; the full count is computed, never built); NaN or out-of-range values are
-   clipped into [0, 0.9999] or rejected (``repair``); link sizes and masses are raised to
-   small minimums so every geom is valid. Every repair is reported in ``notes``.
+   clipped into [0, 0.9999] or rejected (``repair``); in default mode link sizes and masses
+   are raised to small minimums (``MIN_RADIUS``, ...), in compat only sizes and masses of
+   exactly 0, which no engine accepts. Every repair is reported in ``notes``.
 """
 
 from __future__ import annotations
@@ -47,7 +51,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -57,13 +61,30 @@ from ..sim.plan import Actuator, BodyPlan, Geom, Joint, Link
 Mode = Literal["compat", "default"]
 Repair = Literal["clip", "reject"]
 
-#: Smallest radius and length (m) a link is built with: a gene near 0 gives a geom of zero
-#: size, which no engine accepts.
+#: Default mode's smallest radius and length (m): a gene near 0 gives a geom of (nearly)
+#: zero size, which no engine simulates well.
 MIN_RADIUS = 0.01
 MIN_LENGTH = 0.02
-#: Smallest link mass (kg): compat's π r² l at the minimum sizes is 6e-6 kg, far below what
-#: a rigid-body engine integrates stably next to 5 N·m motors.
+#: Default mode's smallest link mass (kg).
 MIN_MASS = 1e-3
+#: Compat keeps the framework's sizes and its mass π r² l, however small; only a size or a
+#: mass of exactly 0 (a gene of 0: MuJoCo rejects zero-size geoms and massless moving
+#: bodies) is raised, to these.
+COMPAT_MIN_SIZE = 1e-6
+COMPAT_MIN_MASS = 1e-8
+#: Compat's friction: the framework's links and plane both keep PyBullet's default lateral
+#: friction 0.5, and Bullet multiplies the two bodies' coefficients (seed 001's framework,
+#: ``Simulation.run_creature``: a ``GEOM_PLANE`` body and ``loadURDF`` with no flags).
+COMPAT_FRICTION = 0.25
+#: Compat's link damping: PyBullet's default btMultiBody linear and angular damping, which
+#: the framework never changes (``Link.velocity_damping``).
+COMPAT_DAMPING = 0.04
+#: ``loadURDF`` without ``URDF_USE_IMPLICIT_CYLINDER`` makes each cylinder a convex mesh and
+#: without ``URDF_USE_INERTIA_FROM_FILE`` gives the link the inertia of that mesh's bounding
+#: box, padded by the collision margin: a solid box of 2r + 6 mm, 2r + 6 mm, l + 6 mm of
+#: the link's mass (measured with PyBullet 3.2.7's getDynamicsInfo on the framework's URDF,
+#: tests/test_mujoco_compat.py). The URDF's own 0.03 kg·m² is ignored.
+BULLET_HULL_PAD = 0.006
 #: The framework's motors: PyBullet VELOCITY_CONTROL, force 5, targets in [-1, 1] rad/s.
 COMPAT_TORQUE = 5.0
 COMPAT_SPEED = 1.0
@@ -334,9 +355,14 @@ def _axis(gene: float) -> tuple[float, float, float]:
 
 def _geom(lk: FlatLink, mode: Mode, rgba: tuple[float, float, float, float],
           name: str) -> Geom:
+    if mode == "compat":
+        # The framework's cylinder as written (a size of exactly 0 excepted).
+        r = lk.radius if lk.radius > 0 else COMPAT_MIN_SIZE
+        half = 0.5 * (lk.length if lk.length > 0 else COMPAT_MIN_SIZE)
+        return Geom("cylinder", (r, half), rgba=rgba, friction=COMPAT_FRICTION, name=name)
     r = max(lk.radius, MIN_RADIUS)
     half = 0.5 * max(lk.length, MIN_LENGTH)
-    if mode == "compat" or lk.shape < 1 / 3:
+    if lk.shape < 1 / 3:
         return Geom("cylinder", (r, half), rgba=rgba, name=name)
     if lk.shape < 2 / 3:
         return Geom("sphere", (r,), rgba=rgba, name=name)
@@ -345,11 +371,20 @@ def _geom(lk: FlatLink, mode: Mode, rgba: tuple[float, float, float, float],
 
 def _mass(lk: FlatLink, geom: Geom, mode: Mode) -> float:
     if mode == "compat":
-        # The framework's π r² l, from the same (minimum-raised) sizes as the geom.
-        r, half = geom.size
-        return max(math.pi * r * r * 2.0 * half, MIN_MASS)
+        # The framework's π r² l, with its operand order (robots/framework.py).
+        return max(math.pi * (lk.radius * lk.radius) * lk.length, COMPAT_MIN_MASS)
     factor = min(max(geom.volume / MASS_REF_VOLUME, MASS_FACTOR[0]), MASS_FACTOR[1])
     return max((MASS_MIN + (MASS_MAX - MASS_MIN) * lk.mass) * factor, MIN_MASS)
+
+
+def bullet_cylinder_inertia(radius: float, length: float, mass: float
+                            ) -> tuple[float, float, float]:
+    """The diagonal inertia PyBullet gives a URDF cylinder link loaded as a convex mesh
+    (:data:`BULLET_HULL_PAD`): a box of 2r + pad, 2r + pad, l + pad, axis along z."""
+    a = 2.0 * radius + BULLET_HULL_PAD
+    c = length + BULLET_HULL_PAD
+    side = mass / 12.0 * (a * a + c * c)
+    return (side, side, mass / 12.0 * (2.0 * a * a))
 
 
 def creature_plan(
@@ -391,19 +426,29 @@ def creature_plan(
     rpy = np.array([flat[e.gene].rpy for e in links])
     rpy[:, 0] *= np.array([e.sibling for e in links])
     quats = rpy_quat(rpy)
+    least = ({"radius": COMPAT_MIN_SIZE, "length": COMPAT_MIN_SIZE, "mass": COMPAT_MIN_MASS}
+             if compat else {"radius": MIN_RADIUS, "length": MIN_LENGTH, "mass": MIN_MASS})
     raised = {"radius": 0, "length": 0, "mass": 0}
     out: list[Link] = []
     hinge_genes: list[int] = []
     joint_names: list[str] = []
     for i, e in enumerate(links):
         lk = flat[e.gene]
-        raised["radius"] += lk.radius < MIN_RADIUS
-        raised["length"] += lk.length < MIN_LENGTH
+        if compat:  # only exact zeros are raised
+            raised["radius"] += lk.radius <= 0
+            raised["length"] += lk.length <= 0
+        else:
+            raised["radius"] += lk.radius < MIN_RADIUS
+            raised["length"] += lk.length < MIN_LENGTH
         geom = _geom(lk, mode, PALETTE[e.gene % len(PALETTE)], e.name)
         mass = _mass(lk, geom, mode)
-        raised["mass"] += mass == MIN_MASS
+        raised["mass"] += mass == least["mass"]
+        # Compat: PyBullet's inertia of the framework's link and its default damping.
+        extra: dict[str, Any] = {} if not compat else {
+            "inertia": bullet_cylinder_inertia(lk.radius, lk.length, mass),
+            "velocity_damping": COMPAT_DAMPING}
         if e.parent is None:
-            out.append(Link(e.name, mass, (geom,)))
+            out.append(Link(e.name, mass, (geom,), **extra))
             continue
         parent = links[e.parent].name
         fixed = not compat and lk.joint_type < 0.5
@@ -411,14 +456,14 @@ def creature_plan(
                       kind="fixed" if fixed else "hinge", limited=not compat)
         q = quats[i].tolist()
         out.append(Link(e.name, mass, (geom,), parent=parent, pos=lk.xyz,
-                        quat=(q[0], q[1], q[2], q[3]), joint=joint))
+                        quat=(q[0], q[1], q[2], q[3]), joint=joint, **extra))
         if not fixed:
             hinge_genes.append(e.gene)
             joint_names.append(joint.name)
     for what, count in raised.items():
         if count:
-            least = {"radius": MIN_RADIUS, "length": MIN_LENGTH, "mass": MIN_MASS}[what]
-            notes.append(f"{count} link(s) with {what} raised to the minimum {least:g}")
+            notes.append(f"{count} link(s) with {what} raised to the minimum "
+                         f"{least[what]:g}")
     actuators = tuple(
         Actuator(f"motor_{j}", j, kp=kp, torque_limit=torque_limit, speed_limit=speed_limit,
                  mode="velocity" if compat else "position")

@@ -26,8 +26,10 @@ Mapping of the engine-neutral plan (:mod:`evobots.sim.plan`):
   turn all the way round); joint damping from the plan. PyBullet has no armature: a
   joint's ``armature`` is not modelled, nor the friction loss of a joint with a servo
   (PyBullet's joint friction is a motor, and the servo is that joint's motor);
-- linear and angular damping are 0 (PyBullet's default 0.04 would slow every body; MuJoCo
-  has none), and the joint speed clamp is raised from Bullet's 100 rad/s, so a diverging
+- linear and angular damping are the root link's ``velocity_damping`` (Bullet has one
+  pair per multibody), so 0 unless a plan asks for it (PyBullet's default 0.04 would slow
+  every body; MuJoCo has none; seed 001's compat plans ask for 0.04), and the joint speed
+  clamp is raised from Bullet's 100 rad/s, so a diverging
   joint is seen and labelled ``unstable`` instead of being capped silently;
 - self-collision only with ``physics.self_collision`` (``URDF_USE_SELF_COLLISION`` with
   ``..._EXCLUDE_PARENT``: a link never collides with its parent, where joined links overlap).
@@ -309,11 +311,12 @@ def _robot(client: int, plan: BodyPlan, physics: PhysicsOptions,
         linkJointTypes=[p.JOINT_REVOLUTE if s.hinge else p.JOINT_FIXED for s in specs],
         linkJointAxis=[[float(v) for v in s.axis] for s in specs],
         flags=flags, physicsClientId=client))
-    # The plan's inertia, never PyBullet's estimate from the shapes; no velocity damping.
+    # The plan's inertia, never PyBullet's estimate from the shapes; the plan's damping.
     # Damping and the speed clamp belong to the whole multibody: they are given with the
     # base only (given with a link, PyBullet applies that call's friction to the base).
-    p.changeDynamics(robot, -1, localInertiaDiagonal=moments.tolist(), linearDamping=0.0,
-                     angularDamping=0.0, maxJointVelocity=MAX_JOINT_VELOCITY,
+    p.changeDynamics(robot, -1, localInertiaDiagonal=moments.tolist(),
+                     linearDamping=root.velocity_damping,
+                     angularDamping=root.velocity_damping, maxJointVelocity=MAX_JOINT_VELOCITY,
                      lateralFriction=root_friction, restitution=0.0, physicsClientId=client)
     for i, s in enumerate(specs):
         kw: dict[str, Any] = {}
