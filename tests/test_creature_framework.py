@@ -76,6 +76,22 @@ def test_evaluate_prints_the_frameworks_own_distance(tmp_path, capsys):
     assert json.loads((tmp_path / "d" / "dna.csv.json").read_text()) == {"gene_spec": spec}
 
 
+def test_evaluate_of_an_imported_file_prints_run_creatures_distance(tmp_path, capsys):
+    # As a user would: import a framework elite under its copy's spec, evaluate it in
+    # compat on PyBullet on the run's own terrain (a mountain): the figure the framework's
+    # run_creature gives for the file is printed too.
+    dna, spec, _, _, figure = _fixture(FIXTURES / "flat-jieoi-0_elite.csv.npz")
+    csv = write_dna_csv(dna, tmp_path / "0_elite.csv")
+    assert main(["import-dna", str(csv), "--gene-spec", spec, "--out", str(tmp_path / "d"),
+                 "--set", "sim.seconds=0.5"]) == 0
+    assert main(["evaluate", str(tmp_path / "d"), "--engine", "pybullet", "--mode", "compat",
+                 "--set", "sim.seconds=10"]) == 0
+    out = capsys.readouterr().out
+    line = next(ln for ln in out.splitlines() if ln.strip().startswith("run_creature"))
+    assert float(line.split()[1]) == figure
+    assert "--terrain framework-mountain" in out
+
+
 def test_a_csv_without_a_spec_says_which_spec_it_assumed(tmp_path, capsys):
     csv = write_dna_csv(np.full((2, 17), 0.3), tmp_path / "elite_3.csv")
     assert main(["evaluate", str(csv), "--set", "sim.seconds=0.3"]) == 0

@@ -174,6 +174,7 @@ def _source(args: argparse.Namespace) -> tuple[Any, np.ndarray, np.ndarray, str]
             raise UserError(f"{src}: the run has no champion yet")
         config, _ = build_config(str(runner.store.config), args.sets, overrides=over,
                                  overrides_from="the command line")
+        args.config_source, args.config_overrides = runner.store.config, over
         return config, champ.genome, np.asarray(champ.key), str(src)
     if not src.exists():
         raise UserError(f"{src}: no such run directory or DNA file")
@@ -184,6 +185,7 @@ def _source(args: argparse.Namespace) -> tuple[Any, np.ndarray, np.ndarray, str]
     over |= _overrides(args)
     config, _ = build_config(IMPORT_PRESET, args.sets, overrides=_dna_overrides(genes) | over,
                              overrides_from="the command line")
+    args.config_source, args.config_overrides = IMPORT_PRESET, _dna_overrides(genes) | over
     env = _environment(config)
     genome = env.initial_population(np.random.default_rng(0), 1)[0]
     env.close()
@@ -201,6 +203,19 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if "framework_distance" in info:
         print(f"  framework {info['framework_distance']!r} m (the framework's distance "
               "travelled: 3-D, first to last step)")
+    if sim.engine == "pybullet" and sim.mode == "compat" and config.terrain.kind != "flat":
+        # The figure the framework's run_creature prints for this DNA is on its plane.
+        from ..config import build_config
+
+        flat, _ = build_config(str(args.config_source), args.sets,
+                               overrides=args.config_overrides | {"terrain.kind": "flat"},
+                               overrides_from="the command line")
+        _, flat_info = score_genome(flat, genome, key)
+        print(f"  run_creature {flat_info['framework_distance']!r} m (the framework's "
+              "distance travelled on its flat ground, as its run_creature measures it)")
+        if config.terrain.kind == "mountain":
+            print("  note      compat on our own mountain builds the body plan; the "
+                  "framework's own arena and mesh is --terrain framework-mountain")
     print(f"  climb     {info.get('climb', 0.0):.4f} m")
     print(f"  height    {info.get('max_height', 0.0):.4f} m (highest root)")
     print(f"  labels    {', '.join(info.get('labels') or []) or 'none'}")
