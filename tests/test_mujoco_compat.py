@@ -84,27 +84,28 @@ def test_compat_links_keep_the_framework_sizes_mass_and_get_pybullet_inertia():
 
 
 def test_compat_links_are_damped_as_bullet_damps_them():
-    """The ellipsoid fluid model gives each link Bullet's -m k (1 + |v|) v at its centre
-    of mass, exactly; the torque has the same form, the same order."""
+    """The ellipsoid fluid model gives each link the linear half of Bullet's
+    -m k (1 + |v|) v at its centre of mass, exactly (the quadratic half is left out); the
+    torque is of the same order as Bullet's -k I ω."""
     plan, _, _ = creature_plan(dna_with_tiny_links()[:1], "compat")
     root = plan.root
     assert root.velocity_damping == COMPAT_DAMPING == 0.04
     model = compat_model(plan, gravity=0.0)
-    assert model.opt.viscosity > 0 and model.opt.density > 0
+    assert model.opt.viscosity > 0 and model.opt.density == 0
     data = mujoco.MjData(model)
     for v in ([1.0, 0.0, 0.0], [0.3, -2.0, 4.0]):
         data.qvel[:] = 0.0
         data.qvel[:3] = v
         mujoco.mj_forward(model, data)
         v_ = np.array(v)
-        want = -root.mass * 0.04 * (1 + np.linalg.norm(v_)) * v_
+        want = -root.mass * 0.04 * v_
         assert data.qfrc_passive[:3] == pytest.approx(want, rel=1e-9)
     assert root.inertia is not None
     for axis in range(3):
         data.qvel[:] = 0.0
         data.qvel[3 + axis] = 2.0
         mujoco.mj_forward(model, data)
-        bullet = root.inertia[axis] * 0.04 * 3.0 * 2.0
+        bullet = root.inertia[axis] * 0.04 * 2.0
         assert 0.2 < -data.qfrc_passive[3 + axis] / bullet < 5.0
 
 

@@ -12,10 +12,10 @@ Mapping of the engine-neutral plan:
   where it has one), so MuJoCo and any other backend agree;
 - a link's ``velocity_damping`` k (Bullet's multibody damping: ``-m k (1 + |v|) v`` and
   ``-I k (1 + |ω|) ω`` per link) is carried by MuJoCo's ellipsoid fluid model, the only
-  per-body velocity-dependent force MuJoCo has (see :func:`_fluid_damping`): the force is
-  Bullet's exactly, the torque of the same form and order but not equal; the world then
-  has a fluid (``option.viscosity``, ``option.density``), which no plan without damping
-  gets;
+  per-body velocity-dependent force MuJoCo has (see :func:`fluid_damping_interaction`):
+  the linear half of the force is Bullet's exactly, of the torque the same order, the
+  quadratic half is left out; the world then has a fluid (``option.viscosity``), which no
+  plan without damping gets;
 - a position servo is a ``position`` actuator with gain ``kp``, force range ±torque limit and
   control range = the joint range (not clamped on an unlimited hinge); a velocity servo a
   ``velocity`` actuator with gain ``kv = kp``, control range ±speed limit and force range
@@ -299,11 +299,9 @@ def _inertial(body: mujoco.MjsBody, link: Link) -> None:
 
 
 #: The fluid that carries links' velocity damping: a viscosity of 1 (the per-geom
-#: interaction coefficient then scales each geom's force to its link's mass) and a density
-#: so small that the fluid's added-mass forces (density × the geom's virtual mass) vanish;
-#: the quadratic drag coefficients are scaled up by as much.
+#: interaction coefficient then scales each geom's force to its link's mass) and no
+#: density, so no quadratic drag and no added mass.
 DAMPING_VISCOSITY = 1.0
-DAMPING_DENSITY = 1e-9
 #: The interaction coefficient of an undamped geom in a damped world: it must be > 0
 #: (0 would hand its body to the inertia-box model, which no coefficient scales).
 UNDAMPED_INTERACTION = 1e-300
@@ -322,28 +320,24 @@ def geom_semiaxes(g: Geom) -> tuple[float, float, float]:
     return (s[0], s[1], s[2])
 
 
-def fluid_damping_coefs(g: Geom, mass: float, k: float) -> tuple[float, list[float]]:
-    """``(interaction, [blunt, slender, angular, kutta, magnus])`` of one geom carrying
-    ``mass`` of a link with velocity damping ``k``.
+def fluid_damping_interaction(g: Geom, mass: float, k: float) -> float:
+    """The ellipsoid-model interaction coefficient of one geom carrying ``mass`` of a link
+    with velocity damping ``k``.
 
-    MuJoCo's ellipsoid model pushes a geom moving at ``v`` (its centre, its frame) with
-    ``-c (μ 3π D + ρ |v| (A_proj C_blunt + (A_max - A_proj) C_slender)) v`` (``c`` the
-    interaction coefficient, ``D`` = 2/3 of the semi-axes' sum, ``A_max`` the largest
-    cross-section). With ``C_blunt = C_slender = C`` the projection drops out and
-    ``c μ 3π D = m k``, ``c ρ C A_max = m k`` give Bullet's ``-m k (1 + |v|) v`` exactly.
-    The torque is ``-c (μ π D³ + ρ |C I_max ω|) ω`` with ``C_angular = C``: isotropic
-    where Bullet's is ``-k I (1 + |ω|) ω`` per principal axis, the same order for the
-    framework's links (its linear part is ``m k D² / 3`` against ``k I``).
+    MuJoCo's ellipsoid model in a fluid of viscosity μ and no density pushes a geom moving
+    at ``v`` (its centre, its frame) with ``-c μ 3π D v`` and turns it with
+    ``-c μ π D³ ω`` (``c`` the interaction coefficient, ``D`` = 2/3 of the semi-axes' sum).
+    ``c μ 3π D = m k`` gives the linear half of Bullet's ``-m k (1 + |v|) v`` exactly; the
+    torque is then ``-m k D² / 3 · ω``, isotropic, where Bullet's is ``-k I ω`` per
+    principal axis (the same order for the framework's links). Bullet's quadratic half
+    (``k |v| v``, ``k |ω| ω``) is left out: as the model's quadratic drag (density and
+    drag coefficients) it made MuJoCo blow up on bodies whose tiny links spin fast
+    (benchmarks/creature_mujoco_compat.py, docs/creatures.md).
     """
-    a = geom_semiaxes(g)
-    d_eq = 2.0 / 3.0 * sum(a)
-    hi, mid = sorted(a)[2], sorted(a)[1]
-    area = math.pi * hi * mid
     if k <= 0:
-        return UNDAMPED_INTERACTION, [0.0] * 5
-    c = mass * k / (DAMPING_VISCOSITY * 3.0 * math.pi * d_eq)
-    drag = DAMPING_VISCOSITY * 3.0 * math.pi * d_eq / (DAMPING_DENSITY * area)
-    return c, [drag, drag, drag, 0.0, 0.0]
+        return UNDAMPED_INTERACTION
+    d_eq = 2.0 / 3.0 * sum(geom_semiaxes(g))
+    return mass * k / (DAMPING_VISCOSITY * 3.0 * math.pi * d_eq)
 
 
 def _fluid_damping(spec: mujoco.MjSpec, plan: BodyPlan) -> None:
@@ -353,14 +347,13 @@ def _fluid_damping(spec: mujoco.MjSpec, plan: BodyPlan) -> None:
     if not any(lk.velocity_damping > 0 for lk in plan.links):
         return
     spec.option.viscosity = DAMPING_VISCOSITY
-    spec.option.density = DAMPING_DENSITY
     for link in plan.links:
         vols = np.array([g.volume for g in link.geoms])
         for k, (g, share) in enumerate(zip(link.geoms, vols / vols.sum(), strict=True)):
             mg = spec.geom(f"{link.name}_g{k}" if not g.name else g.name)
-            mg.fluid_ellipsoid, coefs = fluid_damping_coefs(g, link.mass * float(share),
-                                                            link.velocity_damping)
-            mg.fluid_coefs = coefs
+            mg.fluid_ellipsoid = fluid_damping_interaction(g, link.mass * float(share),
+                                                           link.velocity_damping)
+            mg.fluid_coefs = [0.0] * 5
 
 
 def _mocap_robot(spec: mujoco.MjSpec, plan: BodyPlan, terrain_geoms: list[str],
