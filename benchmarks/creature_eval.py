@@ -7,7 +7,7 @@ every side builds the same bodies:
 
 - (a) the framework's own ``Simulation.run_creature`` on its own ``Creature`` objects, as
   its GA runs a generation: per DNA a ``Creature``, ``update_dna``, ``run_creature``
-  (``resetSimulation``, a plane, ``to_xml`` written to ``temp0.urdf`` and ``loadURDF``\ ed,
+  (``resetSimulation``, a plane, ``to_xml`` written to ``temp0.urdf`` and loaded,
   the drop to (0, 0, 2.5), 2400 steps, the motors every 24) and
   ``get_distance_travelled``; its modules come from ``.venv-peers/creature-framework``
   (``benchmarks/creature_fidelity.py`` says which public copy), run in a scratch folder

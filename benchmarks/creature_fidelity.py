@@ -20,8 +20,9 @@ untouched), ``--random`` seeded random DNAs of 1 to 6 genes, plus the elites in 
 ``elites/`` folder under their own copies' specs. Per DNA it prints the links, the
 framework's distance (flat) or final height (mountain), ours, the largest difference of any
 recorded position, and ``identical`` when every position agrees within ``atol = 1e-9``.
-Where one does not, 9 drops from heights spread over the start ± 5 mm are run on both sides and the medians compared: ``within 1%`` or ``DIFFERENT``. Bodies over
-64 links after recurrence are left out (evobots caps them; the framework would load them).
+Where one does not, 9 drops from heights spread over the start ± 5 mm are run on both
+sides and the medians compared: ``within 1%`` or ``DIFFERENT``. Bodies over 64 links after
+recurrence are left out (evobots caps them; the framework would load them).
 
 The framework is not installed with evobots: put a public copy's modules in
 ``.venv-peers/creature-framework/`` (never committed). The copy used for docs/benchmarks.md:

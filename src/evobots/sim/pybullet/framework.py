@@ -6,7 +6,7 @@ does, for every creature, on one DIRECT client it keeps:
 
 1. ``resetSimulation``; ``setPhysicsEngineParameter(enableFileCaching=0)``;
    ``setGravity(0, 0, -10)``; a ``GEOM_PLANE`` collision shape and a multibody of it;
-2. writes ``Creature.to_xml()`` to a file and ``loadURDF``\\ s it with no flags, so PyBullet
+2. writes ``Creature.to_xml()`` to a file and loads it with ``loadURDF`` and no flags, so PyBullet
    turns each cylinder into a convex mesh (no ``URDF_USE_IMPLICIT_CYLINDER``), computes every
    link's inertia from that shape's bounding box (no ``URDF_USE_INERTIA_FROM_FILE``), and
    gives links its default friction (0.5, times the plane's 0.5) and damping (0.04);
