@@ -2,7 +2,7 @@
 same place and a cross-engine check compares like with like.
 
 The root goes above the terrain's start point (``Terrain.start``), either at the absolute
-height ``Terrain.start_z`` (seed 001's framework drops its creatures from z = 1) or with the
+height ``Terrain.start_z`` (seed 001's framework drops its creatures from z = 2.5) or with the
 robot's lowest point :data:`DROP` above the highest ground under its footprint, its joints
 at :func:`start_angles`.
 """

@@ -208,8 +208,8 @@ class TerrainSpec:
 
     def build(self, rng: np.random.Generator | None = None) -> Terrain:
         if self.kind == "flat":
-            # Where on a plane makes no difference; how high does (the framework drops
-            # its creatures from z = 1 on any ground).
+            # Where on a plane makes no difference; how high does (the framework's
+            # run_creature drops its creatures from z = 2.5 onto its plane).
             return Terrain("flat", start_z=self.start_z)
         if self.kind == "stairs":
             return Terrain("stairs", stairs_ring(self.start, self.steps, self.rise, self.tread,
