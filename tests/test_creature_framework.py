@@ -180,3 +180,31 @@ def test_compat_on_pybullet_refuses_settings_the_framework_has_no_room_for():
     with pytest.raises(UserError, match="sim.timestep"):
         env.physics  # noqa: B018
     env.close()
+
+
+def _dna_with_repeated_framework_names() -> np.ndarray:
+    from evobots.robots.creature import decode_dna, expand_links
+    from evobots.robots.framework import framework_names
+
+    rng = np.random.default_rng(0)
+    while True:  # twelve genes with few copies: "1" + "12" and "11" + "2" both happen
+        dna = rng.random((12, 17))
+        dna[:, 3] = rng.random(12) * 0.3
+        links, total = expand_links(decode_dna(dna), 64)
+        names = framework_names(links)
+        if total <= 64 and len(set(names)) < len(names):
+            return dna
+
+
+def test_a_body_whose_framework_names_repeat_still_runs_and_says_so():
+    # PyBullet refuses such a URDF ("Link name is not unique"): the framework itself
+    # would stop; compat runs it with unique names and notes it.
+    dna = _dna_with_repeated_framework_names()
+    body = framework_body(dna)
+    assert body.duplicate_names and len(set(body.names)) == len(body.names)
+    env = _env("1/4", "flat", "sim.seconds=0.5", "dna.max_genes=12")
+    result = env.evaluate(env.space.from_genes(dna)[None], np.zeros((1, 3), np.int64))
+    env.close()
+    info = result.info[0]
+    assert any("link names repeat" in n for n in info["notes"])
+    assert info["links"] == len(body.links) and result.fitness[0] >= 0

@@ -8,7 +8,8 @@ the DNA alone and without the framework's code:
 - :func:`framework_urdf`: the text of ``Creature.to_xml()`` for a DNA under a gene spec:
   the same links (every one a cylinder of the decoded length and radius, mass ``π r² l``,
   inertia 0.03 written with the framework's ``iyx`` typo), joints (always ``revolute``,
-  limits written swapped), names (``str(gene) + str(len(exp_links))``, which can repeat),
+  limits written swapped), names (``str(gene) + str(len(exp_links))``; where those repeat,
+  which PyBullet refuses to load, our unique names instead),
   order, number formatting (Python's ``str`` of the decoded floats) and minidom's pretty
   printing, character for character;
 - :class:`FrameworkMotors`: ``Motor.get_output`` for every joint, with the framework's own
@@ -67,9 +68,14 @@ def framework_body(dna: np.ndarray | Sequence[Sequence[float]],
     flat = decode_dna(genes, scales)
     links, total = expand_links(flat, max_links)
     names = framework_names(links)
+    duplicate = len(set(names)) != len(names)
+    if duplicate:
+        # PyBullet refuses a URDF whose link names repeat ("Link name is not unique"), so
+        # the framework cannot run this body at all; ours unique names keep it runnable
+        # (names change nothing else: the links, joints and their order stay the same).
+        names = tuple(e.name for e in links)
     return FrameworkBody(urdf=_to_xml(flat, links, names), names=names, links=tuple(links),
-                         flat=tuple(flat), total_links=total,
-                         duplicate_names=len(set(names)) != len(names))
+                         flat=tuple(flat), total_links=total, duplicate_names=duplicate)
 
 
 def framework_urdf(dna: np.ndarray | Sequence[Sequence[float]],

@@ -348,6 +348,7 @@ class Creature(Environment):
         z = t.spawn_z(True)
         return FrameworkWorld(plan=plan, terrain=self.terrain(key), physics=self.physics,
                               urdf=body.urdf, pulse=motors.pulse, freq=motors.freq,
+                              duplicate_names=body.duplicate_names,
                               ground="plane" if t.kind == "flat" else "mountain",
                               start=(x, y, 2.5 if z is None else z), arena=t.arena)
 
@@ -445,13 +446,18 @@ class Creature(Environment):
                             ) -> tuple[Trajectory | None, World | None, list[str]]:
         from ..sim.pybullet.framework import FrameworkWorld
 
+        from ..sim.pybullet.build import p
+
         try:
             world = self.framework_world(genome, key)
             _, _, notes = self.body(genome)
             assert isinstance(world, FrameworkWorld)
             run = world.run(self.settings.sim.seconds)
-        except ValueError as e:  # a body PyBullet cannot load: scored 0, the run goes on
+        except (ValueError, p.error) as e:  # a body PyBullet cannot load: scored 0
             return None, None, [f"invalid: {e}"]
+        if world.duplicate_names:
+            notes = [*notes, "the framework's link names repeat here (PyBullet would refuse "
+                             "its URDF): run with unique names"]
         return run.trajectory(self.physics.timestep), world, notes
 
     def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:

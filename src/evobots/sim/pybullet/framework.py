@@ -121,6 +121,7 @@ class FrameworkWorld(World):
     start: tuple[float, float, float]
     arena: float = 20.0
     unstable_start: bool = False
+    duplicate_names: bool = False
 
     def run(self, seconds: float, fps: int | None = None) -> FrameworkRun:
         steps = max(1, round(seconds / self.physics.timestep))
