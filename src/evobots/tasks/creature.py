@@ -444,9 +444,8 @@ class Creature(Environment):
 
     def _simulate_framework(self, genome: np.ndarray, key: np.ndarray
                             ) -> tuple[Trajectory | None, World | None, list[str]]:
-        from ..sim.pybullet.framework import FrameworkWorld
-
         from ..sim.pybullet.build import p
+        from ..sim.pybullet.framework import FrameworkWorld
 
         try:
             world = self.framework_world(genome, key)
