@@ -151,9 +151,11 @@ def test_a_stale_run_is_shown_and_resumed_and_a_live_one_left_alone(tiny, tmp_pa
     assert lines[2].split() == ["6", "1", "0", "1", "0", "0"]
     assert lines[3].split() == ["8", "1", "1", "0", "0", "0"]
     assert "  p6-01 (on gone)" in lines
-    assert cli.main(["sweep", str(tiny), "--out", str(out)]) == 0
+    # Exit status 1: a run is held elsewhere, so the sweep is not done.
+    assert cli.main(["sweep", str(tiny), "--out", str(out)]) == 1
     err = capsys.readouterr().err
-    assert "p6-01: resuming" in err and "p8-02: another sweep process (alive) holds it" in err
+    assert "p6-01: resuming" in err and "p8-02: another sweep process (alive, pid " in err
+    assert "1 of 4 runs are held by another sweep process" in err
     assert (out / "p6-01" / "best.json").exists() and not (out / "p8-02" / "best.json").exists()
     assert (out / "p6-01" / "history.csv").read_bytes() == history  # resumed, not redone
     rows = dict(_sql(db, "select name, status from runs"))
@@ -302,7 +304,8 @@ def test_a_run_that_fails_before_its_first_generation_leaves_the_outputs_whole(t
     out = tmp_path / "out"
     (out / "p6-01").mkdir(parents=True)
     (out / "p6-01" / "checkpoint").write_bytes(b"not a checkpoint")
-    assert cli.main(["sweep", str(tiny), "--out", str(out)]) == 1
+    # --force: the folder is no sweep's yet.
+    assert cli.main(["sweep", str(tiny), "--out", str(out), "--force"]) == 1
     err = capsys.readouterr().err
     assert "1 of 4 runs failed" in err and "Traceback" not in err
     assert (out / "fitness.png").stat().st_size > 0

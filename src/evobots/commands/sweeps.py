@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 from pathlib import Path
 from typing import Any
@@ -28,6 +29,14 @@ def register(sub: Any) -> None:
     p.add_argument("--db", metavar="URL",
                    help="results database, any SQLAlchemy URL (sqlite:///PATH, "
                    "postgresql://USER@HOST/DB); default OUT/results.db")
+    p.add_argument("--force", action="store_true",
+                   help="write the sweep into a folder that holds other files (its table.md, "
+                   "table.csv, fitness.png and plots replace files of those names)")
+    p.add_argument("--max-runs", type=whole(1), metavar="N", default=None,
+                   help="refuse a sweep of more than N runs (cells x seeds; default "
+                   "10000)")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress lines (errors and the outputs are still printed)")
     p.add_argument("--status", type=Path, metavar="DIR",
                    help="print a sweep's done, running, stale, failed and pending runs per "
                    "cell (from its database; works while the sweep runs) and exit")
@@ -39,8 +48,8 @@ def register(sub: Any) -> None:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     from ..errors import UserError
-    from ..files import writable_folder
-    from ..runs.sweep import default_out, execute_sweep, load_sweep
+    from ..runs.db import shown_url
+    from ..runs.sweep import MAX_RUNS, default_out, execute_sweep, load_sweep
 
     if args.status is not None:
         if args.spec:
@@ -51,8 +60,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if not args.spec:
         raise UserError("sweep: give a sweep (a name or a .toml file), or --status DIR")
     sweep = load_sweep(args.spec)
-    out = args.out or default_out(sweep.label, args.quick)
-    writable_folder(out, f"--out {out}")
+    out = args.out if args.out is not None else default_out(sweep.label, args.quick)
     args.active_run = out
 
     def say(text: str) -> None:
@@ -60,64 +68,111 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     try:
         result = execute_sweep(sweep, out, seeds=args.seeds, quick=args.quick,
-                               workers=args.workers, report=say, executor=args.executor,
-                               address=args.address, db=args.db)
+                               workers=args.workers,
+                               report=None if args.quiet else say,
+                               executor=args.executor, address=args.address, db=args.db,
+                               force=args.force,
+                               max_runs=args.max_runs if args.max_runs else MAX_RUNS)
     except KeyboardInterrupt:
-        again = " ".join(["evobots sweep", args.spec, "--out", str(out),
-                          *(["--db", args.db] if args.db else [])])
-        say(f"evobots: interrupted; `{again}` goes on where the sweep stopped")
+        say(f"evobots: interrupted; `{carry_on(args, out)}` goes on where the sweep stopped")
         return 130
     print(f"sweep: {out}")
     for path in result.outputs:
         print(f"  {path}")
-    status = f"evobots sweep --status {out}" + (f" --db {args.db}" if args.db else "")
+    status = f"evobots sweep --status {shlex.quote(str(out))}" + (
+        f" --db {shlex.quote(shown_url(args.db))}" if args.db else "")
+    code = 0
     if result.elsewhere:
         say(f"evobots: {len(result.elsewhere)} of {result.runs} runs are held by another "
-            f"sweep process; `{status}` follows them")
+            f"sweep process and did not run here; `{status}` follows them, and "
+            f"`{carry_on(args, out)}` again takes over those whose process has stopped")
+        code = 1
     if result.failed:
         say(f"evobots: {len(result.failed)} of {result.runs} runs failed; `{status}` lists "
             f"their errors (also in {out / 'table.md'}); `evobots sweep` again retries them")
-        return 1
-    return 0
+        code = 1
+    return code
+
+
+def carry_on(args: argparse.Namespace, out: Path) -> str:
+    """The command that goes on with this sweep: every flag that decides its runs or
+    where they go, --db with its password hidden."""
+    from ..runs.db import shown_url
+
+    words = ["evobots", "sweep", args.spec, "--out", str(out)]
+    if args.quick:
+        words.append("--quick")
+    if args.seeds is not None:
+        words += ["--seeds", str(args.seeds)]
+    if args.workers is not None:
+        words += ["--workers", str(args.workers)]
+    if args.executor != "local":
+        words += ["--executor", args.executor]
+    if args.address:
+        words += ["--address", args.address]
+    if args.db:
+        words += ["--db", shown_url(args.db)]
+    if args.max_runs:
+        words += ["--max-runs", str(args.max_runs)]
+    if args.quiet:
+        words.append("--quiet")
+    return " ".join(shlex.quote(w) for w in words)
 
 
 def sweep_status_text(folder: Path, db: str | None) -> str:
     """The --status report of the sweep in ``folder``: ``--db``, else the database its
     sweep-id.json names (without a password), else ``folder/results.db``."""
-    import json
-
     from ..errors import UserError
     from ..runs.db import ResultsDB, database_url, format_status, shown_url
-    from ..runs.sweep import SWEEP_ID_FILE
+    from ..runs.sweep import SWEEP_ID_FILE, read_sweep_id
 
     where = folder / SWEEP_ID_FILE
     if not folder.is_dir():
         raise UserError(f"--status {folder}: no such sweep folder")
-    try:
-        record = json.loads(where.read_text())
-        ident = str(record["id"])
-    except FileNotFoundError:
+    if not where.exists():
         raise UserError(f"--status {folder}: not a sweep folder (no {SWEEP_ID_FILE}; has "
-                        "the sweep started?)") from None
-    except (OSError, ValueError, KeyError, TypeError):
-        raise UserError(f"{where}: unreadable") from None
+                        "the sweep started?)")
+    record = read_sweep_id(where)
+    if not record.get("id"):
+        raise UserError(f"{where}: names no id; it records the sweep's key in its results "
+                        "database")
+    ident = str(record["id"])
     recorded = record.get("db")
+    given = db
     if not db and recorded:
         if "***" in recorded:
             raise UserError(f"--status {folder}: the sweep writes to {recorded}; give "
                             "--db URL with its password")
         db = recorded
     url = database_url(db, folder)
-    results = ResultsDB(url)
+    origin = f"--db {shown_url(url)}" if given else (
+        f"{where}: db {shown_url(url)}" if db else str(folder / "results.db"))
+    results = ResultsDB(url, origin=origin)
     try:
         sweep_id = results.sweep_id(ident)
         if sweep_id is None:
             raise UserError(f"--status {folder}: the database {shown_url(url)} holds no "
                             f"record of this sweep" + ("" if db else "; give its --db URL"))
-        status = results.status(sweep_id)
+        status = results.status(sweep_id, only=current_runs(folder))
     finally:
         results.close()
     return format_status(status, f"sweep {folder} ({shown_url(url)})")
+
+
+def current_runs(folder: Path) -> list[str] | None:
+    """The runs of the sweep as last run (sweep.json), which table.md and `evobots report`
+    show; None without a readable sweep.json (every run of the database counts then)."""
+    from ..errors import UserError
+    from ..runs.sweep import read_record
+
+    try:
+        record = read_record(folder / "sweep.json", "the sweep's runs")
+    except UserError:
+        return None  # --status still reads the database alone
+    cells = record.get("cells")
+    if not isinstance(cells, list):
+        return None
+    return [str(c["run"]) for c in cells if isinstance(c, dict) and "run" in c]
 
 
 def cmd_sweeps(args: argparse.Namespace) -> int:

@@ -60,6 +60,8 @@ STALE_SECONDS = 3 * HEARTBEAT_SECONDS
 STATUSES = ("pending", "running", "finished", "failed")
 #: The name of the default database in a sweep directory.
 DEFAULT_NAME = "results.db"
+#: Columns of ``runs`` added since the first schema: an older database gets them.
+ADDED_COLUMNS = {"config_sha256": "VARCHAR(64)", "pid": "INTEGER"}
 
 metadata = MetaData()
 
@@ -101,6 +103,10 @@ runs = Table(
     Column("evaluations_to_success", BigInteger),
     Column("wall_s", Float),
     Column("note", Text),
+    # The sha256 of the resolved config the sweep gives the run (runner.config_record).
+    Column("config_sha256", String(64)),
+    # The driver process holding a running run, to tell a live holder from a killed one.
+    Column("pid", Integer),
     UniqueConstraint("sweep_id", "name", name="runs_sweep_name"),
     Index("runs_sweep_status", "sweep_id", "status"),
 )
@@ -137,17 +143,39 @@ def database_url(db: str | None, out: Path) -> str:
                         "postgresql://USER@HOST/DB)") from None
     if url.drivername in ("postgresql", "postgres"):
         url = url.set(drivername="postgresql+psycopg")
+    if url.get_backend_name() == "sqlite" and (url.database in (None, "", ":memory:")
+                                               or url.query.get("mode") == "memory"):
+        raise UserError(f"--db {shown_url(db)}: an in-memory database is gone when the sweep "
+                        "ends; give a file (sqlite:///PATH) or a server")
     return url.render_as_string(hide_password=False)
 
 
 def shown_url(url: str) -> str:
     """The URL for messages: its password hidden."""
-    return sa.make_url(url).render_as_string(hide_password=True)
+    try:
+        return sa.make_url(url).render_as_string(hide_password=True)
+    except sa.exc.ArgumentError:
+        return "(not a database URL)"
 
 
-def _db_error(url: str, e: Exception) -> UserError:
+def _db_error(origin: str, e: Exception) -> UserError:
     first = (str(getattr(e, "orig", None) or e).strip().splitlines() or [type(e).__name__])[0]
-    return UserError(f"--db {shown_url(url)}: {first}")
+    return UserError(f"{origin}: {first}")
+
+
+def pid_alive(pid: int) -> bool:
+    """Whether a process ``pid`` runs on this machine (one of another user counts)."""
+    import os
+
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    except OSError:
+        return True
+    return True
 
 
 # ---------------------------------------------------------------------------- rows
@@ -173,6 +201,8 @@ class RunState:
     heartbeat: float | None
     host: str | None
     best_fitness: float | None
+    #: The process of ``host`` holding it while running (None: not recorded).
+    pid: int | None = None
 
 
 def read_run(run_dir: Path) -> RunData:
@@ -213,7 +243,7 @@ def _cell_json(v: Any) -> str:
 
 
 # ---------------------------------------------------------------------------- the database
-def _create_wal_database(path: Path) -> None:
+def _create_wal_database(path: Path, origin: str | None = None) -> None:
     """Make an empty SQLite database already in WAL mode, then put it in place: switching a
     new file to WAL writes its header under a rollback journal, and a reader opening it
     just then would find it locked."""
@@ -231,8 +261,11 @@ def _create_wal_database(path: Path) -> None:
             os.link(tmp, path)  # never replaces a database another driver just made
         except FileExistsError:
             pass
-    except OSError as e:
-        raise UserError(f"{path}: cannot create the results database ({e.strerror or e})") \
+    except (OSError, sqlite3.Error) as e:
+        why = getattr(e, "strerror", None) or str(e)
+        if not path.parent.is_dir():
+            why = f"no folder {path.parent}"
+        raise UserError(f"{origin or path}: cannot create the results database ({why})") \
             from None
     finally:
         for leftover in (tmp, tmp.with_name(tmp.name + "-wal"), tmp.with_name(tmp.name + "-shm")):
@@ -244,19 +277,33 @@ class ResultsDB:
     tables, switches SQLite to WAL and takes SQLite's write lock at the start of each
     transaction; readers only read."""
 
-    def __init__(self, url: str, *, writer: bool = False) -> None:
+    def __init__(self, url: str, *, writer: bool = False, origin: str | None = None) -> None:
         self.url = url
         self.writer = writer
-        self.sqlite = sa.make_url(url).get_backend_name() == "sqlite"
+        #: How messages name the database: the --db given, or the default file's path.
+        self.origin = origin or f"--db {shown_url(url)}"
+        backend = sa.make_url(url).get_backend_name()
+        self.sqlite = backend == "sqlite"
         try:
             self.engine = self._engine()
             if writer:
                 metadata.create_all(self.engine)
+                self._add_columns()
         except sa.exc.SQLAlchemyError as e:
-            raise _db_error(url, e) from None
+            raise _db_error(self.origin, e) from None
         except ModuleNotFoundError as e:
-            raise UserError(f"--db {shown_url(url)}: its driver is not installed "
-                            f"({e.name}); `pip install 'evobots[postgres]'`") from None
+            fix = ("`pip install 'evobots[postgres]'`" if backend == "postgresql" else
+                   "install it with pip, or use sqlite:///PATH or postgresql://")
+            raise UserError(f"{self.origin}: its driver is not installed ({e.name}); "
+                            f"{fix}") from None
+
+    def _add_columns(self) -> None:
+        """Give a database made by an earlier evobots the columns added since."""
+        have = {c["name"] for c in sa.inspect(self.engine).get_columns("runs")}
+        for name, kind in ADDED_COLUMNS.items():
+            if name not in have:
+                with self.engine.begin() as conn:
+                    conn.exec_driver_sql(f"ALTER TABLE runs ADD COLUMN {name} {kind}")
 
     def _engine(self) -> Engine:
         if not self.sqlite:
@@ -265,7 +312,7 @@ class ResultsDB:
         if path and path != ":memory:" and not Path(path).exists():
             if not self.writer:
                 raise UserError(f"{path}: no results database (has the sweep started?)")
-            _create_wal_database(Path(path))
+            _create_wal_database(Path(path), self.origin)
         engine = sa.create_engine(self.url, connect_args={"timeout": 30.0})
         begin = "BEGIN IMMEDIATE" if self.writer else "BEGIN"
 
@@ -297,7 +344,7 @@ class ResultsDB:
             with self.engine.begin() as conn:
                 yield conn
         except sa.exc.SQLAlchemyError as e:
-            raise _db_error(self.url, e) from None
+            raise _db_error(self.origin, e) from None
 
     def close(self) -> None:
         self.engine.dispose()
@@ -339,44 +386,78 @@ class ResultsDB:
         return None if found is None else int(found)
 
     # ------------------------------------------------------------------ runs
-    def ensure_runs(self, sweep_id: int, cells: Iterable[Any]) -> dict[str, int]:
-        """Rows for the cells (``pending`` when new); returns ``{run name: run id}``."""
+    def ensure_runs(self, sweep_id: int, cells: Iterable[Any],
+                    hashes: dict[str, str] | None = None) -> dict[str, int]:
+        """Rows for the cells (``pending`` when new); returns ``{run name: run id}``.
+        ``hashes``: each run's config sha256, kept in its row (the sweep checked, before,
+        that every run it keeps was made with that config)."""
+        hashes = hashes or {}
+        cells = list(cells)
         with self.begin() as conn:
-            have = dict(conn.execute(sa.select(runs.c.name, runs.c.id)
-                                     .where(runs.c.sweep_id == sweep_id)).all())
+            have = {str(k): (int(i), h) for k, i, h in conn.execute(
+                sa.select(runs.c.name, runs.c.id, runs.c.config_sha256)
+                .where(runs.c.sweep_id == sweep_id)).all()}
             new = [{"sweep_id": sweep_id, "name": c.name, "cell": c.cell_label,
                     "params": _cell_json(c.overrides), "labels": _cell_json(c.labels),
-                    "seed": c.seed, "status": "pending"} for c in cells if c.name not in have]
+                    "seed": c.seed, "status": "pending",
+                    "config_sha256": hashes.get(c.name)} for c in cells if c.name not in have]
+            changed = [{"key": have[c.name][0], "cell": c.cell_label,
+                        "params": _cell_json(c.overrides), "labels": _cell_json(c.labels),
+                        "config_sha256": hashes[c.name]}
+                       for c in cells if c.name in have and c.name in hashes
+                       and have[c.name][1] != hashes[c.name]]
             if new:
                 conn.execute(runs.insert(), new)
-                have = dict(conn.execute(sa.select(runs.c.name, runs.c.id)
-                                         .where(runs.c.sweep_id == sweep_id)).all())
-        return {str(k): int(v) for k, v in have.items()}
+            if changed:
+                conn.execute(runs.update().where(runs.c.id == sa.bindparam("key"))
+                             .values(cell=sa.bindparam("cell"), params=sa.bindparam("params"),
+                                     labels=sa.bindparam("labels"),
+                                     config_sha256=sa.bindparam("config_sha256")), changed)
+            ids = dict(conn.execute(sa.select(runs.c.name, runs.c.id)
+                                    .where(runs.c.sweep_id == sweep_id)).all())
+        return {str(k): int(v) for k, v in ids.items()}
 
     def states(self, sweep_id: int) -> list[RunState]:
         """Every run of the sweep, in the order they were added."""
         cols = [runs.c.id, runs.c.name, runs.c.cell, runs.c.seed, runs.c.status,
                 runs.c.error, runs.c.heartbeat, runs.c.host, runs.c.best_fitness]
+        if self._has_pid():
+            cols.append(runs.c.pid)
         with self.begin() as conn:
             rows = conn.execute(sa.select(*cols).where(runs.c.sweep_id == sweep_id)
                                 .order_by(runs.c.id)).all()
         return [RunState(*r) for r in rows]
 
+    def _has_pid(self) -> bool:
+        """Whether ``runs`` has the pid column (a reader of an older database may not)."""
+        if not hasattr(self, "_pid_column"):
+            try:
+                names = {c["name"] for c in sa.inspect(self.engine).get_columns("runs")}
+            except sa.exc.SQLAlchemyError as e:
+                raise _db_error(self.origin, e) from None
+            self._pid_column = "pid" in names
+        return self._pid_column
+
     def stale_before(self, conn: Connection, stale_after: float = STALE_SECONDS) -> float:
         return self.now(conn) - stale_after
 
-    def claim(self, run_id: int, host: str, stale_after: float = STALE_SECONDS) -> bool:
-        """Mark a run running for this driver, unless another live driver has it: the
-        compare-and-set takes only a row that is not running or whose heartbeat is stale."""
+    def claim(self, run_id: int, host: str, stale_after: float = STALE_SECONDS, *,
+              pid: int | None = None, orphan_of: int | None = None) -> bool:
+        """Mark a run running for this driver (process ``pid``), unless another live driver
+        has it: the compare-and-set takes only a row that is not running, whose heartbeat
+        is stale, or (``orphan_of``) that a process of this host now gone still holds."""
         with self.begin() as conn:
             now = self.now(conn)
-            done = conn.execute(
-                runs.update()
-                .where(runs.c.id == run_id)
-                .where(sa.or_(runs.c.status != "running", runs.c.heartbeat.is_(None),
-                              runs.c.heartbeat < now - stale_after))
-                .values(status="running", heartbeat=now, host=host, error=None,
-                        started=time.time(), finished=None))
+            free = [runs.c.status != "running", runs.c.heartbeat.is_(None),
+                    runs.c.heartbeat < now - stale_after]
+            if orphan_of is not None:
+                free.append(sa.and_(runs.c.host == host, runs.c.pid == orphan_of))
+            values: dict[str, Any] = {"status": "running", "heartbeat": now, "host": host,
+                                      "error": None, "started": time.time(), "finished": None}
+            if pid is not None:
+                values["pid"] = pid
+            done = conn.execute(runs.update().where(runs.c.id == run_id)
+                                .where(sa.or_(*free)).values(**values))
             return bool(done.rowcount)
 
     def beat(self, run_ids: Sequence[int]) -> None:
@@ -434,12 +515,22 @@ class ResultsDB:
                     labels=json.dumps(list(info.get("labels") or [])),
                     generation=_int(best.get("generation"))))
 
-    def status(self, sweep_id: int, stale_after: float = STALE_SECONDS) -> SweepStatus:
-        """Counts per cell and the failed runs' errors, read in one transaction."""
+    def status(self, sweep_id: int, stale_after: float = STALE_SECONDS,
+               only: Sequence[str] | None = None) -> SweepStatus:
+        """Counts per cell and the failed runs' errors. ``only``: the runs of the sweep as
+        last run (its sweep.json); the database's other rows (an edited grid value, fewer
+        --seeds since) are counted apart, as table.md and reports leave them out too."""
         states = self.states(sweep_id)
         with self.begin() as conn:
             cutoff = self.stale_before(conn, stale_after)
-        return sweep_status(states, cutoff)
+        left_out: list[str] = []
+        if only is not None:
+            keep = set(only)
+            left_out = [s.name for s in states if s.name not in keep]
+            states = [s for s in states if s.name in keep]
+        status = sweep_status(states, cutoff)
+        status.left_out = left_out
+        return status
 
 
 # ---------------------------------------------------------------------------- heartbeats
@@ -505,6 +596,8 @@ class SweepStatus:
     cells: list[CellStatus]
     failed: list[RunState]
     stale: list[RunState]
+    #: Runs of the database that the sweep as last run no longer has.
+    left_out: list[str] = field(default_factory=list)
 
     def total(self, what: str) -> int:
         return sum(c.counts.get(what, 0) for c in self.cells)
@@ -550,4 +643,9 @@ def format_status(status: SweepStatus, title: str) -> str:
     if status.stale:
         out.append("stale runs (their driver stopped; `evobots sweep` again resumes them):")
         out += [f"  {s.name} (on {s.host or '?'})" for s in status.stale]
+    if status.left_out:
+        names = ", ".join(status.left_out[:5]) + (", ..." if len(status.left_out) > 5 else "")
+        out.append(f"not counted: {len(status.left_out)} runs of the database that the sweep "
+                   f"as last run does not have (an edited grid, fewer --seeds), as in "
+                   f"table.md and reports: {names}")
     return "\n".join(out) + "\n"

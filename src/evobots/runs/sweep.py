@@ -62,6 +62,7 @@ import io
 import itertools
 import json
 import math
+import re
 import socket
 import string
 import tomllib
@@ -71,7 +72,15 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    StrictInt,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from ..config import build_config, describe_error, read_text
 from ..errors import UserError
@@ -101,6 +110,63 @@ def _field(key: str) -> str:
     return key.rsplit(".", 1)[-1]
 
 
+#: The most runs (cells × seeds) a sweep makes unless told more (``--max-runs``).
+MAX_RUNS = 10_000
+
+#: The files a sweep folder holds besides its runs; a [[plots]] file must be none of them.
+SWEEP_FILES = ("sweep.json", "sweep-id.json", "table.md", "table.csv", "fitness.png",
+               "results.db", "results.db-wal", "results.db-shm", "results.db-journal")
+#: What a [[plots]] file may be (matplotlib writes each of these).
+PICTURE_SUFFIXES = (".png", ".svg", ".pdf", ".jpg", ".jpeg")
+#: The longest file name most filesystems take, in bytes.
+NAME_BYTES = 255
+
+
+def _check_plot_file(key: str, file: str) -> None:
+    """A [[plots]] file: a new picture's plain name in the sweep folder."""
+    if (not file or "/" in file or "\\" in file or "\0" in file or file in (".", "..")
+            or file.startswith(".")):
+        raise ValueError(f"{key} = {file!r}: give a plain file name (no folders), written "
+                         "into the sweep folder")
+    if len(file.encode()) > NAME_BYTES:
+        raise ValueError(f"{key}: longer than {NAME_BYTES} bytes")
+    if file in SWEEP_FILES:
+        raise ValueError(f"{key} = {file!r}: the sweep's own file; give another name")
+    if not file.lower().endswith(PICTURE_SUFFIXES):
+        raise ValueError(f"{key} = {file!r}: not a picture name; end it in "
+                         f"{', '.join(PICTURE_SUFFIXES)}")
+
+
+def check_name_template(name: str) -> None:
+    """The ``name`` template's fields: known kinds of field, no indexing, widths a file
+    name can hold (a width of 10**8 would make a 100 MB name before any check)."""
+    if "\0" in name:
+        raise ValueError("name: holds a NUL character, which no file name may")
+    try:
+        parsed = list(string.Formatter().parse(name))
+    except ValueError as e:
+        raise ValueError(f"name = {_short(name)}: {e}") from None
+    for _, field, spec, _conversion in parsed:
+        if field is None:
+            continue
+        if not field or not field.isidentifier():
+            raise ValueError(f"name = {_short(name)}: {{{field}}} is not a field; name the "
+                             "seed or an axis, as {seed:02d} or {population}")
+        if "{" in (spec or ""):
+            raise ValueError(f"name = {_short(name)}: nested fields are not allowed")
+        widths = [int(n) for n in re.findall(r"\d+", spec or "")]
+        if any(w > NAME_BYTES for w in widths):
+            raise ValueError(f"name = {_short(name)}: the field {{{field}}} asks for "
+                             f"{max(widths)} characters, more than a file name holds "
+                             f"({NAME_BYTES} bytes)")
+
+
+def _short(text: str, limit: int = 80) -> str:
+    """``repr(text)``, cut to ``limit`` characters for a message."""
+    shown = repr(text)
+    return shown if len(shown) <= limit else shown[:limit - 4] + "...'"
+
+
 #: What a sweep file may name in ``metrics`` (what its report compares per cell), and
 #: what each is: every one is a number of the run's best.json and of the results
 #: database's ``runs`` table.
@@ -121,7 +187,7 @@ class SweepFile(BaseModel):
 
     description: str = ""
     base: str
-    seeds: int | list[int] = Field(3)
+    seeds: StrictInt | list[StrictInt] = Field(3)
     name: str = "{seed:02d}"
     baseline: str | None = None
     set: Overrides = Field(default_factory=dict)
@@ -166,11 +232,44 @@ class SweepFile(BaseModel):
         for heading, key in self.columns.items():
             if key not in known:
                 raise ValueError(f"columns.{heading} = {key!r}: no axis or [set] key")
+        files: dict[str, int] = {}
         for i, plot in enumerate(self.plots):
             for what in ("x", "lines"):
                 key = getattr(plot, what)
                 if key is not None and key not in known:
                     raise ValueError(f"plots[{i}].{what} = {key!r}: no axis or [set] key")
+            if plot.file is not None:
+                _check_plot_file(f"plots[{i}].file", plot.file)
+            name = plot.filename()
+            if name in files:
+                raise ValueError(f"plots[{i}]: draws into {name!r}, as plots[{files[name]}] "
+                                 "does; give one of them another file")
+            files[name] = i
+        for part in ("axes", "grid", "zip"):
+            for key in getattr(self, part):
+                if _field(key) == "seed":
+                    raise ValueError(f"{part}.{key}: 'seed' is the run's seed, not an axis; "
+                                     "list the seeds in seeds = [...]")
+        for part in ("grid", "zip"):
+            for key, values in getattr(self, part).items():
+                shown: dict[str, Any] = {}
+                for v in values:
+                    text = _label(v)
+                    if text in shown:
+                        raise ValueError(
+                            f"{part}.{key}: the values {shown[text]!r} and {v!r} round to the "
+                            f"same text {text!r} in run names and cell labels; give values "
+                            "that differ in their first 6 digits")
+                    shown[text] = v
+        check_name_template(self.name)
+        if self.baseline is not None:
+            first = next(iter(self.axes), None)
+            if first is None:
+                raise ValueError(f"baseline = {self.baseline!r}: the sweep has no [axes.NAME] "
+                                 "whose value it could name")
+            if self.baseline not in self.axes[first]:
+                raise ValueError(f"baseline = {self.baseline!r}: not a value of the axis "
+                                 f"{first} ({', '.join(self.axes[first])})")
         return self
 
     @field_validator("seeds")
@@ -253,7 +352,26 @@ class Sweep:
                                  {k: self.spec.zip[k][i] for k in keys}) for i in range(n)]))
         return out
 
-    def cells(self, seeds: int | None = None, quick: bool = False) -> list[Cell]:
+    def run_count(self, seeds: int | None = None) -> int:
+        """How many runs the sweep has (cells × seeds), counted without expanding them."""
+        n = len(self.seed_list(seeds))
+        for labelled in self.spec.axes.values():
+            n *= len(labelled)
+        for listed in self.spec.grid.values():
+            n *= len(listed)
+        if self.spec.zip:
+            n *= len(next(iter(self.spec.zip.values())))
+        return n
+
+    def cells(self, seeds: int | None = None, quick: bool = False,
+              max_runs: int | None = MAX_RUNS) -> list[Cell]:
+        """Every run of the sweep; more than ``max_runs`` (None: no limit) is refused
+        before any is made."""
+        count = self.run_count(seeds)
+        if max_runs is not None and count > max_runs:
+            raise UserError(f"{self.source}: the sweep has {count:,} runs (cells x seeds), "
+                            f"more than the limit of {max_runs:,}; give --max-runs {count} "
+                            "to run them all, or fewer values")
         out = []
         for combo in itertools.product(*[values for _, values in self.axes()]):
             labels: dict[str, str] = {}
@@ -277,13 +395,17 @@ class Sweep:
     def _name(self, labels: dict[str, str], seed: int) -> str:
         try:
             name = self.spec.name.format(seed=seed, **labels)
-        except (KeyError, IndexError, ValueError) as e:
+        except (KeyError, IndexError, ValueError, TypeError, AttributeError) as e:
             fields = ", ".join(["seed", *labels]) or "seed"
-            raise UserError(f"{self.source}: name = {self.spec.name!r}: {e!s} (fields: "
-                            f"{fields})") from None
-        if not name or "/" in name or name in (".", ".."):
-            raise UserError(f"{self.source}: name = {self.spec.name!r} gives the run name "
-                            f"{name!r}, not a folder name")
+            raise UserError(f"{self.source}: name = {_short(self.spec.name)}: {e!s} "
+                            f"(fields: {fields})".replace("\n", " ")) from None
+        if not name or "/" in name or "\0" in name or name in (".", ".."):
+            raise UserError(f"{self.source}: name = {_short(self.spec.name)} gives the run "
+                            f"name {_short(name)}, not a folder name")
+        if len(name.encode()) > NAME_BYTES:
+            raise UserError(f"{self.source}: name = {_short(self.spec.name)} gives a run name "
+                            f"of {len(name.encode())} bytes ({_short(name, 40)}), more than "
+                            f"a file name holds ({NAME_BYTES})")
         return name
 
 
@@ -321,6 +443,10 @@ def load_sweep(spec: str) -> Sweep:
     except ValidationError as err:
         _, msg = describe_error(err, SweepFile)
         raise UserError(f"{source}: {msg}") from None
+    if (source == str(path) and parsed.base.endswith(".toml")
+            and not Path(parsed.base).is_absolute()):
+        # A config file named in a sweep file is where that file is, wherever it is run from.
+        parsed = parsed.model_copy(update={"base": str(path.parent / parsed.base)})
     return Sweep(parsed, source, label, text)
 
 
@@ -357,6 +483,17 @@ def sweep_record(sweep: Sweep, cells: list[Cell]) -> dict[str, Any]:
     }
 
 
+def read_sweep_id(path: Path) -> dict[str, Any]:
+    """sweep-id.json checked: ``{"id": str, "db": str or null}`` ({} when missing)."""
+    record = read_record(path, "the sweep's key in its results database")
+    for key in ("id", "db"):
+        if record.get(key) is not None and not isinstance(record[key], str):
+            raise UserError(f"{path}: {key} = {json.dumps(record[key])}: not a string; the "
+                            "file records the sweep's key in its results database (remove "
+                            "it to start a new record)")
+    return record
+
+
 def sweep_identity(out: Path, db: str | None = None) -> str:
     """The sweep's UUID, made on its first run and kept in OUT/sweep-id.json with the
     ``--db`` it last used (password hidden), so ``--status DIR`` finds both."""
@@ -365,13 +502,7 @@ def sweep_identity(out: Path, db: str | None = None) -> str:
     from .db import shown_url
 
     path = out / SWEEP_ID_FILE
-    record: dict[str, Any] = {}
-    if path.exists():
-        try:
-            record = json.loads(path.read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-            raise UserError(f"{path}: unreadable; it names this sweep in its results "
-                            "database (remove it to start a new sweep record)") from None
+    record = read_sweep_id(path)
     ident = str(record.get("id") or uuid.uuid4())
     shown = shown_url(db) if db else None
     if record.get("id") != ident or record.get("db") != shown:
@@ -382,58 +513,246 @@ def sweep_identity(out: Path, db: str | None = None) -> str:
 def run_sweep(sweep: Sweep, out: Path, *, seeds: int | None = None, quick: bool = False,
               workers: int | None = None, report: Report | None = None,
               executor: str = "local", address: str | None = None,
-              db: str | None = None) -> list[Path]:
+              db: str | None = None, force: bool = False,
+              max_runs: int | None = MAX_RUNS) -> list[Path]:
     """Run every cell (skipping finished runs), then write the table and the plot.
     :func:`execute_sweep` does the same and also says which runs failed."""
     return execute_sweep(sweep, out, seeds=seeds, quick=quick, workers=workers,
-                         report=report, executor=executor, address=address, db=db).outputs
+                         report=report, executor=executor, address=address, db=db,
+                         force=force, max_runs=max_runs).outputs
+
+
+# ---------------------------------------------------------------------------- checks
+def read_record(path: Path, what: str) -> dict[str, Any]:
+    """A JSON object the sweep wrote (sweep.json, sweep-id.json); {} when it is missing,
+    a one-line UserError when it is not an object."""
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        return {}
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        data = None
+    if not isinstance(data, dict):
+        raise UserError(f"{path}: unreadable or not a JSON object; it records {what} "
+                        "(remove it to start a new record)")
+    return data
+
+
+def check_out(sweep: Sweep, out: Path, force: bool = False) -> None:
+    """Refuse a folder the sweep must not write into, before anything is written: another
+    sweep's folder, a run directory, or a folder of other files (unless ``force``)."""
+    if not out.exists():
+        return
+    flag = f"--out {out}"
+    if not out.is_dir():
+        raise UserError(f"{flag}: is a file, not a folder")
+    record = read_record(out / "sweep.json", "which sweep the folder holds")
+    if record:
+        label, base = record.get("label"), record.get("base")
+        if label != sweep.label:
+            raise UserError(f"{flag}: holds the sweep {label!r} (base {base!r}), not "
+                            f"{sweep.label!r} (base {sweep.spec.base!r}); a sweep folder "
+                            "holds one sweep: give another --out")
+        return
+    if (out / SWEEP_ID_FILE).exists():
+        return  # started (its database record made) before sweep.json was written
+    entries = sorted(p.name for p in out.iterdir())
+    if not entries:
+        return
+    listed = ", ".join(entries[:3]) + (", ..." if len(entries) > 3 else "")
+    if RunStore(out).is_run() or (out / "history.csv").exists():
+        raise UserError(f"{flag}: is a run directory ({listed}); give a new or empty folder "
+                        "for the sweep")
+    if not force:
+        raise UserError(f"{flag}: the folder holds files and no evobots sweep ({listed}); "
+                        "give a new or empty folder, or --force to write the sweep's files "
+                        "(table.md, table.csv, fitness.png...) among them")
+
+
+def _comparable(data: dict[str, Any]) -> dict[str, Any]:
+    from .runner import UNRESULTED_KEYS
+
+    return {k: v for k, v in data.items() if k not in UNRESULTED_KEYS}
+
+
+def _shown(v: Any) -> str:
+    if v is None:
+        return "unset"
+    if isinstance(v, str):
+        return repr(v)
+    return json.dumps(v) if isinstance(v, list | dict | bool) else str(v)
+
+
+def config_change(run_dir: Path, config: Any) -> str | None:
+    """None when the run in ``run_dir`` was made with ``config`` (everything that decides
+    its results); else its first changed key, as "KEY is OLD there, the sweep now asks for
+    NEW". A run's config.toml is compared as written first (cheap, and nothing of it is
+    loaded); only when the text differs is it validated, so that a key added to evobots
+    since (with its default) is no change."""
+    from ..config import load_run_config, parse_toml, to_toml, validate
+    from .runner import config_record, first_change
+
+    path = RunStore(run_dir).config
+    want_text = to_toml(config)
+    try:
+        have_raw = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        return "config.toml is missing, so nothing says which config it ran"
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return "config.toml is unreadable, so nothing says which config it ran"
+    want_raw = tomllib.loads(want_text)
+    if _comparable(have_raw) == _comparable(want_raw):
+        return None
+    try:
+        have, have_hash = config_record(load_run_config(path)[0])
+        want, want_hash = config_record(validate(parse_toml(want_text, str(path)), str(path)))
+    except UserError:
+        have, want, have_hash, want_hash = (_comparable(have_raw), _comparable(want_raw),
+                                            "", "-")
+    if have_hash == want_hash:
+        return None
+    change = first_change(have, want)
+    if change is None:
+        return "its config differs"
+    return (f"{change[0]} is {_shown(change[1])} there, the sweep now asks for "
+            f"{_shown(change[2])}")
+
+
+def check_runs(sweep: Sweep, out: Path, cells: list[Cell], configs: dict[str, Any],
+               quick: bool) -> None:
+    """Every run the sweep would skip (finished) or resume (checkpointed) must have been
+    made with the config the sweep now gives it; else one line naming the run and its
+    first changed key, before anything is written."""
+    for c in cells:
+        store = RunStore(out / c.name)
+        if not (store.best.exists() or store.checkpoint.exists()):
+            continue  # nothing kept: the run starts (over) with the config asked for
+        if not store.best.exists() and not store.config.is_file():
+            continue  # resuming refuses it, and the run is recorded failed with why
+        change = config_change(out / c.name, configs[c.name][0])
+        if change is None:
+            continue
+        hint = ""
+        if sweep.spec.quick:
+            other = build_config(sweep.spec.base, seed=c.seed,
+                                 overrides=_quick_toggled(sweep, c, quick),
+                                 overrides_from=f"{sweep.source}: run {c.name}")[0]
+            if config_change(out / c.name, other) is None:
+                hint = (" (it was made without --quick: drop --quick)" if quick
+                        else " (it was made with --quick: add --quick)")
+        raise UserError(f"{out / c.name}: {change}{hint}; a sweep reuses only runs of its "
+                        "own config: undo the edit, or give another --out")
+
+
+def _quick_toggled(sweep: Sweep, cell: Cell, quick: bool) -> Overrides:
+    """The cell's overrides as the other --quick setting gives them."""
+    if not quick:
+        return cell.overrides | sweep.spec.quick
+    plain = next(c for c in sweep.cells(max_runs=None) if c.name == cell.name)
+    return plain.overrides
+
+
+def _new_folders(out: Path) -> list[Path]:
+    """The folders ``out.mkdir(parents=True)`` would create, deepest first."""
+    made: list[Path] = []
+    p = out.absolute()
+    while not p.exists() and p != p.parent:
+        made.append(p)
+        p = p.parent
+    return made
+
+
+def _remove_new(made: list[Path]) -> None:
+    """Undo :func:`_new_folders` after an early error: the sweep's own files in them, then
+    the folders, where nothing else was put there."""
+    if not made:
+        return
+    for name in [*SWEEP_FILES, SWEEP_ID_FILE]:
+        (made[0] / name).unlink(missing_ok=True)
+    for folder in made:
+        try:
+            folder.rmdir()
+        except OSError:
+            return
 
 
 def execute_sweep(sweep: Sweep, out: Path, *, seeds: int | None = None, quick: bool = False,
                   workers: int | None = None, report: Report | None = None,
                   executor: str = "local", address: str | None = None,
-                  db: str | None = None) -> SweepResult:
+                  db: str | None = None, force: bool = False,
+                  max_runs: int | None = MAX_RUNS) -> SweepResult:
     """Run every cell × seed through ``executor``, recording each run in the results
     database ``db`` (default OUT/results.db): finished runs are skipped, unfinished and
     stale ones resumed from their checkpoints, and a run that raises is recorded failed
-    while the others go on."""
-    from ..registry import EXECUTORS, parts_of
-    from .db import Heartbeat, ResultsDB, database_url, read_run
-    from .executors import RunJob, RunOutcome, unpack_run
+    while the others go on.
 
-    cells = sweep.cells(seeds, quick)
+    Refused in one line before anything is written: more than ``max_runs`` runs, a bad
+    config in any cell (or in [quick]), a folder that is another sweep's, a run directory
+    or (without ``force``) a folder of other files, and a finished or checkpointed run
+    whose config is not the one the sweep now gives it."""
+    import os
+
+    from ..files import writable_folder
+    from ..registry import EXECUTORS, parts_of
+    from .db import Heartbeat, ResultsDB, database_url, pid_alive, read_run, shown_url
+    from .executors import RunJob, RunOutcome, unpack_run
+    from .runner import config_record
+
+    cells = sweep.cells(seeds, quick, max_runs)
     # Every cell's config is checked before the first run starts: a typo in the last axis
     # value must not cost the hours the first runs take.
     configs = {}
     for c in cells:
         configs[c.name] = build_config(sweep.spec.base, seed=c.seed, overrides=c.overrides,
                                        overrides_from=f"{sweep.source}: run {c.name}")
+    if sweep.spec.quick and not quick and cells:
+        # [quick]'s keys are checked even when this sweep is not quick.
+        build_config(sweep.spec.base, seed=cells[0].seed,
+                     overrides=cells[0].overrides | sweep.spec.quick,
+                     overrides_from=f"{sweep.source}: quick")
     url = database_url(db, out)
+    check_out(sweep, out, force)
+    check_runs(sweep, out, cells, configs, quick)
+    read_sweep_id(out / SWEEP_ID_FILE)
+    origin = f"--db {shown_url(url)}" if db else str(out / "results.db")
     say = report or (lambda text: None)
     # The executor and the database before anything is written: a bad --address or an
     # unreachable --db is one line, with nothing left behind.
     runner = EXECUTORS.get(executor)(address=address, workers=workers)
+    made = _new_folders(out)
     try:
-        out.mkdir(parents=True, exist_ok=True)
-        results = ResultsDB(url, writer=True)
+        writable_folder(out, f"--out {out}")
+        results = ResultsDB(url, writer=True, origin=origin)
     except BaseException:
         runner.close()
+        _remove_new(made)
         raise
     try:
-        atomic_write_text(out / "sweep.json",
-                          json.dumps(sweep_record(sweep, cells), indent=2) + "\n")
-        sweep_id = results.ensure_sweep(
-            sweep_identity(out, db), name=sweep.label, description=sweep.spec.description,
-            source=sweep.source, spec=sweep.text or sweep.spec.model_dump_json(),
-            base=sweep.spec.base, metrics=sweep.spec.metrics, out=out)
-        ids = results.ensure_runs(sweep_id, cells)
+        try:
+            atomic_write_text(out / "sweep.json",
+                              json.dumps(sweep_record(sweep, cells), indent=2) + "\n")
+            sweep_id = results.ensure_sweep(
+                sweep_identity(out, db), name=sweep.label,
+                description=sweep.spec.description, source=sweep.source,
+                spec=sweep.text or sweep.spec.model_dump_json(), base=sweep.spec.base,
+                metrics=sweep.spec.metrics, out=out)
+            ids = results.ensure_runs(sweep_id, cells, {
+                c.name: config_record(configs[c.name][0])[1] for c in cells})
+        except BaseException:
+            if made:
+                results.close()
+                _remove_new(made)
+            raise
         states = {s.name: s for s in results.states(sweep_id)}
         with results.begin() as conn:
+            now = results.now(conn)
             stale_before = results.stale_before(conn)
         host = socket.gethostname()
         index = {c.name: i for i, c in enumerate(cells, 1)}
         jobs: list[RunJob] = []
         elsewhere: list[str] = []
+        #: Runs held by a process of this machine that is gone: claimed from it.
+        orphans: dict[str, int] = {}
         for c in cells:
             run_dir = out / c.name
             store = RunStore(run_dir)
@@ -450,9 +769,19 @@ def execute_sweep(sweep: Sweep, out: Path, *, seeds: int | None = None, quick: b
                                    data=read_run(run_dir))
                 continue
             if state.status == "running" and (state.heartbeat or 0) >= stale_before:
-                say(f"{head}: another sweep process ({state.host}) holds it, left alone")
-                elsewhere.append(c.name)
-                continue
+                if (state.host == host and state.pid is not None
+                        and state.pid != os.getpid() and not pid_alive(state.pid)):
+                    say(f"{head}: its sweep process ({host}, pid {state.pid}) is gone; "
+                        "taking it over")
+                    orphans[c.name] = state.pid
+                else:
+                    who = (state.host or "?") + (f", pid {state.pid}" if state.pid else "")
+                    age = max(0.0, now - (state.heartbeat or now))
+                    say(f"{head}: another sweep process ({who}) holds it, left alone "
+                        f"(last heartbeat {age:.0f} s ago; if that process is gone, the "
+                        f"run is stale {now - stale_before:.0f} s after it)")
+                    elsewhere.append(c.name)
+                    continue
             config, preset = configs[c.name]
             jobs.append(RunJob(name=c.name, run_dir=str(run_dir.resolve()),
                                config=config.model_dump(mode="json"),
@@ -489,7 +818,8 @@ def execute_sweep(sweep: Sweep, out: Path, *, seeds: int | None = None, quick: b
 
         def start(job: RunJob) -> bool:
             head = f"[{index[job.name]}/{len(cells)}] {job.name}"
-            if not results.claim(ids[job.name], host):
+            if not results.claim(ids[job.name], host, pid=os.getpid(),
+                                 orphan_of=orphans.get(job.name)):
                 say(f"{head}: another sweep process holds it, left alone")
                 elsewhere.append(job.name)
                 return False
@@ -521,6 +851,10 @@ def write_outputs(sweep: Sweep, out: Path, cells: list[Cell],
     rows = [summarise(out / c.name, out) for c in cells]
     rows = [replace(r, note=f"failed: {failed[c.name]}") if c.name in failed else r
             for c, r in zip(cells, rows, strict=True)]
+    # Only a run with a readable best.json is finished, as for `evobots report`: the others
+    # keep their row (marked by their note) and count in no cell's average.
+    rows = [r if _failed(r) or finished_run(out / c.name) else
+            replace(r, note=_unfinished_note(r.note)) for c, r in zip(cells, rows, strict=True)]
     md, text = out / "table.md", out / "table.csv"
     if sweep.spec.table == "cells":
         groups = cell_groups(cells, rows)
@@ -535,6 +869,32 @@ def write_outputs(sweep: Sweep, out: Path, cells: list[Cell],
 
 def _failed(row: RunRow) -> bool:
     return row.note.startswith("failed: ")
+
+
+#: The Note of a run that has no readable best.json starts with this.
+UNFINISHED = "unfinished"
+
+
+def finished_run(run_dir: Path) -> bool:
+    """Whether the run finished: its best.json is there and readable."""
+    store = RunStore(run_dir)
+    if not store.best.exists():
+        return False
+    try:
+        store.read_best()
+    except UserError:
+        return False
+    return True
+
+
+def _unfinished_note(note: str) -> str:
+    return note if note.startswith(UNFINISHED) else (
+        f"{UNFINISHED} ({note})" if note else UNFINISHED)
+
+
+def _counted(row: RunRow) -> bool:
+    """Whether a run counts in its cell's statistics: finished, not failed."""
+    return not _failed(row) and not row.note.startswith(UNFINISHED)
 
 
 @dataclass
@@ -552,7 +912,7 @@ class Group:
         there is a single seed)."""
         import numpy as np
 
-        f = np.array([r.fitness for r in self.rows if not _failed(r)], dtype=np.float64)
+        f = np.array([r.fitness for r in self.rows if _counted(r)], dtype=np.float64)
         f = f[np.isfinite(f)]
         if len(f) == 0:
             return math.nan, math.nan, math.nan
@@ -564,11 +924,18 @@ class Group:
         half = float(stats.t.ppf(0.975, len(f) - 1) * f.std(ddof=1) / math.sqrt(len(f)))
         return mean, mean - half, mean + half
 
+    def counted(self) -> int:
+        """How many of its runs the statistics use (finished, not failed)."""
+        return sum(map(_counted, self.rows))
+
     def note(self) -> str:
-        labels = sorted({lb.strip() for r in self.rows if not _failed(r)
+        labels = sorted({lb.strip() for r in self.rows if _counted(r)
                          for lb in r.note.split(",") if lb.strip()})
         n = sum(map(_failed, self.rows))
-        return ", ".join([*labels, *([f"{n} failed"] if n else [])])
+        waiting = [r.run for r in self.rows if not _failed(r) and not _counted(r)]
+        return ", ".join([*labels, *([f"{n} failed"] if n else []),
+                          *([f"{len(waiting)} unfinished ({' '.join(waiting)}), not "
+                             "counted"] if waiting else [])])
 
 
 def cell_groups(cells: list[Cell], rows: list[RunRow]) -> list[Group]:
@@ -597,8 +964,14 @@ def cells_markdown(sweep: Sweep, groups: list[Group]) -> str:
         mean, lo, hi = g.stats()
         vals = [_label(g.value(k)) for k in cols.values()]
         lines.append("| " + " | ".join([*vals, f"{mean:.4g}", f"[{lo:.4g}, {hi:.4g}]",
-                                        str(len(g.rows)), g.note()]) + " |")
+                                        _seeds(g), g.note()]) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _seeds(g: Group) -> str:
+    """The seeds a cell's average is over, "2 of 3" while some are not counted."""
+    n = g.counted()
+    return str(n) if n == len(g.rows) else f"{n} of {len(g.rows)}"
 
 
 def cells_csv(sweep: Sweep, groups: list[Group]) -> str:
@@ -609,7 +982,7 @@ def cells_csv(sweep: Sweep, groups: list[Group]) -> str:
     for g in groups:
         mean, lo, hi = g.stats()
         w.writerow([*(g.value(k) for k in cols.values()), repr(mean), repr(lo), repr(hi),
-                    len(g.rows), g.note()])
+                    g.counted(), g.note()])
     return buf.getvalue()
 
 
