@@ -47,14 +47,19 @@ def test_readme_evolve_example_runs_as_written_and_the_cli_reads_its_run(run_cli
         r = run_cli(*args)
         assert r.returncode == 0, r.stderr
     before = read_history(run_dir / "history.csv")
-    r = run_cli("resume", str(run_dir), "--quiet")
-    assert r.returncode == 0 and "already finished" in r.stdout, r.stderr
+    # The function is kept by reference (__main__:sphere), never by value: the command line
+    # cannot import a script's __main__, and says so in one line, changing nothing.
+    function = tomllib.loads((run_dir / "config.toml").read_text())["function"]
+    assert function["name"] == "__main__:sphere" and function["pickle"] == ""
+    assert len(function["source_sha256"]) == 64
+    for args in (["resume", str(run_dir), "--quiet"],
+                 ["run", str(run_dir / "config.toml"), "--out", str(tmp_path / "again"),
+                  "--quiet", "--workers", "1"]):
+        r = run_cli(*args)
+        assert r.returncode == 2, r.stderr
+        assert r.stderr.count("\n") == 1 and "function.name = '__main__:sphere'" in r.stderr
+        assert "store_function='value'" in r.stderr
     assert read_history(run_dir / "history.csv") == before
-    # The config repeats the run from the command line, function and all.
-    again = tmp_path / "again"
-    assert run_cli("run", str(run_dir / "config.toml"), "--out", str(again), "--quiet",
-                   "--workers", "1").returncode == 0
-    assert read_history(again / "history.csv") == before
 
 
 def test_readme_preset_example_runs_as_written(tmp_path):

@@ -99,7 +99,7 @@ class Run:
         environments: render it with :func:`evobots.report.video.render_video`."""
         from .runs import Runner
 
-        runner = Runner.open(self.path)
+        runner = Runner.open(self.path, hint="Run.resume(trust=True)")
         env = runner.environment
         try:
             if not callable(getattr(env, "replay", None)):
@@ -111,11 +111,16 @@ class Run:
         finally:
             env.close()
 
-    def resume(self, workers: int | None = None, quiet: bool = True) -> Run:
-        """Continue the run to its end (rewrites the outputs of a finished one)."""
+    def resume(self, workers: int | None = None, quiet: bool = True,
+               trust: bool = False) -> Run:
+        """Continue the run to its end (rewrites the outputs of a finished one).
+        ``trust=True``: also a run holding code by value (``store_function="value"``) or a
+        pickled checkpoint from an earlier evobots; loading either runs code, so only for a
+        run whose author you trust."""
         from .runs import Runner
 
-        Runner.open(self.path, workers=workers, resume=True).run(quiet=quiet)
+        Runner.open(self.path, workers=workers, resume=True, trust=trust,
+                    hint="Run.resume(trust=True)").run(quiet=quiet)
         return self
 
     def plot(self, out: str | Path | None = None) -> Path:
@@ -146,34 +151,44 @@ def run(preset: str, *, overrides: Mapping[str, Any] | None = None, seed: int | 
 def evolve(fitness: Callable[[np.ndarray], Any], space: GenomeSpace, *, population: int = 100,
            generations: int = 50, seed: int = 0, out: str | Path | None = None,
            workers: int = 1, force: bool = False, resume: bool = False, quiet: bool = True,
-           **ga: Any) -> Run:
+           store_function: str = "reference", trust: bool = False, **ga: Any) -> Run:
     """Evolve genomes of ``space`` to maximise ``fitness``, a function of a whole batch
     (``(n, genes)`` array in, ``n`` numbers out), with the GA; ``ga`` takes any other
     ``[ga]`` key (``mutation_rate=0.05``, ``selection="rank"``...).
 
     The run directory (default ``runs/<function>-<time>``) is a normal run: with
     ``resume=True`` an unfinished run there continues; ``force=True`` starts it over.
+    ``store_function``: ``"reference"`` keeps ``module:qualname`` and the sha256 of the
+    function's source (a function defined in ``__main__`` then resumes only here, through
+    ``evolve(..., resume=True)``); ``"value"`` also keeps the function itself (cloudpickle),
+    which ``evobots resume --trust`` and ``Run.resume(trust=True)`` load. ``trust=True``
+    lets ``resume`` read a pickled checkpoint written by an earlier evobots.
     """
     from .config import validate
     from .runs import Runner, default_run_dir
-    from .tasks.function import function_keys, space_keys
+    from .tasks.function import function_keys, live_function, space_keys
 
     name = getattr(fitness, "__name__", "function")
+    if not callable(fitness):
+        raise UserError(f"evolve(): fitness must be a function, not {type(fitness).__name__}")
     data = {
         "environment": "function",
         "seed": seed,
         "description": f"evobots.evolve({name})",
         "ga": {"population": population, "generations": generations, **ga},
         "run": {"workers": workers},
-        "function": {**function_keys(fitness), **space_keys(space)},
+        "function": {**function_keys(fitness, store_function),  # type: ignore[arg-type]
+                     **space_keys(space)},
     }
-    config = validate(data, "evolve()")
     path = Path(out) if out is not None else default_run_dir(
         name if name.isidentifier() else "function")
-    if resume and (path / "checkpoint").exists():
-        Runner.open(path, workers=workers, resume=True).run(quiet=quiet)
-    else:
-        Runner.create(config, path, preset="function", force=force).run(quiet=quiet)
+    with live_function(fitness):
+        config = validate(data, "evolve()")
+        if resume and (path / "checkpoint").exists():
+            Runner.open(path, workers=workers, resume=True, trust=trust,
+                        hint="evolve(..., trust=True)").run(quiet=quiet)
+        else:
+            Runner.create(config, path, preset="function", force=force).run(quiet=quiet)
     return Run(path)
 
 

@@ -32,6 +32,9 @@ def register(sub: Any) -> None:
                    help="start an existing run in --out over (removes its outputs, "
                         "keeps other files)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--trust", action="store_true",
+                   help="run a config holding code by value (function.pickle); loading it "
+                        "runs that code, so only for a config whose author you trust")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("resume", help="continue a killed or stopped run exactly")
@@ -43,6 +46,10 @@ def register(sub: Any) -> None:
     p.add_argument("--address", metavar="HOST:PORT",
                    help="the Ray cluster's head for --executor ray")
     p.add_argument("--quiet", action="store_true")
+    p.add_argument("--trust", action="store_true",
+                   help="also a run holding code by value (function.pickle) or a pickled "
+                        "checkpoint from an earlier evobots; reading either runs code, so "
+                        "only for a run whose author you trust")
     p.set_defaults(func=cmd_resume)
 
     p = sub.add_parser("presets", help="list the presets")
@@ -87,7 +94,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         connect(config.run.address)  # an unreachable cluster is one line before any file
     out = Path(args.out) if args.out is not None else default_run_dir(name)
-    runner = Runner.create(config, out, preset=name, force=args.force)
+    runner = Runner.create(config, out, preset=name, force=args.force, trust=args.trust,
+                           hint=f"`evobots run {args.spec} --trust`")
     args.active_run = out
     return _execute(runner, args.quiet)
 
@@ -113,7 +121,8 @@ def cmd_resume(args: argparse.Namespace) -> int:
     run = {k.removeprefix("run."): v for k, v in _executor_overrides(args).items()}
     if args.address and run.get("evaluator", "ray") != "ray":
         raise UserError(f"--address {args.address}: only for --executor ray")
-    runner = Runner.open(args.run_dir, workers=args.workers, resume=True, run=run)
+    runner = Runner.open(args.run_dir, workers=args.workers, resume=True, run=run,
+                         trust=args.trust)
     if args.address and runner.config.run.evaluator != "ray":
         raise UserError(f"--address {args.address}: only for --executor ray (the run's "
                         f"run.evaluator is {runner.config.run.evaluator!r})")
@@ -271,6 +280,9 @@ def cmd_show(args: argparse.Namespace) -> int:
 
 def _unfinished_status(store: Any, run_dir: Path) -> str:
     """What `resume` will do with a run without best.json, as the checkpoint says it."""
+    if store.is_legacy_checkpoint():  # never unpickled here
+        return (f"unfinished, pickled checkpoint from an earlier evobots: evobots resume "
+                f"{run_dir} --trust")
     try:
         state = store.load_checkpoint()
     except UserError as e:

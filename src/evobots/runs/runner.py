@@ -36,6 +36,7 @@ from ..files import writable_folder
 from ..problem import Champion, Environment
 from ..registry import STORES
 from ..sim.backend import available_cores
+from ..tasks.function import code_by_value
 from .experiment import Evaluate, Experiment, build_optimizer
 from .store import RunStore, atomic_write_text, compress_sizes, expand_sizes
 
@@ -119,7 +120,13 @@ class Runner:
     """Runs (or resumes) one evolution in one run directory."""
 
     def __init__(self, config: BaseConfig, run_dir: Path, workers: int | None = None,
-                 preset: str | None = None, environment: Environment | None = None) -> None:
+                 preset: str | None = None, environment: Environment | None = None, *,
+                 trust: bool = False, hint: str | None = None) -> None:
+        if not trust and (key := code_by_value(config)) is not None:
+            how = hint or f"`evobots resume {run_dir} --trust`"
+            raise UserError(f"{run_dir / 'config.toml'}: {key} holds code stored by value, "
+                            f"which runs when loaded; only if you trust where the run came "
+                            f"from, use {how}")
         self.config = config
         self.store: RunStore = STORES.get(config.run.store)(run_dir)
         self.requested_workers = workers or config.run.workers
@@ -158,7 +165,10 @@ class Runner:
     # ---------------------------------------------------------------- lifecycle
     @classmethod
     def create(cls, config: BaseConfig, run_dir: Path, *, preset: str, force: bool = False,
-               workers: int | None = None, environment: Environment | None = None) -> Runner:
+               workers: int | None = None, environment: Environment | None = None,
+               trust: bool = False, hint: str | None = None) -> Runner:
+        """A new run of ``config`` in ``run_dir``. A config holding code by value (a
+        function pickled into it) is refused unless ``trust`` (``hint``: how to say so)."""
         store = RunStore(run_dir)
         if store.is_run():
             if not force:
@@ -172,7 +182,8 @@ class Runner:
                 f"--out {run_dir}: the folder holds files and no evobots run ({listed}); "
                 "give a new or empty folder (--force starts over only in a run's folder)")
         # A bad config fails before any I/O.
-        runner = cls(config, run_dir, workers, preset, environment)
+        runner = cls(config, run_dir, workers, preset, environment, trust=trust,
+                     hint=hint or "`evobots run ... --trust`")
         writable_folder(run_dir, f"--out {run_dir}")
         runner._lock = store.lock()
         # --force: nothing of the old run may outlive it (a stale best.json reads "finished",
@@ -190,7 +201,8 @@ class Runner:
     @classmethod
     def open(cls, run_dir: Path, workers: int | None = None, *, resume: bool = False,
              run: dict[str, Any] | None = None,
-             environment: Environment | None = None) -> Runner:
+             environment: Environment | None = None, trust: bool = False,
+             hint: str | None = None) -> Runner:
         """Load a run from its directory. ``resume=True`` also repairs the append-only files
         to match the checkpoint (needed before continuing; read-only commands skip it).
         ``run``: ``[run]`` keys to use instead of config.toml's this time (where evaluation
@@ -200,15 +212,19 @@ class Runner:
         Refused in one line, before anything is written: a config.toml edited since the
         run started (for every caller: the champion would be re-scored under other
         settings), and, to resume, logs holding less than the checkpoint records or a lost
-        checkpoint whose history would be thrown away."""
+        checkpoint whose history would be thrown away. Nothing in the run directory runs
+        code: a config holding code by value, or a pickled checkpoint from an earlier
+        evobots, is refused in one line unless ``trust`` (``hint``: how the caller says
+        that, default ``evobots resume RUN --trust``)."""
         store = RunStore(run_dir)
         if not run_dir.is_dir():
             raise UserError(f"{run_dir}: no such run directory")
         config, preset = load_run_config(store.config)
         if run:
             config = config.model_copy(update={"run": config.run.model_copy(update=run)})
-        runner = cls(config, run_dir, workers, preset, environment)
-        state = store.load_checkpoint()
+        runner = cls(config, run_dir, workers, preset, environment, trust=trust, hint=hint)
+        legacy = store.is_legacy_checkpoint()
+        state = store.load_checkpoint(trust=trust, hint=hint)
         if state is not None:
             runner._check_config(state)
         if resume:
@@ -233,6 +249,8 @@ class Runner:
             runner.rows = store.read_history()[:n_rows]
             runner._history_bytes = n_bytes
             runner._history_hash = hashlib.sha256(store.history.read_bytes()[:n_bytes])
+            if resume and legacy:
+                runner.save()  # the trusted pickle, rewritten as data at once
         return runner
 
     def _check_config(self, state: dict[str, Any]) -> None:
@@ -242,6 +260,10 @@ class Runner:
             return
         where = self.store.config
         change = first_change(state.get("config") or {}, self.config_data)
+        if change is None and state.get("config"):
+            # Only keys added since the checkpoint was written, each unset (a run from an
+            # earlier evobots): the same config.
+            return
         what = (f"{change[0]} changed from {_shown(change[1])} to {_shown(change[2])}"
                 if change else "changed")
         raise UserError(f"{where}: {what} since the run started; undo the edit or start a "

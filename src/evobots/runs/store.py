@@ -15,6 +15,7 @@ import hashlib
 import json
 import os
 import pickle
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
@@ -22,6 +23,7 @@ from typing import Any, NoReturn
 import numpy as np
 
 from ..errors import UserError
+from . import statedata
 
 HISTORY_COLUMNS = [
     "generation",
@@ -36,7 +38,9 @@ HISTORY_COLUMNS = [
 ]
 #: Columns that measure time and so differ between otherwise identical runs.
 WALL_COLUMNS = {"wall_s"}
-CHECKPOINT_FORMAT = 3
+#: Format 4: data (JSON and arrays, see statedata.py); 3 and before were pickles.
+CHECKPOINT_FORMAT = 4
+LEGACY_FORMATS = (3,)
 #: The names a run directory owns: the store's files, the environments' outputs and the
 #: default outputs of the commands that read a run (`replay`, `export`, `export-model`).
 #: ``run --force`` removes exactly these (and their temp files); anything else is the user's.
@@ -277,15 +281,54 @@ class RunStore:
 
     # ---------------------------------------------------------------- checkpoint
     def save_checkpoint(self, state: dict[str, Any]) -> None:
-        atomic_write(self.checkpoint, pickle.dumps({"format": CHECKPOINT_FORMAT, **state},
-                                                   protocol=pickle.HIGHEST_PROTOCOL))
+        """Write the checkpoint as data (:mod:`evobots.runs.statedata`: JSON and arrays in
+        one zip), replacing the old one atomically."""
+        atomic_write(self.checkpoint, statedata.encode({"format": CHECKPOINT_FORMAT, **state}))
 
-    def load_checkpoint(self) -> dict[str, Any] | None:
-        if not self.checkpoint.exists():
-            return None
+    def is_legacy_checkpoint(self) -> bool:
+        """True when the checkpoint is a pickle written by an earlier evobots (format 3 or
+        before), which only ``load_checkpoint(trust=True)`` reads."""
         try:
-            state = pickle.loads(self.checkpoint.read_bytes())
-        except Exception as e:  # a checkpoint is always written whole; this is corruption
+            with open(self.checkpoint, "rb") as f:
+                head = f.read(2)
+        except OSError:
+            return False
+        # Pickle protocols 2 to 5 start with the PROTO opcode, 0x80, then the protocol.
+        return len(head) == 2 and head[0] == 0x80 and 2 <= head[1] <= 5
+
+    def legacy_refusal(self, hint: str | None = None) -> UserError:
+        """The one-line refusal of a pickled checkpoint; ``hint``: how to trust it."""
+        how = hint or f"`evobots resume {self.root} --trust`"
+        return UserError(f"{self.checkpoint}: a pickled checkpoint from an earlier evobots, "
+                         f"which can run code when read; only if you trust where the run "
+                         f"came from, {how} reads it once and rewrites it as data")
+
+    def load_checkpoint(self, trust: bool = False,
+                        hint: str | None = None) -> dict[str, Any] | None:
+        """The checkpoint's state (None when there is none). It is data and never runs code;
+        a pickle from an earlier evobots is refused in one line unless ``trust`` (then one
+        line warns, and the next save writes it as data)."""
+        try:
+            data = self.checkpoint.read_bytes()
+        except FileNotFoundError:
+            return None
+        except OSError as e:
+            raise UserError(f"{self.checkpoint}: cannot read ({e.strerror})") from None
+        if self.is_legacy_checkpoint():
+            if not trust:
+                raise self.legacy_refusal(hint)
+            print(f"evobots: warning: {self.checkpoint}: reading a pickled checkpoint from an "
+                  "earlier evobots (trusted); it is rewritten as data", file=sys.stderr)
+            try:
+                state = pickle.loads(data)  # trusted by the user, explicitly (--trust)
+            except Exception as e:  # a checkpoint is always written whole; this is corruption
+                raise UserError(f"{self.checkpoint}: unreadable checkpoint ({e})") from None
+            if not isinstance(state, dict) or state.get("format") not in LEGACY_FORMATS:
+                raise UserError(f"{self.checkpoint}: not an evobots checkpoint")
+            return state
+        try:
+            state = statedata.decode(data)
+        except statedata.StateDataError as e:
             raise UserError(f"{self.checkpoint}: unreadable checkpoint ({e})") from None
         if state.get("format") != CHECKPOINT_FORMAT:
             raise UserError(f"{self.checkpoint}: checkpoint format {state.get('format')} "

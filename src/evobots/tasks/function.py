@@ -1,12 +1,20 @@
 """A plain Python function as the environment: ``fitness = f(genomes)`` for a whole batch.
 
 This is what :func:`evobots.evolve` runs. The config names the function and its genome
-space, so a run directory repeats and resumes from the command line like any other:
+space, so a run directory repeats and resumes from the command line like any other. A run
+directory is data, and opening one must never run its author's code, so the function is
+kept by reference:
 
-- ``function.name = "package.module:function"`` is imported in every process;
+- ``function.name = "package.module:qualname"`` is imported in every process, and
+  ``function.source_sha256`` (the sha256 of its source, when it has one) refuses, in one
+  line, a function edited since the run started;
 - a function that cannot be imported by name (defined in a script's ``__main__``, a
-  notebook, a lambda or a closure) is also kept by value in ``function.pickle``
-  (cloudpickle, base64), so ``evobots resume`` and every worker get the very same code.
+  notebook, a lambda or a closure) runs in the process that called ``evolve`` and its
+  workers (it travels to them in memory, never through a file), and only that process can
+  resume the run (``evolve(..., resume=True)``);
+- only on request (``evolve(..., store_function="value")``) is it also kept by value in
+  ``function.pickle`` (cloudpickle, base64). Loading that runs code, so a run holding one is
+  opened only with ``evobots resume --trust`` (``trust=True`` in Python).
 
 The function receives a ``(n, genes)`` array (float64 for reals, uint8 for bits, int64 for
 integers) and returns ``n`` fitness values, higher is better.
@@ -15,9 +23,12 @@ integers) and returns ``n`` fitness values, higher is better.
 from __future__ import annotations
 
 import base64
+import contextlib
+import hashlib
 import importlib
-from collections.abc import Callable
-from typing import Any, Literal
+import inspect
+from collections.abc import Callable, Iterator
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -33,9 +44,11 @@ Bound = float | list[float]
 class FunctionSection(Section):
     """``[function]``: which function, and the genome space it scores."""
 
-    #: "module:qualname" (importable), or just a label when ``pickle`` holds the function.
+    #: "module:qualname": imported by reference (a label only, when ``pickle`` holds it).
     name: str
-    #: The function by value (cloudpickle, base64); empty when ``name`` imports.
+    #: The sha256 of the function's source when the run started (unset: none to check).
+    source_sha256: str | None = None
+    #: The function by value (cloudpickle, base64), only on request: loading it runs code.
     pickle: str = ""
     space: Literal["real", "bits", "ints"] = "real"
     genes: int = Field(10, ge=1, le=10_000_000)
@@ -96,20 +109,63 @@ def space_keys(space: GenomeSpace) -> dict[str, Any]:
                     "use RealSpace, BitSpace or IntSpace")
 
 
-def function_keys(fn: Callable[..., Any]) -> dict[str, str]:
-    """``name`` (and ``pickle`` when the function does not import by that name)."""
+StoreFunction = Literal["reference", "value"]
+
+
+def source_sha256(fn: Callable[..., Any]) -> str | None:
+    """The sha256 of ``fn``'s source text, or None when Python has none (a builtin)."""
+    try:
+        text = inspect.getsource(fn)
+    except (OSError, TypeError):
+        return None
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def reference(fn: Callable[..., Any]) -> str:
+    """``module:qualname`` of ``fn``."""
     module = str(getattr(fn, "__module__", None) or "__main__")
     qualname = str(getattr(fn, "__qualname__", None) or getattr(fn, "__name__", "function"))
-    name = f"{module}:{qualname}"
-    if module != "__main__" and "<" not in qualname:
-        try:
-            if _import(name) is fn:
-                return {"name": name}
-        except Exception:  # noqa: BLE001 - any failure means: keep it by value
-            pass
-    import cloudpickle
+    return f"{module}:{qualname}"
 
-    return {"name": name, "pickle": base64.b64encode(cloudpickle.dumps(fn)).decode()}
+
+def function_keys(fn: Callable[..., Any], store: StoreFunction = "reference") -> dict[str, str]:
+    """``name`` and ``source_sha256`` of ``fn``, and with ``store="value"`` also
+    ``pickle``, the function by value."""
+    if store not in ("reference", "value"):
+        raise UserError(f"store_function = {store!r}: must be 'reference' or 'value'")
+    out = {"name": reference(fn)}
+    digest = source_sha256(fn)
+    if digest is not None:
+        out["source_sha256"] = digest
+    if store == "value":
+        import cloudpickle
+
+        try:
+            out["pickle"] = base64.b64encode(cloudpickle.dumps(fn)).decode()
+        except Exception as e:  # noqa: BLE001 - whatever the function holds that cannot go
+            raise UserError(f"store_function = 'value': {out['name']} cannot be stored by "
+                            f"value ({type(e).__name__}: {e})".splitlines()[0]) from None
+    return out
+
+
+def importable(name: str) -> bool:
+    """Whether ``name`` looks importable by reference in another process."""
+    module, _, qualname = name.partition(":")
+    return module != "__main__" and "<" not in qualname
+
+
+def code_by_value(config: Any) -> str | None:
+    """The config key holding code by value (loading it would run it), or None. A function
+    this process was handed live (:func:`live_function`) is never loaded from the config."""
+    section: Any = getattr(config, "function", None)
+    if section is None or not getattr(section, "pickle", ""):
+        return None
+    from ..registry import ENVIRONMENTS
+
+    live = getattr(ENVIRONMENTS.get("function"), "live", None)
+    if live is not None and reference(live) == section.name:
+        return None
+    return "function.pickle"
 
 
 def _import(name: str) -> Any:
@@ -120,10 +176,29 @@ def _import(name: str) -> Any:
     return obj
 
 
+@contextlib.contextmanager
+def live_function(fn: Callable[..., Any]) -> Iterator[None]:
+    """While inside, the ``function`` environment scores with ``fn`` itself when a config
+    names it: in this process and in its workers, which receive the environment class by
+    value (:func:`evobots.registry.parts_of`), ``fn`` with it. Nothing reaches a file."""
+    from ..registry import ENVIRONMENTS
+
+    before = ENVIRONMENTS.get("function")
+    live = type("LiveFunctionEnvironment", (FunctionEnvironment,),
+                {"live": staticmethod(fn), "__module__": __name__})
+    ENVIRONMENTS.register("function", live)
+    try:
+        yield
+    finally:
+        ENVIRONMENTS.register("function", before)
+
+
 class FunctionEnvironment(Environment):
     """Scores genomes with the configured function."""
 
     Settings = FunctionSettings
+    #: The function itself, in a subclass made by :func:`live_function` (None here).
+    live: ClassVar[Callable[..., Any] | None] = None
 
     def __init__(self, settings: Any, seed: int) -> None:
         super().__init__(settings, seed)
@@ -135,20 +210,50 @@ class FunctionEnvironment(Environment):
     @property
     def fn(self) -> Callable[..., Any]:
         if self._fn is None:
-            f = self.settings.function
-            try:
-                if f.pickle:
-                    import cloudpickle
-
-                    self._fn = cloudpickle.loads(base64.b64decode(f.pickle))
-                else:
-                    self._fn = _import(f.name)
-            except Exception as e:  # noqa: BLE001 - any failure is the config's
-                raise UserError(f"function.name = {f.name!r}: cannot load the function "
-                                f"({type(e).__name__}: {e})".splitlines()[0]) from None
+            self._fn = self._load()
             if not callable(self._fn):
-                raise UserError(f"function.name = {f.name!r}: is not a function")
+                raise UserError(f"function.name = {self.settings.function.name!r}: is not a "
+                                "function")
         return self._fn
+
+    def _load(self) -> Callable[..., Any]:
+        f = self.settings.function
+        live = self.live
+        if live is not None and reference(live) == f.name:
+            self._check_source(live)
+            return live
+        if f.pickle:
+            # Only past the trust check (Runner refuses a config holding code by value
+            # unless trusted; see code_by_value).
+            import cloudpickle
+
+            try:
+                fn: Callable[..., Any] = cloudpickle.loads(base64.b64decode(f.pickle))
+            except Exception as e:  # noqa: BLE001 - any failure is the config's
+                raise UserError(f"function.pickle: cannot load {f.name} "
+                                f"({type(e).__name__}: {e})".splitlines()[0]) from None
+            return fn
+        if not importable(f.name):
+            raise UserError(
+                f"function.name = {f.name!r}: defined in a script, a notebook or a closure, "
+                "so only the evolve() call that made the run can go on with it "
+                "(evolve(..., resume=True)); store_function='value' keeps it in the run")
+        try:
+            fn = _import(f.name)
+        except Exception as e:  # noqa: BLE001 - any failure is the config's
+            raise UserError(f"function.name = {f.name!r}: cannot load the function "
+                            f"({type(e).__name__}: {e})".splitlines()[0]) from None
+        self._check_source(fn)
+        return fn
+
+    def _check_source(self, fn: Callable[..., Any]) -> None:
+        f = self.settings.function
+        if f.source_sha256 is None:
+            return
+        digest = source_sha256(fn)
+        if digest is not None and digest != f.source_sha256:
+            raise UserError(f"function.source_sha256: the source of {f.name} differs from "
+                            "the one the run started with; undo the edit or start a new run")
 
     @property
     def space(self) -> GenomeSpace:
