@@ -180,13 +180,13 @@ def test_a_folder_of_runs_without_sweep_json_is_grouped_by_config(known_sweep, r
     out = known_sweep / "elsewhere" / "r.html"
     r = run_cli("report", str(known_sweep), "--out", str(out))
     assert r.returncode == 0, r.stderr
-    rows = list(csv.DictReader((out.parent / "summary.csv").open()))
+    rows = list(csv.DictReader((out.parent / "r.summary.csv").open()))
     by_cell = {row["cell"]: row for row in rows}
     assert set(by_cell) == {"es.mutation_rate=0.01", "es.mutation_rate=0.2"}
     assert by_cell["es.mutation_rate=0.01"]["best"] == "10.0"
     assert (by_cell["es.mutation_rate=0.01"]["finished"],
             by_cell["es.mutation_rate=0.01"]["runs"]) == ("4", "5")
-    md = (out.parent / "summary.md").read_text()
+    md = (out.parent / "r.summary.md").read_text()
     assert "| Low03 | es.mutation_rate=0.01 | unreadable best.json |" in md
     assert by_cell["es.mutation_rate=0.2"]["runs"] == "6"
 

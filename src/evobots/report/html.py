@@ -15,6 +15,9 @@ import base64
 import html
 import io
 import itertools
+import json
+import os
+import stat
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +26,7 @@ import numpy as np
 
 from ..errors import UserError
 from ..files import writable_file
+from ..runs.store import OWNED, RunStore
 from . import stats
 from .sweep_data import (
     COMPARISON_HEADS,
@@ -101,6 +105,7 @@ def _table(heads: Sequence[str], rows: Iterable[Sequence[str]], table_id: str,
 def _page(title: str, body: list[str]) -> str:
     return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
             "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
+            + GENERATOR +
             f"<title>{_e(title)}</title><style>{CSS}</style></head>\n<body>\n"
             + "\n".join(body) + "\n</body></html>\n")
 
@@ -273,24 +278,142 @@ def run_page(run: RunData) -> str:
 
 
 # ---------------------------------------------------------------------------- writing
-def write_report(folder: Path, out: Path | None = None) -> list[Path]:
-    """Write the report of a sweep or run folder; for a sweep also summary.md and
-    summary.csv next to it. Returns the files written."""
+#: The page says who wrote it, so a later report may replace it and nothing else.
+GENERATOR = '<meta name="generator" content="evobots report">'
+#: What a sweep folder holds besides its runs: the sweep's record, identity, results
+#: database, tables and plots (``fitness-vs-*.png`` too), and lock and temporary files.
+SWEEP_OWNED = ("sweep.json", "sweep-id.json", "results.db", "results.db-wal", "results.db-shm",
+               "results.db-journal", "table.md", "table.csv", "fitness.png")
+FILE_KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISCHR, "a character device"),
+              (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a named pipe"),
+              (stat.S_ISSOCK, "a socket"))
+
+
+@dataclass(frozen=True)
+class Target:
+    """One file a report writes: what it is (for messages), where, and its kind."""
+
+    what: str
+    path: Path
+    kind: str  # "page", "markdown" or "csv"
+
+
+def summary_paths(out: Path) -> tuple[Path, Path]:
+    """A sweep page's summaries, named after it: ``NAME.summary.md`` and
+    ``NAME.summary.csv`` beside ``NAME.html``; the default page ``report.html`` keeps the
+    plain ``summary.md`` and ``summary.csv``."""
+    if out.name == "report.html":
+        return out.with_name("summary.md"), out.with_name("summary.csv")
+    stem = out.stem if out.suffix else out.name
+    return out.with_name(f"{stem}.summary.md"), out.with_name(f"{stem}.summary.csv")
+
+
+def _written_by_report(path: Path, kind: str) -> bool:
+    """Whether ``path`` is a page or summary a report wrote (pages of earlier versions,
+    without the generator tag, are known by their style sheet)."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(4096).decode("utf-8", errors="replace")
+    except OSError:
+        return False
+    if kind == "page":
+        return head.startswith("<!DOCTYPE html>") and (
+            GENERATOR in head or CSS.strip().splitlines()[0] in head)
+    lines = head.splitlines()
+    if kind == "markdown":
+        heads = "| " + " | ".join(SUMMARY_HEADS) + " |"
+        return len(lines) > 2 and lines[0].startswith("# ") and lines[2] == heads
+    empty = SweepData(Path(), "", "", "", ())
+    return bool(lines) and lines[0] == summary_csv(empty, []).splitlines()[0]
+
+
+def _run_or_sweep(folder: Path) -> tuple[str, Path] | None:
+    """The nearest run directory or sweep folder holding ``folder`` (itself included)."""
+    for here in (folder, *folder.parents):
+        if (here / "history.csv").exists() or RunStore(here).exists():
+            return "run", here
+        if (here / "sweep.json").is_file():
+            return "sweep", here
+    return None
+
+
+def _sweep_runs(sweep: Path) -> set[str]:
+    """The run folders sweep.json names (nothing where it cannot be read)."""
+    try:
+        meta = json.loads((sweep / "sweep.json").read_text())
+        return {str(c["run"]) for c in meta["cells"] if isinstance(c, dict) and "run" in c}
+    except (OSError, ValueError, TypeError, KeyError):
+        return set()
+
+
+def check_target(target: Target, force: bool) -> Path:
+    """Where ``target`` may be written (symbolic links followed), or a one-line UserError:
+    never over a file that a run or sweep owns, never onto something other than a regular
+    file, and over a file no report wrote only with ``force``."""
+    path = Path(os.path.realpath(target.path))
+    try:
+        mode: int | None = path.stat().st_mode
+    except OSError:
+        mode = None
+    if mode is not None and not stat.S_ISREG(mode):
+        kind = next((k for test, k in FILE_KINDS if test(mode)), "not a regular file")
+        raise UserError(f"{target.what}: is {kind}, not a regular file; give a file name")
+    ours = mode is not None and _written_by_report(path, target.kind)
+    owner = _run_or_sweep(path.parent)
+    if owner is not None and not ours:
+        kind, folder = owner
+        name = path.name
+        owned = (name.startswith(".") or mode is not None or (
+            name in OWNED if kind == "run" else
+            name in SWEEP_OWNED or name in _sweep_runs(folder)
+            or (name.startswith("fitness-vs-") and name.endswith(".png"))))
+        if owned:
+            raise UserError(f"{target.what}: belongs to the {kind} {folder}; a report never "
+                            f"writes over a {kind}'s files (give another --out)")
+    if mode is not None and not ours and not force:
+        raise UserError(f"{target.what}: exists and is not a report evobots wrote; "
+                        "--force replaces it")
+    return path
+
+
+def _write(path: Path, text: str) -> None:
+    """Replace ``path`` whole (a temporary file renamed over it): a reader sees the old file
+    or the new one, and a hard link to the old one keeps the old contents."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def write_report(folder: Path, out: Path | None = None, *, force: bool = False) -> list[Path]:
+    """Write the report of a sweep or run folder; for a sweep also its summaries
+    (:func:`summary_paths`). Returns the files written.
+
+    Every file is checked before anything is read or written (:func:`check_target`).
+    """
     folder = Path(folder)
     kind = folder_kind(folder)
     out = Path(out) if out is not None else folder / "report.html"
-    writable_file(out, "--out")
+    targets = [Target(f"--out {out}", out, "page")]
+    if kind == "sweep":
+        md, table = summary_paths(out)
+        targets += [Target(f"--out {out}: its summary {md}", md, "markdown"),
+                    Target(f"--out {out}: its summary {table}", table, "csv")]
+    paths = [check_target(t, force) for t in targets]
+    writable_file(paths[0], "--out")
     if kind == "run":
         run = load_run(folder)
         if run.generations == 0:
             raise UserError(f"{folder}: the run has no generation yet ({run.status})")
-        out.write_text(run_page(run), encoding="utf-8")
+        _write(paths[0], run_page(run))
         return [out]
     data = load_sweep_dir(folder)
     rows = [summarise_cell(c) for c in data.cells]
     pairs = comparisons(data.cells)
-    out.write_text(sweep_page(data, rows, pairs), encoding="utf-8")
-    md, table = out.parent / "summary.md", out.parent / "summary.csv"
-    md.write_text(summary_markdown(data, rows, pairs), encoding="utf-8")
-    table.write_text(summary_csv(data, rows), encoding="utf-8")
-    return [out, md, table]
+    _write(paths[0], sweep_page(data, rows, pairs))
+    _write(paths[1], summary_markdown(data, rows, pairs))
+    _write(paths[2], summary_csv(data, rows))
+    return [t.path for t in targets]
