@@ -107,6 +107,7 @@ def test_every_named_sweep_assembles_its_runs():
     for name in names:
         sweep = load_sweep(name)
         cells = sweep.cells()
+        assert sweep.run_count() == len(cells)  # what --max-runs compares, counted ahead
         assert len({c.seed for c in cells}) == 3
         for c in cells:
             build_config(sweep.spec.base, seed=c.seed, overrides=c.overrides)

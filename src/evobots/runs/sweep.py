@@ -41,7 +41,12 @@ A listed key's value is named in ``name`` by the key's last part (``population``
 
 Runs live in ``OUT/<name>/``, each a normal run directory. Running a sweep again skips the
 finished runs, resumes the unfinished ones and starts the missing ones, so a killed sweep
-goes on where it stopped. ``table.md`` and ``table.csv`` hold one row per run (Run, Max
+goes on where it stopped; but a run kept (finished, or checkpointed) must have been made
+with the config the sweep now gives it, else the sweep is refused in one line naming the
+run and its first changed key (:func:`check_runs`). ``OUT`` belongs to one sweep, and is
+never a run directory or, without ``force``, a folder of other files (:func:`check_out`).
+
+``table.md`` and ``table.csv`` hold one row per run (Run, Max
 Fitness, and the Note with the champion's cheat labels), or with ``table = "cells"`` one row
 per cell (its ``columns``, the average best fitness over the seeds with its 95% t interval,
 and the labels its champions got); ``fitness.png`` shows the best fitness of every run per
