@@ -2,8 +2,12 @@
 
 An optimizer proposes genomes (:meth:`Optimizer.ask`), takes their fitness
 (:meth:`Optimizer.tell`), and keeps everything it needs to go on in :meth:`Optimizer.state`,
-a plain dict including its bit generator, so a run resumes bit-identically after a kill. It
-knows genome spaces and fitness, nothing of robots or run directories. Optimizers are
+a plain dict including its bit generator, so a run resumes bit-identically after a kill.
+That state is data: numpy arrays (of numbers or booleans) and plain values (numbers,
+strings, None, lists, dicts with string keys; the bit generator's ``state`` dict), which a
+checkpoint stores as JSON and ``.npy`` arrays (:mod:`evobots.runs.statedata`) and reads
+back without unpickling anything. It knows genome spaces and fitness, nothing of robots or
+run directories. Optimizers are
 registered by name (:data:`evobots.registry.OPTIMIZERS`) and their settings are the config
 section of that name (``[ga]``).
 """
@@ -77,8 +81,10 @@ class Optimizer(ABC):
 
     @abstractmethod
     def state(self) -> dict[str, Any]:
-        """Everything needed to continue exactly from here (plain data and arrays)."""
+        """Everything needed to continue exactly from here, as data: arrays and plain
+        values only, never an object that would need pickling."""
 
     @abstractmethod
     def load_state(self, state: dict[str, Any]) -> None:
-        """Continue from a :meth:`state`."""
+        """Continue from a :meth:`state`, also one read back from data (tuples then come
+        back as lists)."""

@@ -198,14 +198,17 @@ class ES(Optimizer):
 
     # ------------------------------------------------------------------ state
     def state(self) -> dict[str, Any]:
+        """Everything needed to continue exactly from here, as data: arrays and plain
+        values only (the pending ask's arrays too)."""
         return {
             "generation": self.generation, "evaluations": self.evaluations,
             "population": self.population, "fitness": self.fitness, "origin": self.origin,
             "parent": self.parent, "parent_fitness": self.parent_fitness,
-            "parent_origin": self.parent_origin, "best_genome": self.best_genome,
-            "best_fitness": self.best_fitness, "best_origin": self.best_origin,
+            "parent_origin": list(self.parent_origin), "best_genome": self.best_genome,
+            "best_fitness": self.best_fitness, "best_origin": list(self.best_origin),
             "last_improvement": self.last_improvement,
-            "rng": self.rng.bit_generator.state, "pending": self._pending,
+            "rng": self.rng.bit_generator.state,
+            "pending": None if self._pending is None else dict(self._pending),
         }
 
     def load_state(self, st: dict[str, Any]) -> None:

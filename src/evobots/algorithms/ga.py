@@ -222,7 +222,8 @@ class GA(Optimizer):
 
     # ------------------------------------------------------------------ state
     def state(self) -> dict[str, Any]:
-        """Everything needed to continue exactly where this GA is now."""
+        """Everything needed to continue exactly where this GA is now, as data: arrays and
+        plain values only (the pending ask's arrays too), never an object to pickle."""
         return {
             "generation": self.generation,
             "evaluations": self.evaluations,
@@ -231,10 +232,10 @@ class GA(Optimizer):
             "origin": self.origin,
             "best_genome": self.best_genome,
             "best_fitness": self.best_fitness,
-            "best_origin": self.best_origin,
+            "best_origin": list(self.best_origin),
             "last_improvement": self.last_improvement,
             "rng": self.rng.bit_generator.state,
-            "pending": self._pending,
+            "pending": None if self._pending is None else dict(self._pending),
         }
 
     def load_state(self, st: dict[str, Any]) -> None:

@@ -240,10 +240,16 @@ class Runner:
                                         f"{lost} generations (resuming would start over)")
                 runner._logged(store.start_files())
         else:
-            runner.optimizer.load_state(state["optimizer"])
-            runner.sizes = expand_sizes(state["sizes"])
-            runner.stop_reason = state.get("stop_reason")
-            n_rows, n_bytes, digest = state["rows"], state["history_bytes"], state["history_sha256"]
+            try:
+                runner.optimizer.load_state(state["optimizer"])
+                runner.sizes = expand_sizes(state["sizes"])
+                runner.stop_reason = state.get("stop_reason")
+                n_rows, n_bytes, digest = (int(state["rows"]), int(state["history_bytes"]),
+                                           str(state["history_sha256"]))
+            except (KeyError, TypeError, ValueError, AttributeError, IndexError) as e:
+                what = f"no {e}" if isinstance(e, KeyError) else str(e).splitlines()[0]
+                raise store.damaged(f"{store.checkpoint}: not the state of this run's "
+                                    f"{runner.config.optimizer} ({what})") from None
             if resume:
                 store.restore_appends(n_bytes, digest, n_rows, int(sum(runner.sizes)))
             runner.rows = store.read_history()[:n_rows]
