@@ -13,7 +13,9 @@ import gc
 import hashlib
 import json
 import os
+import re
 from collections.abc import Callable
+from html import escape
 from pathlib import Path
 
 import pytest
@@ -199,3 +201,84 @@ def test_a_page_of_an_earlier_version_is_replaced_without_force(root, capsys):
     page.write_text(page.read_text().replace(GENERATOR, "", 1))
     assert evobots(capsys, "report", root / "S", "--out", page)[0] == 0
     assert GENERATOR in page.read_text()
+
+
+# ---------------------------------------------------------------------------- large sweeps
+def big_sweep(root: Path, cells: int, baseline: str | None = None) -> Path:
+    """``cells`` cells of two finished seeds; cell i's runs score i and i + 0.5 (the last
+    cell is the best), and each has evaluations 30."""
+    out = root / "big"
+    entries = []
+    for i in range(cells):
+        for seed, value in ((1, float(i)), (2, i + 0.5)):
+            name = f"c{i:03d}-{seed}"
+            fake_run(out / name, seed, value)
+            entries.append({"run": name, "cell": f"c{i:03d}", "labels": {"i": str(i)},
+                            "seed": seed})
+    record = {"label": "big", "metrics": ["best", "evaluations"], "cells": entries}
+    if baseline:
+        record["baseline"] = baseline
+    (out / "sweep.json").write_text(json.dumps(record))
+    return out
+
+
+def test_a_sweep_of_many_cells_tests_against_the_best_and_the_baseline_only(tmp_path):
+    from evobots.report import html, stats
+    from evobots.report.sweep_data import load_sweep_dir
+
+    n = html.FULL_CELLS + 5
+    sweep = big_sweep(tmp_path, n, baseline="3")
+    said: list[str] = []
+    paths = html.write_report(sweep, progress=said.append)
+    best, base = f"c{n - 1:03d}", "c003"
+    note = (f"{n} cells, more than {html.FULL_CELLS}: each cell is tested against the best "
+            f"cell ({best}) and the baseline ({base}, the sweep's baseline) only, "
+            f"{2 * (n - 1) - 1} pairs, and the p-values are Holm-corrected over those pairs.")
+    # Said at once; other stages only once the report has taken a second.
+    assert f"{sweep}: {n} cells: {2 * (n - 1) - 1} pairwise tests per metric (each cell " \
+        "against the best cell and the baseline)" in said
+    assert all(line.startswith(f"{sweep}: ") for line in said)
+    page = paths[0].read_text()
+    assert f'<p class="capped" id="comparisons-note">{escape(note)}</p>' in page
+    md = paths[1].read_text()
+    assert md.count(note) == 1
+    pairs = [m.groups() for m in re.finditer(r"^\| (c\d{3}) \| (c\d{3}) \|", md, re.M)]
+    # Best fitness and evaluations: each cell against the two, the two against each other once.
+    expected = [(best, f"c{i:03d}") for i in range(n - 1)] + [
+        (base, f"c{i:03d}") for i in range(n) if i not in (3, n - 1)]
+    assert pairs == expected * 2
+    # The numbers of one scipy test per pair.
+    from scipy.stats import mannwhitneyu
+
+    data = load_sweep_dir(sweep)
+    samples = {c.label: c.fitness() for c in data.cells}
+    some = stats.mann_whitney_holm(samples, [(base, "c010"), (best, "c000")])
+    for c in some:
+        res = mannwhitneyu(samples[c.a], samples[c.b], alternative="two-sided")
+        assert (c.u, c.p, c.a12) == (res.statistic, res.pvalue,
+                                     stats.vargha_delaney_a(samples[c.a], samples[c.b]))
+    # Curves and champions: the ten best cells and the baseline.
+    shown = [f"c{i:03d}" for i in range(n - 1, n - 11, -1)] + [base]
+    assert [line.split(":")[0] for line in re.findall(r"<h3>([^<]*)</h3>", page)] == sorted(
+        shown)
+    assert page.count(f"shown are the 10 best cells by mean best fitness and the baseline "
+                      f"({base}).") == 2
+
+
+def test_a_small_sweep_tests_every_pair_and_says_nothing(tmp_path):
+    from evobots.report import html
+    from evobots.report.sweep_data import (
+        comparisons,
+        load_sweep_dir,
+        summarise_cell,
+        summary_markdown,
+    )
+
+    sweep = big_sweep(tmp_path, 4)
+    said: list[str] = []
+    paths = html.write_report(sweep, progress=said.append)
+    assert said == []
+    data = load_sweep_dir(sweep)
+    rows = [summarise_cell(c) for c in data.cells]
+    assert paths[1].read_text() == summary_markdown(data, rows, comparisons(data.cells))
+    assert "capped" not in paths[0].read_text()

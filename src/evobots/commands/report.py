@@ -4,6 +4,7 @@ summary.md and summary.csv beside it)."""
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +23,9 @@ def register(sub: Any) -> None:
 def cmd_report(args: argparse.Namespace) -> int:
     from ..report.html import write_report
 
-    for path in write_report(args.folder, args.out, force=args.force):
+    def progress(text: str) -> None:
+        print(f"evobots report: {text}", file=sys.stderr, flush=True)
+
+    for path in write_report(args.folder, args.out, force=args.force, progress=progress):
         print(path)
     return 0

@@ -16,10 +16,12 @@ import html
 import io
 import itertools
 import json
+import math
 import os
 import stat
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -187,10 +189,98 @@ def _champion(run: RunData) -> str:
     return _labels(run) + media
 
 
+# ---------------------------------------------------------------------------- large sweeps
+#: Up to this many cells a report tests every pair of cells and draws every cell's curve and
+#: champion; above it, each cell is tested against the best cell and the baseline only (a
+#: table of every pair of 10,000 cells would have 50 million rows).
+FULL_CELLS = 30
+#: Above :data:`FULL_CELLS` cells, the curves and champions of this many best cells (by mean
+#: best fitness) and of the baseline are shown.
+SHOWN_CELLS = 10
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What a sweep's report tests and draws: every pair and every cell, or, for a large
+    sweep, the pairs with the best cell and the baseline, and the best cells' curves."""
+
+    #: The pairs of cell labels to test; None: every pair.
+    pairs: tuple[tuple[str, str], ...] | None = None
+    #: The cells whose curves and champions are drawn; None: all of them.
+    shown: tuple[str, ...] | None = None
+    #: What the page says about what was left out ("" when nothing was).
+    tests_note: str = ""
+    shown_note: str = ""
+
+
+def _baseline(data: SweepData) -> tuple[str, str]:
+    """The baseline cell's label and how it was chosen: the cell sweep.json's ``baseline``
+    names (by label, or by one of its labels' values), else the sweep's first cell."""
+    labels = [c.label for c in data.cells]
+    try:
+        named = json.loads((data.path / "sweep.json").read_text()).get("baseline")
+    except (OSError, ValueError, AttributeError):
+        named = None
+    if isinstance(named, str) and named:
+        for cell in data.cells:
+            if cell.label == named or named in cell.labels.values():
+                return cell.label, "the sweep's baseline"
+    return labels[0], "the sweep's first cell, as it names no baseline"
+
+
+def plan_sweep(data: SweepData, rows: Sequence[CellSummary]) -> Plan:
+    """Every pair and every cell up to :data:`FULL_CELLS` cells; above, the pairs of each
+    cell with the best cell (highest mean best fitness) and with the baseline, and the
+    curves and champions of the :data:`SHOWN_CELLS` best cells and the baseline."""
+    n = len(data.cells)
+    if n <= FULL_CELLS:
+        return Plan()
+    labels = [c.label for c in data.cells]
+    ranked = sorted((i for i, r in enumerate(rows) if math.isfinite(r.mean)),
+                    key=lambda i: -rows[i].mean)
+    best = labels[ranked[0]] if ranked else labels[0]
+    baseline, why = _baseline(data)
+    pairs: list[tuple[str, str]] = []
+    seen: set[frozenset[str]] = set()
+    for ref in dict.fromkeys([best, baseline]):
+        for other in labels:
+            if other != ref and (key := frozenset((ref, other))) not in seen:
+                seen.add(key)
+                pairs.append((ref, other))
+    shown = tuple(dict.fromkeys([labels[i] for i in ranked[:SHOWN_CELLS]] + [baseline]))
+    refs = (f"the best cell ({best}) and the baseline ({baseline}, {why})"
+            if best != baseline else f"the best cell ({best}, also the baseline: {why})")
+    return Plan(
+        tuple(pairs), shown,
+        f"{n} cells, more than {FULL_CELLS}: each cell is tested against {refs} only, "
+        f"{len(pairs)} pairs, and the p-values are Holm-corrected over those pairs.",
+        f"{n} cells, more than {FULL_CELLS}: shown are the {min(SHOWN_CELLS, len(ranked))} "
+        f"best cells by mean best fitness and the baseline ({baseline}).")
+
+
+def _tests(data: SweepData, plan: Plan, metric: str = "best") -> list[stats.Comparison]:
+    """The plan's pairwise tests on best fitness or another metric."""
+    if plan.pairs is None:
+        return comparisons(data.cells, metric)
+    return stats.mann_whitney_holm({c.label: c.fitness() if metric == "best"
+                                    else c.metric(metric) for c in data.cells}, plan.pairs)
+
+
+def _warm_intervals(data: SweepData) -> None:
+    """Compute every cell's bootstrap intervals together (the cells' summaries then find
+    them made): one scipy call per sample size instead of one per cell and metric."""
+    samples = [c.fitness() for c in data.cells]
+    for metric in extra_metrics(data):
+        samples += [c.metric(metric) for c in data.cells]
+    stats.bootstrap_cis(samples)
+
+
 # ---------------------------------------------------------------------------- pages
 def sweep_page(data: SweepData, rows: list[CellSummary],
-               pairs: list[stats.Comparison]) -> str:
-    """The HTML of a sweep's report."""
+               pairs: list[stats.Comparison], plan: Plan | None = None,
+               metric_tests: Mapping[str, list[stats.Comparison]] | None = None) -> str:
+    """The HTML of a sweep's report (``plan``: what a large sweep's page leaves out)."""
+    plan = plan or Plan()
     title = data.description or data.label
     body = [f"<h1>{_e(title)}</h1>",
             f'<p class="meta">sweep {_e(data.label)}'
@@ -207,11 +297,15 @@ def sweep_page(data: SweepData, rows: list[CellSummary],
         body += ["<h2>Pairwise comparisons</h2>",
                  "<p>Two-sided Mann&ndash;Whitney U on best fitness, p-values Holm-corrected "
                  "over all pairs; A12 = P(A &gt; B) + &frac12;P(A = B), effect by Vargha and "
-                 "Delaney's thresholds (0.56, 0.64, 0.71).</p>",
-                 _table(COMPARISON_HEADS, [comparison_cells(c) for c in pairs],
-                        "comparisons", [f"{c.a} vs {c.b}" for c in pairs])]
+                 "Delaney's thresholds (0.56, 0.64, 0.71).</p>"]
+        if plan.tests_note:
+            body.append(f'<p class="capped" id="comparisons-note">{_e(plan.tests_note)}</p>')
+        body.append(_table(COMPARISON_HEADS, [comparison_cells(c) for c in pairs],
+                           "comparisons", [f"{c.a} vs {c.b}" for c in pairs]))
     for metric in extra_metrics(data):
-        tests = comparisons(data.cells, metric)
+        tests = (metric_tests or {}).get(metric)
+        if tests is None:
+            tests = _tests(data, plan, metric)
         body += [f"<h2>{_e(metric.replace('_', ' ').capitalize())} per cell</h2>",
                  _table(METRIC_HEADS, [metric_cells(summarise_metric(c, metric))
                                        for c in data.cells], f"metric-{_e(metric)}",
@@ -219,13 +313,17 @@ def sweep_page(data: SweepData, rows: list[CellSummary],
         if tests:
             body.append(_table(COMPARISON_HEADS, [comparison_cells(c) for c in tests],
                                f"comparisons-{_e(metric)}", [f"{c.a} vs {c.b}" for c in tests]))
-    curves = [Curve(c.label, tuple(r.curve for r in c.runs if len(r.curve)))
-              for c in data.cells]
+    shown = [c for c in data.cells if plan.shown is None or c.label in plan.shown]
+    curves = [Curve(c.label, tuple(r.curve for r in c.runs if len(r.curve))) for c in shown]
     if any(c.runs for c in curves):
-        body += ["<h2>Fitness curves</h2>", _svg_img(curves_svg(curves, title),
-                                                     "mean best fitness per generation")]
+        body.append("<h2>Fitness curves</h2>")
+        if plan.shown_note:
+            body.append(f'<p class="capped" id="curves-note">{_e(plan.shown_note)}</p>')
+        body.append(_svg_img(curves_svg(curves, title), "mean best fitness per generation"))
     body.append("<h2>Champions</h2>")
-    for cell in data.cells:
+    if plan.shown_note:
+        body.append(f'<p class="capped">{_e(plan.shown_note)}</p>')
+    for cell in shown:
         champ = cell.champion()
         if champ is None:
             continue
@@ -239,6 +337,37 @@ def sweep_page(data: SweepData, rows: list[CellSummary],
                         [[r.name, c.label, r.status, r.error or "-"] for c, r in missing],
                         "unfinished", [r.name for _, r in missing])]
     return _page(title, body)
+
+
+def markdown(data: SweepData, rows: list[CellSummary], pairs: list[stats.Comparison],
+             plan: Plan, metric_tests: Mapping[str, list[stats.Comparison]]) -> str:
+    """summary.md: :func:`summary_markdown`'s tables, with the plan's pairwise tests of
+    the other metrics and its note on what was left out."""
+    text = summary_markdown(replace(data, metrics=("best",)), rows, pairs)
+    if plan.tests_note and pairs:
+        head = "\n## Pairwise Mann-Whitney U"
+        text = text.replace(head, f"\n{plan.tests_note}\n{head}", 1)
+    extra: list[str] = []
+    for metric in extra_metrics(data):
+        extra += ["", f"## {metric}", ""]
+        extra += _md_table(METRIC_HEADS, [metric_cells(summarise_metric(c, metric))
+                                          for c in data.cells])
+        tests = metric_tests.get(metric) or []
+        if tests:
+            extra += [""] + _md_table(COMPARISON_HEADS, [comparison_cells(c) for c in tests])
+    if not extra:
+        return text
+    block = "\n".join(extra) + "\n"
+    missing = "\n## Runs that did not finish\n"
+    at = text.find(missing)
+    return text + block if at < 0 else text[:at] + block + text[at:]
+
+
+def _md_table(heads: Sequence[str], body: Iterable[Sequence[str]]) -> list[str]:
+    def esc(x: str) -> str:
+        return x.replace("|", "\\|")
+    return ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads),
+            *("| " + " | ".join(map(esc, r)) + " |" for r in body)]
 
 
 def _runs_table(cells: Sequence[CellData]) -> str:
@@ -388,11 +517,13 @@ def _write(path: Path, text: str) -> None:
         tmp.unlink(missing_ok=True)
 
 
-def write_report(folder: Path, out: Path | None = None, *, force: bool = False) -> list[Path]:
+def write_report(folder: Path, out: Path | None = None, *, force: bool = False,
+                 progress: Callable[[str], None] | None = None) -> list[Path]:
     """Write the report of a sweep or run folder; for a sweep also its summaries
     (:func:`summary_paths`). Returns the files written.
 
     Every file is checked before anything is read or written (:func:`check_target`).
+    ``progress`` is told each stage of a report that takes more than a second.
     """
     folder = Path(folder)
     kind = folder_kind(folder)
@@ -410,10 +541,48 @@ def write_report(folder: Path, out: Path | None = None, *, force: bool = False) 
             raise UserError(f"{folder}: the run has no generation yet ({run.status})")
         _write(paths[0], run_page(run))
         return [out]
+    say = Progress(progress)
+    runs = _listed_runs(folder)
+    if runs > BIG_SWEEP_RUNS:
+        say(f"{folder}: reading {runs} runs", now=True)
     data = load_sweep_dir(folder)
+    say(f"{folder}: {len(data.cells)} cells: statistics")
+    _warm_intervals(data)
     rows = [summarise_cell(c) for c in data.cells]
-    pairs = comparisons(data.cells)
-    _write(paths[0], sweep_page(data, rows, pairs))
-    _write(paths[1], summary_markdown(data, rows, pairs))
+    plan = plan_sweep(data, rows)
+    if plan.pairs is not None:
+        say(f"{folder}: {len(data.cells)} cells: {len(plan.pairs)} pairwise tests per metric "
+            f"(each cell against the best cell and the baseline)", now=True)
+    pairs = _tests(data, plan)
+    metric_tests = {m: _tests(data, plan, m) for m in extra_metrics(data)}
+    say(f"{folder}: writing {out}")
+    _write(paths[0], sweep_page(data, rows, pairs, plan, metric_tests))
+    _write(paths[1], markdown(data, rows, pairs, plan, metric_tests))
     _write(paths[2], summary_csv(data, rows))
     return [t.path for t in targets]
+
+
+#: A sweep listing more runs than this says so before it reads them (reading 10,000 runs
+#: takes seconds).
+BIG_SWEEP_RUNS = 1000
+
+
+class Progress:
+    """Progress lines of a long report: a stage is said once the report has taken a second
+    (or at once with ``now``), so a small report prints nothing."""
+
+    def __init__(self, say: Callable[[str], None] | None, after: float = 1.0) -> None:
+        self.say, self.after, self.start = say, after, time.monotonic()
+
+    def __call__(self, text: str, now: bool = False) -> None:
+        if self.say is not None and (now or time.monotonic() - self.start >= self.after):
+            self.say(text)
+
+
+def _listed_runs(folder: Path) -> int:
+    """How many runs sweep.json lists (0 where it cannot say)."""
+    try:
+        cells = json.loads((folder / "sweep.json").read_text()).get("cells")
+    except (OSError, ValueError, AttributeError):
+        return 0
+    return len(cells) if isinstance(cells, list) else 0
