@@ -299,11 +299,19 @@ class ResultsDB:
 
     def _add_columns(self) -> None:
         """Give a database made by an earlier evobots the columns added since."""
-        have = {c["name"] for c in sa.inspect(self.engine).get_columns("runs")}
+        def columns() -> set[str]:
+            return {c["name"] for c in sa.inspect(self.engine).get_columns("runs")}
+
+        have = columns()
         for name, kind in ADDED_COLUMNS.items():
-            if name not in have:
+            if name in have:
+                continue
+            try:
                 with self.engine.begin() as conn:
                     conn.exec_driver_sql(f"ALTER TABLE runs ADD COLUMN {name} {kind}")
+            except sa.exc.SQLAlchemyError:
+                if name not in columns():  # not another driver adding it just then
+                    raise
 
     def _engine(self) -> Engine:
         if not self.sqlite:

@@ -154,7 +154,7 @@ def check_name_template(name: str) -> None:
     for _, field, spec, _conversion in parsed:
         if field is None:
             continue
-        if not field or not field.isidentifier():
+        if not field or "[" in field or "." in field or field.isdigit():
             raise ValueError(f"name = {_short(name)}: {{{field}}} is not a field; name the "
                              "seed or an axis, as {seed:02d} or {population}")
         if "{" in (spec or ""):
