@@ -291,6 +291,9 @@ CASES: dict[str, Case] = {
         "t.toml: grid.ga.mutation_rate: the values 0.1 and 0.1000001 round to the same text "
         "'0.1' in run names and cell labels; give values that differ in their first 6 "
         "digits"),
+    "a grid value twice": Case(
+        sweep_file('[grid]\n"ga.population" = [6, 8, 6]'), ["sweep", "t.toml", "--out", "n"],
+        "t.toml: grid.ga.population: lists the value 6 twice"),
     "seeds = true": Case(
         write("t.toml", 'base = "onemax"\nseeds = true\n'), ["sweep", "t.toml", "--out", "n"],
         "t.toml: seeds = true: input should be a valid integer"),

@@ -260,6 +260,8 @@ class SweepFile(BaseModel):
                 shown: dict[str, Any] = {}
                 for v in values:
                     text = _label(v)
+                    if text in shown and shown[text] == v:
+                        raise ValueError(f"{part}.{key}: lists the value {v!r} twice")
                     if text in shown:
                         raise ValueError(
                             f"{part}.{key}: the values {shown[text]!r} and {v!r} round to the "
