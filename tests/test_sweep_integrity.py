@@ -223,6 +223,12 @@ CASES: dict[str, Case] = {
         None, ["sweep", "om.toml", "--out", "s/r01"],
         "--out s/r01: is a run directory (best.json, checkpoint, config.toml, ...); give a "
         "new or empty folder for the sweep"),
+    "--out below a file": Case(
+        write("afile", "mine"), ["sweep", "om.toml", "--out", "afile/x"],
+        "--out afile/x: cannot create the folder afile/x (Not a directory)"),
+    "--out a file": Case(
+        write("afile", "mine"), ["sweep", "om.toml", "--out", "afile"],
+        "--out afile: is a file, not a folder"),
     # [[plots]] files are checked when the sweep file loads.
     "plot file outside the folder": Case(
         sweep_file('[[plots]]\nx = "ga.population"\nfile = "../../escaped.png"'),

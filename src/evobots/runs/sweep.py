@@ -535,7 +535,7 @@ def read_record(path: Path, what: str) -> dict[str, Any]:
     a one-line UserError when it is not an object."""
     try:
         data = json.loads(path.read_text())
-    except FileNotFoundError:
+    except (FileNotFoundError, NotADirectoryError):
         return {}
     except (OSError, UnicodeDecodeError, json.JSONDecodeError):
         data = None
@@ -674,7 +674,9 @@ def _remove_new(made: list[Path]) -> None:
     the folders, where nothing else was put there."""
     if not made:
         return
-    for name in [*SWEEP_FILES, SWEEP_ID_FILE]:
+    if not made[0].is_dir():
+        return
+    for name in SWEEP_FILES:
         (made[0] / name).unlink(missing_ok=True)
     for folder in made:
         try:
