@@ -443,3 +443,52 @@ def test_an_old_pickled_checkpoint_resumes_only_with_trust_and_one_warning(run_c
     assert (old / "checkpoint").read_bytes().startswith(statedata.ZIP_MAGIC)
     r = run_cli("resume", str(old), "--quiet")  # data now: no trust needed
     assert r.returncode == 0 and "warning" not in r.stderr, r.stderr
+
+
+def test_a_reference_into_the_standard_library_is_refused(run_cli, tmp_path):
+    """pickle._loads reads an array of bytes as a pickle: a run naming it, with a payload
+    as its population, would run code on resume. A reference names the user's own code."""
+    marker = tmp_path / "ran"
+    pickle._loads(np.frombuffer(payload(marker), dtype=np.uint8)[None])
+    assert marker.exists()  # the gadget is real
+    marker.unlink()
+    run = tmp_path / "ref"
+    evobots.evolve(_bits_sum, evobots.BitSpace(10), out=run, population=8, generations=3)
+    text = (run / "config.toml").read_text()
+    (run / "config.toml").write_text(text.replace("tests.test_run_data:_bits_sum",
+                                                  "pickle:_loads"))
+    store = RunStore(run)
+    state = store.load_checkpoint()
+    assert state is not None
+    state.pop("format")
+    state["config"], state["config_sha256"] = config_record(load_run_config(store.config)[0])
+    store.save_checkpoint(state)
+    (run / "best.json").unlink()
+    r = run_cli("resume", str(run), "--quiet")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert "function.name = 'pickle:_loads': a function of pickle, not one of yours" in r.stderr
+    assert not marker.exists()
+
+
+def _bits_sum(x):
+    return x.sum(axis=1)
+
+
+def test_a_ray_address_from_the_run_directory_is_not_dialled_unasked(run_cli, finished_run,
+                                                                     tmp_path):
+    """A Ray cluster's replies are pickles: resume goes to one only when told so."""
+    run = _copy(finished_run, tmp_path / "run")
+    text = (run / "config.toml").read_text()
+    assert "[run]" in text
+    (run / "config.toml").write_text(text.replace(
+        "[run]\n", '[run]\nevaluator = "ray"\naddress = "127.0.0.1:1"\n', 1).replace(
+        'evaluator = "auto"\n', ""))
+    (run / "best.json").unlink()
+    before = {f.name: f.read_bytes() for f in run.iterdir()}
+    r = run_cli("resume", str(run), "--quiet")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert "run.address = '127.0.0.1:1' would send this run to that Ray cluster" in r.stderr
+    assert {f.name: f.read_bytes() for f in run.iterdir()} == before
+    r = run_cli("resume", str(run), "--quiet", "--executor", "auto")
+    assert r.returncode == 0, r.stderr
+    assert read_history(run / "history.csv") == read_history(finished_run / "history.csv")

@@ -222,6 +222,14 @@ class Runner:
         config, preset = load_run_config(store.config)
         if run:
             config = config.model_copy(update={"run": config.run.model_copy(update=run)})
+        address = config.run.address
+        if (resume and not trust and address and config.run.evaluator == "ray"
+                and "address" not in (run or {})):
+            how = hint or f"`evobots resume {run_dir} --trust`"
+            raise UserError(f"{store.config}: run.address = {address!r} would send this run "
+                            "to that Ray cluster, whose replies are pickles (code); give "
+                            f"`--address {address}` yourself, evaluate here with `--executor "
+                            f"auto`, or use {how}")
         runner = cls(config, run_dir, workers, preset, environment, trust=trust, hint=hint)
         legacy = store.is_legacy_checkpoint()
         state = store.load_checkpoint(trust=trust, hint=hint)

@@ -27,6 +27,7 @@ import contextlib
 import hashlib
 import importlib
 import inspect
+import sys
 from collections.abc import Callable, Iterator
 from typing import Any, ClassVar, Literal
 
@@ -110,6 +111,12 @@ def space_keys(space: GenomeSpace) -> dict[str, Any]:
 
 
 StoreFunction = Literal["reference", "value"]
+#: Packages besides the standard library whose functions a config may not name: they load
+#: data as code (pickles and the like) or are evobots' and its engines' own.
+FOREIGN_PACKAGES = frozenset({
+    "builtins", "cloudpickle", "dill", "joblib", "loky", "numpy", "scipy", "pandas", "torch",
+    "ray", "yaml", "jsonpickle", "evobots", "mujoco", "pybullet", "matplotlib", "pydantic",
+})
 
 
 def source_sha256(fn: Callable[..., Any]) -> str | None:
@@ -238,6 +245,13 @@ class FunctionEnvironment(Environment):
                 f"function.name = {f.name!r}: defined in a script, a notebook or a closure, "
                 "so only the evolve() call that made the run can go on with it "
                 "(evolve(..., resume=True)); store_function='value' keeps it in the run")
+        top = f.name.partition(":")[0].split(".")[0]
+        if top in sys.stdlib_module_names or top in FOREIGN_PACKAGES:
+            # A run someone sent could name pickle:_loads, say, and put a payload in the
+            # population its checkpoint holds: a reference names the user's own code.
+            raise UserError(f"function.name = {f.name!r}: a function of {top}, not one of "
+                            "yours (some read their input as code); name a function in your "
+                            "own module")
         try:
             fn = _import(f.name)
         except Exception as e:  # noqa: BLE001 - any failure is the config's
