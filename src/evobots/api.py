@@ -8,8 +8,10 @@ numpy arrays in and out, results as small objects with attributes.
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Callable, Mapping
+import os
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -119,19 +121,46 @@ class Run:
         run whose author you trust."""
         from .runs import Runner
 
-        Runner.open(self.path, workers=workers, resume=True, trust=trust,
-                    hint="Run.resume(trust=True)").run(quiet=quiet)
+        with _api_words("Run.resume()", self.path, "Run.resume()"):
+            Runner.open(self.path, workers=workers, resume=True, trust=trust,
+                        hint="Run.resume(trust=True)").run(quiet=quiet)
         return self
 
     def plot(self, out: str | Path | None = None) -> Path:
-        """Draw the fitness graph (default ``RUN_DIR/fitness.png``); returns its path."""
+        """Draw the fitness graph (default ``RUN_DIR/fitness.png``); returns its path, the
+        file written. ``out`` needs a picture suffix (.png, .svg, .pdf...) and may not be a
+        file a run owns (but this run's fitness.png)."""
         from .report.plots import plot_fitness
 
         rows = self.store.read_history()
         if not rows:
             raise UserError(f"{self.path}: nothing to plot yet")
-        target = Path(out) if out else self.store.fitness_png
+        target = self._plot_target(out) if out else self.store.fitness_png
         return plot_fitness(rows, self.individuals, target, title=str(self.path))
+
+    def _plot_target(self, out: str | Path) -> Path:
+        """``out`` once it can take the plot; else a UserError naming ``out=``."""
+        from .files import picture_file
+        from .runs.store import OWNED, RunStore
+
+        if not isinstance(out, str | os.PathLike):
+            raise UserError(f"Run.plot(out={out!r}): must be a file path, not "
+                            f"{type(out).__name__}")
+        target = Path(out)
+        where = f"Run.plot(out={str(out)!r})"
+        if target.is_dir():
+            raise UserError(f"{where}: is a folder; give a file name, such as "
+                            f"{str(target / 'fitness.png')!r}")
+        try:
+            picture_file(target)
+        except UserError as e:
+            raise UserError(f"{where}: {str(e).removeprefix(f'{target}: ')}") from None
+        real = Path(os.path.realpath(target))
+        folder = real.parent
+        if (real.name in OWNED and real != Path(os.path.realpath(self.store.fitness_png))
+                and ((folder / "history.csv").exists() or RunStore(folder).exists())):
+            raise UserError(f"{where}: belongs to the run {folder}; give another file name")
+        return target
 
 
 def run(preset: str, *, overrides: Mapping[str, Any] | None = None, seed: int | None = None,
@@ -142,9 +171,21 @@ def run(preset: str, *, overrides: Mapping[str, Any] | None = None, seed: int | 
     from .config import build_config
     from .runs import Runner, default_run_dir
 
-    config, name = build_config(preset, seed=seed, workers=workers, overrides=overrides)
-    path = Path(out) if out is not None else default_run_dir(name)
-    Runner.create(config, path, preset=name, force=force).run(quiet=quiet)
+    if not isinstance(preset, str | os.PathLike):
+        raise UserError(f"run(): preset = {_short(preset)}: give a preset name "
+                        "(`evobots presets` lists them) or the path of a config .toml")
+    if overrides is not None and not isinstance(overrides, Mapping):
+        raise UserError(f"run(): overrides = {_short(overrides)}: must be a dict of dotted "
+                        "keys to values, e.g. {'ga.population': 50}")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
+        raise UserError(f"run(): seed = {_short(seed)}: must be an int >= 0 (or None: the "
+                        "preset's seed)")
+    path = Path(out) if out is not None else None
+    with _api_words("run()", path, "evobots.open_run({out}).resume()"):
+        config, name = build_config(os.fspath(preset), seed=seed, workers=workers,
+                                    overrides=overrides)
+        path = path if path is not None else default_run_dir(name)
+        Runner.create(config, path, preset=name, force=force).run(quiet=quiet)
     return Run(path)
 
 
@@ -182,7 +223,9 @@ def evolve(fitness: Callable[[np.ndarray], Any], space: GenomeSpace, *, populati
     }
     path = Path(out) if out is not None else default_run_dir(
         name if name.isidentifier() else "function")
-    with live_function(fitness):
+    if isinstance(workers, int) and workers > 1:
+        _sendable(fitness, workers)
+    with live_function(fitness), _api_words("evolve()", path, "evolve(..., resume=True)"):
         config = validate(data, "evolve()")
         if resume and (path / "checkpoint").exists():
             Runner.open(path, workers=workers, resume=True, trust=trust,
@@ -195,3 +238,45 @@ def evolve(fitness: Callable[[np.ndarray], Any], space: GenomeSpace, *, populati
 def open_run(path: str | Path) -> Run:
     """Open a run directory (finished or not) to read its history and champion."""
     return Run(path)
+
+
+def _short(value: Any) -> str:
+    """``repr(value)``, cut to fit one line of a message."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _sendable(fitness: Callable[..., Any], workers: int) -> None:
+    """A UserError unless ``fitness`` can be sent to worker processes (pickled by value)."""
+    import cloudpickle
+
+    try:
+        cloudpickle.dumps(fitness)
+    except Exception as e:  # noqa: BLE001 - whatever it holds that cannot be sent
+        name = getattr(fitness, "__qualname__", None) or type(fitness).__name__
+        raise UserError(f"evolve(workers={workers}): the fitness function {name} cannot be "
+                        f"sent to worker processes ({type(e).__name__}: {e}); use workers=1, "
+                        "or make what it holds at module level".splitlines()[0]) from None
+
+
+#: The command line's flags as the API's arguments, in messages of the layers below.
+_FLAGS = (("--force", "force=True"), ("--seed: ", ""), ("--workers: ", ""))
+
+
+@contextlib.contextmanager
+def _api_words(call: str, path: Path | None, resume: str) -> Iterator[None]:
+    """UserErrors raised inside, told in the API's argument names (``out=``, ``force=True``,
+    ``resume``) instead of the command line's (``--out``, ``--force``, ``evobots resume``)."""
+    try:
+        yield
+    except UserError as e:
+        text = str(e)
+        if path is not None:
+            text = text.replace(f"`evobots resume {path}`",
+                                resume.format(out=repr(str(path))))
+            text = text.replace(f"--out {path}", f"{call}: out={str(path)!r}")
+        for flag, words in _FLAGS:
+            text = text.replace(flag, words or f"{call}: ")
+        if text != str(e):
+            e.args = (text, *e.args[1:])
+        raise

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import UserError
 from . import operators as ops
 from .base import GenomeSpace
 
@@ -27,7 +29,19 @@ class RealSpace(GenomeSpace):
 
     @classmethod
     def box(cls, low: float, high: float, n: int, sigma: float = 0.1) -> RealSpace:
-        return cls((low,) * n, (high,) * n, sigma)
+        """``n`` genes, each in [low, high]."""
+        call = f"RealSpace.box(low={low!r}, high={high!r}, n={n!r})"
+        for name, v in (("low", low), ("high", high), ("sigma", sigma)):
+            if isinstance(v, bool) or not isinstance(v, int | float | np.number) or not (
+                    math.isfinite(v)):
+                raise UserError(f"{call}: {name} = {v!r}: must be a finite number")
+        if high < low:
+            raise UserError(f"{call}: high must be >= low (the genes lie in [low, high])")
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+            raise UserError(f"{call}: n must be an int >= 1 (how many genes)")
+        if sigma <= 0:
+            raise UserError(f"{call}: sigma = {sigma!r}: must be > 0 (a fraction of the range)")
+        return cls((low,) * int(n), (high,) * int(n), sigma)
 
     @property
     def width(self) -> int:

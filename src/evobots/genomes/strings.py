@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import UserError
 from . import operators as ops
 from .base import GenomeSpace, categorical_diversity
 
@@ -41,9 +42,18 @@ class IntSpace(GenomeSpace):
                 raise ValueError("variable-length strings need one alphabet for all positions")
 
     @classmethod
-    def uniform(cls, size: int, length: int, min_length: int | None = None,
+    def uniform(cls, values: int, n: int, min_length: int | None = None,
                 indel_rate: float = 0.2) -> IntSpace:
-        return cls((size,) * length, min_length, indel_rate)
+        """``n`` genes of ``values`` symbols each (the genes are 0..values-1)."""
+        call = f"IntSpace.uniform(values={values!r}, n={n!r})"
+        if isinstance(values, list | tuple | np.ndarray | range):
+            raise UserError(f"{call}: values is how many symbols each gene has (an int >= 1; "
+                            "the genes are 0..values-1), not the symbols themselves; map "
+                            "the genes to yours in the fitness function")
+        for name, v in (("values", values), ("n", n)):
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
+                raise UserError(f"{call}: {name} must be an int >= 1")
+        return cls((int(values),) * int(n), min_length, indel_rate)
 
     @property
     def variable(self) -> bool:
