@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from evobots import cli
 from evobots.runs.runner import worker_count
 from evobots.sim.backend import available_cores
@@ -20,13 +22,32 @@ def test_workers_are_capped_at_the_population_and_too_many_are_said(capsys):
     assert len(err) == 1 and f"{cores + 1} workers on {cores} CPU cores" in err[0]
 
 
-def test_a_thousand_workers_run_as_few_as_the_population_needs(tmp_path, capfd):
+@pytest.mark.parametrize("cores", [2, 8])
+def test_a_thousand_workers_run_as_few_as_the_population_needs(tmp_path, capfd, monkeypatch,
+                                                                cores):
+    """The pool is made with 4 workers, the population; the warning compares those 4 (not
+    the 1000 asked for) with the cores, whatever this machine has."""
+    from evobots.evaluation.pool import ProcessPool
+    from evobots.runs import runner
+
+    monkeypatch.setattr(runner, "available_cores", lambda: cores)
+    pools: list[int] = []
+    made = ProcessPool.__init__
+
+    def counted(self, environment, workers, *args, **kwargs):
+        pools.append(workers)
+        made(self, environment, workers, *args, **kwargs)
+
+    monkeypatch.setattr(ProcessPool, "__init__", counted)
     out, ref = tmp_path / "many", tmp_path / "one"
     sets = ["--set", "ga.population=4", "--set", "ga.generations=3", "--set", "onemax.bits=20"]
     assert cli.main(["run", "onemax", *sets, "--workers", "1000", "--out", str(out),
                      "--quiet"]) == 0
     err = capfd.readouterr().err.strip().splitlines()
-    assert err == [f"evobots: warning: 4 workers on {available_cores()} CPU cores; more "
-                   "workers than cores slows the run down"] or available_cores() >= 4
+    warning = (f"evobots: warning: 4 workers on {cores} CPU cores; more workers than cores "
+               "slows the run down")
+    assert err == ([warning] if cores < 4 else [])
+    assert pools == [4]
     assert cli.main(["run", "onemax", *sets, "--out", str(ref), "--quiet"]) == 0
+    assert pools == [4]  # one worker: no pool
     assert read_history(out / "history.csv") == read_history(ref / "history.csv")
