@@ -22,6 +22,15 @@ def plot_fitness(
     dot_color: str = "gold",
 ) -> Path:
     """Per generation: max (red), mean (green), min (blue); each individual a faint dot."""
+    fig = fitness_figure(rows, individuals, title, dot_color)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    return path
+
+
+def fitness_figure(rows: Sequence[dict[str, Any]], individuals: Sequence[np.ndarray],
+                   title: str = "", dot_color: str = "gold") -> Figure:
+    """The figure :func:`plot_fitness` saves: three lines and one collection of dots."""
     gens = np.array([r["generation"] for r in rows], dtype=float)
     fig = Figure(figsize=(8, 4.5), dpi=110)
     ax = fig.subplots()
@@ -40,9 +49,7 @@ def plot_fitness(
     ax.grid(alpha=0.25)
     ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    return path
+    return fig
 
 
 #: Individuals drawn as dots at most; beyond it only every k-th generation's are drawn (a
