@@ -9,6 +9,7 @@ import os
 import sqlite3
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -163,41 +164,80 @@ def test_a_stale_run_is_shown_and_resumed_and_a_live_one_left_alone(tiny, tmp_pa
                     "p8-02": "running"}
 
 
+#: ``python -c GATED GATE_DIR ARGS...``: ``evobots ARGS`` whose sweep driver, each time it
+#: has committed a run's record, touches GATE_DIR/recorded-N and waits for GATE_DIR/go-N.
+GATED = """
+import sys, time
+from pathlib import Path
+from evobots.runs import db
+gate, record, count = Path(sys.argv[1]), db.ResultsDB.record, [0]
+def gated(self, *args, **kwargs):
+    record(self, *args, **kwargs)
+    count[0] += 1
+    (gate / f"recorded-{count[0]}").touch()
+    deadline = time.monotonic() + 120
+    while not (gate / f"go-{count[0]}").exists() and time.monotonic() < deadline:
+        time.sleep(0.01)
+db.ResultsDB.record = gated
+from evobots.cli import main
+sys.exit(main(sys.argv[2:]))
+"""
+
+
+def _wait_for(path: Path, proc: subprocess.Popen) -> None:
+    """Until ``path`` exists; a failure if ``proc`` ends first or two minutes pass."""
+    deadline = time.monotonic() + 120
+    while not path.exists():
+        if proc.poll() is not None:
+            pytest.fail(f"the sweep ended before {path.name}: "
+                        f"{proc.stderr.read() if proc.stderr else ''}")
+        assert time.monotonic() < deadline, f"no {path.name} in two minutes"
+        time.sleep(0.01)
+
+
 def test_readers_never_block_the_driver_of_another_process(tiny, tmp_path):
-    """WAL: a reader holding one read transaction open for the whole sweep (which in
-    rollback-journal mode would keep the driver from ever committing) sees one snapshot,
-    while --status in this process reads the driver's progress as it writes."""
+    """WAL: a reader holding one read transaction open across the sweep (which in
+    rollback-journal mode would keep the driver from ever committing) keeps one snapshot,
+    while the driver in another process commits every later run, and --status in this
+    process reads each record as soon as it is committed. The driver waits at each record
+    until the test has looked, so every step is seen, however fast or slow the machine."""
     from evobots.commands.sweeps import sweep_status_text
 
-    out = tmp_path / "out"
+    out, gate = tmp_path / "out", tmp_path / "gate"
+    gate.mkdir()
     tiny.write_text(TINY.replace("seeds = 2", "seeds = 3"))
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.Popen([sys.executable, "-m", "evobots.cli", "sweep", str(tiny),
+    proc = subprocess.Popen([sys.executable, "-c", GATED, str(gate), "sweep", str(tiny),
                              "--out", str(out)], stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True, env=env)
     held: sqlite3.Connection | None = None
-    snapshot: set[int] = set()
-    done: set[str] = set()
+    snapshot: list[int] = []
+    latest: list[int] = []
+    done: list[str] = []
     try:
-        while proc.poll() is None:
-            if held is None and (out / "sweep-id.json").exists():
+        for k in range(1, 7):
+            _wait_for(gate / f"recorded-{k}", proc)
+            if held is None:
                 held = sqlite3.connect(out / "results.db", timeout=0, isolation_level=None)
                 held.execute("BEGIN")
-            if held is not None:
-                snapshot.add(held.execute("select count(*) from generations").fetchone()[0])
-                try:
-                    text = sweep_status_text(out, None)
-                except Exception as e:  # the sweep's row may not be committed yet
-                    assert "holds no record" in str(e), e
-                else:
-                    done.add(text.splitlines()[-1])  # the total line
-            time.sleep(0.05)
+            snapshot.append(held.execute("select count(*) from generations").fetchone()[0])
+            latest += _sql(out / "results.db", "select count(*) from generations")[0]
+            total = next(line for line in sweep_status_text(out, None).splitlines()
+                         if line.startswith("total"))
+            done.append(total.split()[1])
+            (gate / f"go-{k}").touch()
     finally:
+        for k in range(1, 7):
+            (gate / f"go-{k}").touch()
         proc.wait(timeout=120)
         if held is not None:
             held.close()
     assert proc.returncode == 0, proc.stderr.read() if proc.stderr else ""
-    assert len(snapshot) == 1 and len(done) >= 2, (snapshot, done)
+    assert done == ["1", "2", "3", "4", "5", "6"]  # --status saw each record at once
+    assert snapshot == [snapshot[0]] * 6  # one snapshot, held open throughout
+    # ... while the driver went on committing: each record added the run's generations.
+    assert latest[0] == snapshot[0] and all(
+        b > a for a, b in zip(latest[:-1], latest[1:], strict=True))
     assert _sql(out / "results.db", "select count(*) from runs") == [(6,)]
     assert _sql(out / "results.db", "pragma journal_mode") == [("wal",)]
 
@@ -213,18 +253,40 @@ class CheckingExecutor(LocalExecutor):
         reader = ResultsDB(self.url)
         snaps = []
         for _ in range(2):
-            rows = [s for s in reader.states(1) if s.name in {j.name for j in jobs}]
-            assert all(s.status == "running" for s in rows)
-            snaps.append([(s.name, s.heartbeat) for s in rows])
-            time.sleep(0.3)
+            with BEATS:
+                # Two beats committed after the last look: the second began after it.
+                seen = BEATS.count
+                rows = [s for s in reader.states(1) if s.name in {j.name for j in jobs}]
+                assert all(s.status == "running" for s in rows)
+                snaps.append([(s.name, s.heartbeat) for s in rows])
+                assert BEATS.wait_for(lambda seen=seen: BEATS.count >= seen + 2, timeout=120), \
+                    "the driver's heartbeat stopped"
         reader.close()
         type(self).seen = snaps
         super().run(jobs, done)  # already claimed: no start again
 
 
+class _Beats(threading.Condition):
+    """Counts the driver's committed heartbeats and wakes whoever waits for one."""
+
+    count = 0
+
+
+BEATS = _Beats()
+
+
 def test_an_executor_running_many_jobs_at_once_keeps_them_all_beating(tiny, tmp_path,
                                                                     monkeypatch):
     monkeypatch.setattr(results_db, "HEARTBEAT_SECONDS", 0.05)
+    beat = ResultsDB.beat
+
+    def counted(self, run_ids):
+        beat(self, run_ids)
+        with BEATS:
+            BEATS.count += 1
+            BEATS.notify_all()
+
+    monkeypatch.setattr(ResultsDB, "beat", counted)
     out = tmp_path / "out"
     CheckingExecutor.url = database_url(None, out)
     EXECUTORS.register("checking", CheckingExecutor)
