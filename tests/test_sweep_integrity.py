@@ -394,7 +394,7 @@ def test_the_carry_on_hint_names_every_flag_and_hides_the_password():
     args = argparse.Namespace(spec="my sweep.toml", quick=True, seeds=4, workers=2,
                               executor="ray", address="10.0.0.5:6379",
                               db="postgresql://me:secret@dbhost/evobots", max_runs=None,
-                              quiet=False)
+                              quiet=False, trust=False)
     assert carry_on(args, Path("runs/sw")) == (
         "evobots sweep 'my sweep.toml' --out runs/sw --quick --seeds 4 --workers 2 "
         "--executor ray --address 10.0.0.5:6379 --db 'postgresql://me:***@dbhost/evobots'")
@@ -511,3 +511,26 @@ def test_a_sweep_of_other_workers_reuses_its_runs(here, capsys):
     code, _, err = evobots(capsys, "sweep", "om.toml", "--out", "s", "--workers", "2")
     assert code == 0 and err.count("finished before, skipped") == 2, err
 
+
+
+def test_a_pickled_checkpoint_of_an_earlier_evobots_resumes_only_with_trust(here, capsys):
+    """A sweep folder from before checkpoints were data: its unfinished run fails, saying
+    how to trust it, and resumes with --trust (its finished runs are skipped either way)."""
+    import pickle
+
+    from evobots.runs import statedata
+
+    run = here / "s" / "r01"
+    (run / "best.json").unlink()
+    state = statedata.decode((run / "checkpoint").read_bytes())
+    state["format"] = 3
+    state["optimizer"]["best_origin"] = tuple(state["optimizer"]["best_origin"])
+    (run / "checkpoint").write_bytes(pickle.dumps(state))
+    code, _, err = evobots(capsys, "sweep", "om.toml", "--out", "s")
+    assert code == 1, err
+    assert "[1/2] r01: failed: UserError: " in err and "[2/2] r02: finished before" in err
+    assert "`evobots sweep om.toml --out s --trust` reads it once" in err
+    code, _, err = evobots(capsys, "sweep", "om.toml", "--out", "s", "--trust")
+    assert code == 0, err
+    assert (run / "best.json").exists()
+    assert (run / "checkpoint").read_bytes().startswith(statedata.ZIP_MAGIC)

@@ -37,6 +37,9 @@ def register(sub: Any) -> None:
                    "10000)")
     p.add_argument("--quiet", action="store_true",
                    help="no progress lines (errors and the outputs are still printed)")
+    p.add_argument("--trust", action="store_true",
+                   help="read pickled checkpoints of an earlier evobots and configs holding "
+                   "code by value, which run code: only for runs whose author you trust")
     p.add_argument("--status", type=Path, metavar="DIR",
                    help="print a sweep's done, running, stale, failed and pending runs per "
                    "cell (from its database; works while the sweep runs) and exit")
@@ -72,7 +75,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                                report=None if args.quiet else say,
                                executor=args.executor, address=args.address, db=args.db,
                                force=args.force,
-                               max_runs=args.max_runs if args.max_runs else MAX_RUNS)
+                               max_runs=args.max_runs if args.max_runs else MAX_RUNS,
+                               trust=args.trust,
+                               hint=f"`{carry_on(args, out, trust=True)}`")
     except KeyboardInterrupt:
         say(f"evobots: interrupted; `{carry_on(args, out)}` goes on where the sweep stopped")
         return 130
@@ -94,7 +99,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return code
 
 
-def carry_on(args: argparse.Namespace, out: Path) -> str:
+def carry_on(args: argparse.Namespace, out: Path, trust: bool | None = None) -> str:
     """The command that goes on with this sweep: every flag that decides its runs or
     where they go, --db with its password hidden."""
     from ..runs.db import shown_url
@@ -116,6 +121,8 @@ def carry_on(args: argparse.Namespace, out: Path) -> str:
         words += ["--max-runs", str(args.max_runs)]
     if args.quiet:
         words.append("--quiet")
+    if getattr(args, "trust", False) if trust is None else trust:
+        words.append("--trust")
     return " ".join(shlex.quote(w) for w in words)
 
 

@@ -49,6 +49,11 @@ class RunJob:
     workers: int | None
     #: A checkpoint exists: resume it (``Runner.open(..., resume=True)``), else start over.
     resume: bool
+    #: The user trusts the run directories (a pickled checkpoint of an earlier evobots, a
+    #: config holding code by value): ``--trust``.
+    trust: bool = False
+    #: How the refusal of such a run says to trust it (the sweep's own command).
+    hint: str | None = None
 
 
 @dataclass
@@ -101,10 +106,11 @@ def open_runner(job: RunJob, where: Path, environment: Any = None) -> Any:
     from .runner import Runner
 
     if job.resume:
-        return Runner.open(where, workers=job.workers, resume=True, environment=environment)
+        return Runner.open(where, workers=job.workers, resume=True, environment=environment,
+                           trust=job.trust, hint=job.hint)
     config = validate(job.config, f"run {job.name}")
     return Runner.create(config, where, preset=job.preset, workers=job.workers, force=True,
-                         environment=environment)
+                         environment=environment, trust=job.trust, hint=job.hint)
 
 
 def execute(job: RunJob, run_dir: Path | None = None) -> RunOutcome:

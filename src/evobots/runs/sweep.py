@@ -521,12 +521,12 @@ def run_sweep(sweep: Sweep, out: Path, *, seeds: int | None = None, quick: bool 
               workers: int | None = None, report: Report | None = None,
               executor: str = "local", address: str | None = None,
               db: str | None = None, force: bool = False,
-              max_runs: int | None = MAX_RUNS) -> list[Path]:
+              max_runs: int | None = MAX_RUNS, trust: bool = False) -> list[Path]:
     """Run every cell (skipping finished runs), then write the table and the plot.
     :func:`execute_sweep` does the same and also says which runs failed."""
     return execute_sweep(sweep, out, seeds=seeds, quick=quick, workers=workers,
                          report=report, executor=executor, address=address, db=db,
-                         force=force, max_runs=max_runs).outputs
+                         force=force, max_runs=max_runs, trust=trust).outputs
 
 
 # ---------------------------------------------------------------------------- checks
@@ -689,7 +689,8 @@ def execute_sweep(sweep: Sweep, out: Path, *, seeds: int | None = None, quick: b
                   workers: int | None = None, report: Report | None = None,
                   executor: str = "local", address: str | None = None,
                   db: str | None = None, force: bool = False,
-                  max_runs: int | None = MAX_RUNS) -> SweepResult:
+                  max_runs: int | None = MAX_RUNS, trust: bool = False,
+                  hint: str | None = None) -> SweepResult:
     """Run every cell × seed through ``executor``, recording each run in the results
     database ``db`` (default OUT/results.db): finished runs are skipped, unfinished and
     stale ones resumed from their checkpoints, and a run that raises is recorded failed
@@ -698,7 +699,9 @@ def execute_sweep(sweep: Sweep, out: Path, *, seeds: int | None = None, quick: b
     Refused in one line before anything is written: more than ``max_runs`` runs, a bad
     config in any cell (or in [quick]), a folder that is another sweep's, a run directory
     or (without ``force``) a folder of other files, and a finished or checkpointed run
-    whose config is not the one the sweep now gives it."""
+    whose config is not the one the sweep now gives it. ``trust``: read what only a trusted
+    run directory may hold (a pickled checkpoint of an earlier evobots, code by value);
+    ``hint``: how a run refused for it says so (default ``evobots sweep SWEEP --trust``)."""
     import os
 
     from ..files import writable_folder
@@ -757,6 +760,8 @@ def execute_sweep(sweep: Sweep, out: Path, *, seeds: int | None = None, quick: b
             now = results.now(conn)
             stale_before = results.stale_before(conn)
         host = socket.gethostname()
+        spec = sweep.label if sweep.source == f"sweep {sweep.label}" else sweep.source
+        trust_hint = f"`evobots sweep {spec} --out {out} --trust`"
         index = {c.name: i for i, c in enumerate(cells, 1)}
         jobs: list[RunJob] = []
         elsewhere: list[str] = []
@@ -795,7 +800,8 @@ def execute_sweep(sweep: Sweep, out: Path, *, seeds: int | None = None, quick: b
             jobs.append(RunJob(name=c.name, run_dir=str(run_dir.resolve()),
                                config=config.model_dump(mode="json"),
                                parts=parts_of(config.parts()), preset=preset,
-                               workers=workers, resume=store.checkpoint.exists()))
+                               workers=workers, resume=store.checkpoint.exists(),
+                               trust=trust, hint=hint or trust_hint))
         failed: dict[str, str] = {}
         by_name = {j.name: j for j in jobs}
 
