@@ -296,8 +296,8 @@ def sweep_page(data: SweepData, rows: list[CellSummary],
     if pairs:
         body += ["<h2>Pairwise comparisons</h2>",
                  "<p>Two-sided Mann&ndash;Whitney U on best fitness, p-values Holm-corrected "
-                 "over all pairs; A12 = P(A &gt; B) + &frac12;P(A = B), effect by Vargha and "
-                 "Delaney's thresholds (0.56, 0.64, 0.71).</p>"]
+                 "over all the pairs tested; A12 = P(A &gt; B) + &frac12;P(A = B), effect by "
+                 "Vargha and Delaney's thresholds (0.56, 0.64, 0.71).</p>"]
         if plan.tests_note:
             body.append(f'<p class="capped" id="comparisons-note">{_e(plan.tests_note)}</p>')
         body.append(_table(COMPARISON_HEADS, [comparison_cells(c) for c in pairs],
