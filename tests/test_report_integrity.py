@@ -234,10 +234,10 @@ def test_a_sweep_of_many_cells_tests_against_the_best_and_the_baseline_only(tmp_
     note = (f"{n} cells, more than {html.FULL_CELLS}: each cell is tested against the best "
             f"cell ({best}) and the baseline ({base}, the sweep's baseline) only, "
             f"{2 * (n - 1) - 1} pairs, and the p-values are Holm-corrected over those pairs.")
-    # Said at once; other stages only once the report has taken a second.
-    assert f"{sweep}: {n} cells: {2 * (n - 1) - 1} pairwise tests per metric (each cell " \
-        "against the best cell and the baseline)" in said
-    assert all(line.startswith(f"{sweep}: ") for line in said)
+    assert said == [f"{sweep}: {n} cells: statistics",
+                    f"{sweep}: {n} cells: {2 * (n - 1) - 1} pairwise tests per metric (each "
+                    "cell against the best cell and the baseline)",
+                    f"{sweep}: writing {sweep / 'report.html'}"]
     page = paths[0].read_text()
     assert f'<p class="capped" id="comparisons-note">{escape(note)}</p>' in page
     md = paths[1].read_text()
@@ -263,6 +263,9 @@ def test_a_sweep_of_many_cells_tests_against_the_best_and_the_baseline_only(tmp_
         shown)
     assert page.count(f"shown are the 10 best cells by mean best fitness and the baseline "
                       f"({base}).") == 2
+    # Again: its own page and summaries (with the other metric's columns) are replaced.
+    assert paths[2].read_text().splitlines()[0].endswith(",evaluations_ci_high")
+    assert html.write_report(sweep) == paths
 
 
 def test_a_small_sweep_tests_every_pair_and_says_nothing(tmp_path):

@@ -19,7 +19,6 @@ import json
 import math
 import os
 import stat
-import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -452,8 +451,9 @@ def _written_by_report(path: Path, kind: str) -> bool:
     if kind == "markdown":
         heads = "| " + " | ".join(SUMMARY_HEADS) + " |"
         return len(lines) > 2 and lines[0].startswith("# ") and lines[2] == heads
-    empty = SweepData(Path(), "", "", "", ())
-    return bool(lines) and lines[0] == summary_csv(empty, []).splitlines()[0]
+    # The columns of every summary, then those of the sweep's other metrics.
+    head = summary_csv(SweepData(Path(), "", "", "", ()), []).splitlines()[0]
+    return bool(lines) and (lines[0] == head or lines[0].startswith(head + ","))
 
 
 def _run_or_sweep(folder: Path) -> tuple[str, Path] | None:
@@ -523,7 +523,7 @@ def write_report(folder: Path, out: Path | None = None, *, force: bool = False,
     (:func:`summary_paths`). Returns the files written.
 
     Every file is checked before anything is read or written (:func:`check_target`).
-    ``progress`` is told each stage of a report that takes more than a second.
+    ``progress`` is told each stage of a large sweep's report (:data:`BIG_SWEEP_RUNS`).
     """
     folder = Path(folder)
     kind = folder_kind(folder)
@@ -541,21 +541,25 @@ def write_report(folder: Path, out: Path | None = None, *, force: bool = False,
             raise UserError(f"{folder}: the run has no generation yet ({run.status})")
         _write(paths[0], run_page(run))
         return [out]
-    say = Progress(progress)
     runs = _listed_runs(folder)
-    if runs > BIG_SWEEP_RUNS:
-        say(f"{folder}: reading {runs} runs", now=True)
+    say = progress if runs > BIG_SWEEP_RUNS else None
+    if say:
+        say(f"{folder}: reading {runs} runs")
     data = load_sweep_dir(folder)
-    say(f"{folder}: {len(data.cells)} cells: statistics")
+    if len(data.cells) > FULL_CELLS:
+        say = progress
+    if say:
+        say(f"{folder}: {len(data.cells)} cells: statistics")
     _warm_intervals(data)
     rows = [summarise_cell(c) for c in data.cells]
     plan = plan_sweep(data, rows)
-    if plan.pairs is not None:
+    if say and plan.pairs is not None:
         say(f"{folder}: {len(data.cells)} cells: {len(plan.pairs)} pairwise tests per metric "
-            f"(each cell against the best cell and the baseline)", now=True)
+            f"(each cell against the best cell and the baseline)")
     pairs = _tests(data, plan)
     metric_tests = {m: _tests(data, plan, m) for m in extra_metrics(data)}
-    say(f"{folder}: writing {out}")
+    if say:
+        say(f"{folder}: writing {out}")
     _write(paths[0], sweep_page(data, rows, pairs, plan, metric_tests))
     _write(paths[1], markdown(data, rows, pairs, plan, metric_tests))
     _write(paths[2], summary_csv(data, rows))
@@ -563,20 +567,9 @@ def write_report(folder: Path, out: Path | None = None, *, force: bool = False,
 
 
 #: A sweep listing more runs than this says so before it reads them (reading 10,000 runs
-#: takes seconds).
+#: takes seconds); one of more than :data:`FULL_CELLS` cells says each stage. Smaller
+#: reports print nothing but the files they wrote.
 BIG_SWEEP_RUNS = 1000
-
-
-class Progress:
-    """Progress lines of a long report: a stage is said once the report has taken a second
-    (or at once with ``now``), so a small report prints nothing."""
-
-    def __init__(self, say: Callable[[str], None] | None, after: float = 1.0) -> None:
-        self.say, self.after, self.start = say, after, time.monotonic()
-
-    def __call__(self, text: str, now: bool = False) -> None:
-        if self.say is not None and (now or time.monotonic() - self.start >= self.after):
-            self.say(text)
 
 
 def _listed_runs(folder: Path) -> int:
