@@ -193,6 +193,17 @@ def test_force_onto_a_hard_link_leaves_the_linked_file_alone(root, capsys):
     assert (root / "U" / "h.html").read_text().startswith("<!DOCTYPE html>")
 
 
+def test_a_folder_with_a_config_toml_of_its_own_is_no_run(root, capsys):
+    (root / "U" / "config.toml").write_text("[tool]\nname = 'not a run'\n")
+    before = hashes(root)
+    code, _, err = evobots(capsys, "report", root / "S", "--out", root / "U" / "notes.md",
+                           "--force")
+    assert code == 0, err
+    assert (root / "U" / "notes.md").read_text().startswith("<!DOCTYPE html>")
+    assert {k: v for k, v in hashes(root).items() if k in before and k != "U/notes.md"} == {
+        k: v for k, v in before.items() if k != "U/notes.md"}
+
+
 def test_a_page_of_an_earlier_version_is_replaced_without_force(root, capsys):
     assert evobots(capsys, "report", root / "S", "--out", root / "U" / "old.html")[0] == 0
     page = root / "U" / "old.html"

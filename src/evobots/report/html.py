@@ -459,7 +459,9 @@ def _written_by_report(path: Path, kind: str) -> bool:
 def _run_or_sweep(folder: Path) -> tuple[str, Path] | None:
     """The nearest run directory or sweep folder holding ``folder`` (itself included)."""
     for here in (folder, *folder.parents):
-        if (here / "history.csv").exists() or RunStore(here).exists():
+        store = RunStore(here)
+        # A config.toml alone may be anyone's: a run's starts with the run header.
+        if store.history.exists() or store.checkpoint.exists() or store.is_run():
             return "run", here
         if (here / "sweep.json").is_file():
             return "sweep", here
