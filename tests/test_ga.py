@@ -100,15 +100,19 @@ def test_ask_is_idempotent_and_tell_checks_size():
 
 
 def test_nan_fitness_ranks_worst_and_does_not_break_selection():
+    """NaN is kept as measured and ranks worst; +inf is the best (tests/test_nan_fitness.py
+    has the table of cases)."""
     ga = GA(BitSpace(8), settings(selection="roulette", scaling="linear"),
             np.random.default_rng(0))
-    f = noisy_fitness(ga.ask())
+    pop = ga.ask().copy()
+    f = noisy_fitness(pop)
     f[:5] = np.nan
     f[5] = np.inf
     ga.tell(f)
-    assert np.all(np.isfinite(ga.fitness))
-    assert ga.fitness[:6].max() <= ga.fitness.min() + 1e-12
+    assert np.array_equal(ga.fitness, f, equal_nan=True)
+    assert ga.best_fitness == np.inf and np.array_equal(ga.best_genome, pop[5])
     ga.tell(noisy_fitness(ga.ask()))
+    assert ga.best_fitness == np.inf
 
 
 def test_termination_target_and_stagnation():

@@ -107,13 +107,16 @@ def test_non_finite_fitness_ranks_worst_with_every_method(method, scaling, rng):
         warnings.simplefilter("error")
         idx = select(rng, f, 20000, method, scaling=scaling)
     counts = np.bincount(idx, minlength=f.size)
-    bad = ~np.isfinite(f)
-    # Non-finite counts as the worst finite fitness (1 here): never picked more than the
-    # individual of fitness 2, and left out by truncation, which keeps the top half.
-    assert counts[bad].max() <= counts[5] * 1.1 + 50
+    worse = np.isnan(f) | np.isneginf(f)
+    # NaN and -inf rank below every number (NaN below -inf): never picked more than the
+    # individual of fitness 1, and left out by truncation, which keeps the top half. +inf
+    # is the best of all: picked most, and by roulette alone (tests/test_nan_fitness.py).
+    assert counts[worse].max() <= counts[1] * 1.1 + 50
     if method == "truncation":
-        assert counts[bad].sum() == 0
-    assert counts[9] >= 0.9 * counts.max()  # the best finite one is picked most
+        assert counts[worse].sum() == 0
+    assert counts[4] >= 0.9 * counts.max()
+    if method == "roulette":
+        assert counts[4] == counts.sum()
     # All non-finite: every method falls back to something valid.
     idx = select(rng, np.full(5, np.nan), 100, method, scaling=scaling)
     assert idx.min() >= 0 and idx.max() < 5

@@ -9,7 +9,6 @@ numpy arrays in and out, results as small objects with attributes.
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -87,11 +86,11 @@ class Run:
         if not self.finished:
             return None
         from .runs.experiment import build_environment
+        from .runs.store import fitness_value
 
         data = self.store.read_best()
         space = build_environment(self.config).space
-        fitness = data.get("fitness")
-        return Best(float(fitness) if isinstance(fitness, int | float) else math.nan,
+        return Best(fitness_value(data.get("fitness")),
                     space.from_json(data.get("genome") or []), int(data.get("generation", -1)),
                     int(data.get("index", -1)), data.get("phenotype") or {},
                     data.get("info") or {})

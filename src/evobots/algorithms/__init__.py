@@ -2,7 +2,7 @@
 
 from .base import Optimizer, OptimizerSettings
 from .ga import GA, GASettings
-from .selection import linear_scaling, ranks, roulette_weights, sanitise, select
+from .selection import linear_scaling, rank_values, ranks, roulette_weights, select
 
-__all__ = ["GA", "GASettings", "Optimizer", "OptimizerSettings", "linear_scaling", "ranks",
-           "roulette_weights", "sanitise", "select"]
+__all__ = ["GA", "GASettings", "Optimizer", "OptimizerSettings", "linear_scaling",
+           "rank_values", "ranks", "roulette_weights", "select"]

@@ -22,7 +22,7 @@ from pydantic import Field
 
 from ..genomes import GenomeSpace
 from .base import Optimizer, OptimizerSettings
-from .selection import sanitise
+from .selection import beats, rank_values, ties
 
 
 class ESSettings(OptimizerSettings):
@@ -138,9 +138,8 @@ class ES(Optimizer):
             raise RuntimeError("tell() without ask()")
         p = self._pending
         f = np.asarray(fitness, dtype=np.float64).reshape(-1)
-        values = f.tolist()
-        if not all(map(math.isfinite, values)):
-            values = sanitise(f).tolist()
+        values = f.tolist()  # kept as measured: NaN and ±inf are ranked, not replaced
+        finite = all(map(math.isfinite, values))
         if len(values) != len(p["asked"]):
             raise ValueError(f"expected {len(p['asked'])} fitness values, got {len(values)}")
         gen = self.generation + 1
@@ -161,20 +160,28 @@ class ES(Optimizer):
         self._pending = None
         if self.parent is None:
             # Ties go to the last one, as in drift.
-            i = n - 1 - int(np.argmax(fit[::-1]))
+            i = n - 1 - int(np.argmax(rank_values(fit)[::-1]))
             self._adopt(pop[i], fit[i], origin[i])
         else:
             if self.reevaluate:
                 self.parent_fitness = fits[0]
             kids = fits[1:]
-            # The last of the best (fitness is finite here, so max and == are argmax's).
-            i = len(kids) - 1 - kids[::-1].index(max(kids))
-            best = kids[i]
-            if best > self.parent_fitness or (self.s.neutral_drift and
-                                              best == self.parent_fitness):
+            if finite and math.isfinite(self.parent_fitness):
+                # The last of the best (all finite here, so max and == are argmax's).
+                i = len(kids) - 1 - kids[::-1].index(max(kids))
+                best = kids[i]
+                better = best > self.parent_fitness
+                tie = best == self.parent_fitness
+            else:
+                order = rank_values(np.array(kids)).tolist()
+                i = len(kids) - 1 - order[::-1].index(max(order))
+                best = kids[i]
+                better, tie = (beats(best, self.parent_fitness),
+                               ties(best, self.parent_fitness))
+            if better or (self.s.neutral_drift and tie):
                 self._adopt(pop[1 + i], best, (origins[2 + 2 * i], origins[3 + 2 * i]))
-        if self.parent_fitness > self.best_fitness or self.best_genome is None:
-            if self.parent_fitness > self.best_fitness:
+        if beats(self.parent_fitness, self.best_fitness) or self.best_genome is None:
+            if beats(self.parent_fitness, self.best_fitness):
                 self.last_improvement = gen
             self.best_fitness = self.parent_fitness
             self.best_genome = None if self.parent is None else self.parent.copy()

@@ -25,7 +25,7 @@ from pydantic import Field, model_validator
 
 from ..genomes import GenomeSpace
 from .base import Optimizer, OptimizerSettings
-from .selection import ScalingKind, SelectionKind, sanitise, select
+from .selection import ScalingKind, SelectionKind, beats, rank_values, select
 
 
 class GASettings(OptimizerSettings):
@@ -114,7 +114,7 @@ class GA(Optimizer):
         f = np.asarray(fitness, dtype=np.float64).reshape(-1)
         if f.size != len(p["asked"]):
             raise ValueError(f"expected {len(p['asked'])} fitness values, got {f.size}")
-        f = sanitise(f)  # an exploded simulation ranks worst, never poisons the statistics
+        # Kept as measured (NaN, ±inf too): selection and survival rank them (rank_values).
         gen = self.generation + 1
         pop, fit, origin = p["population"], p["fitness"].copy(), p["origin"].copy()
         fit[p["asked_rows"]] = f
@@ -123,9 +123,9 @@ class GA(Optimizer):
         self.generation = gen
         self.evaluations += f.size
         self._pending = None
-        i = int(np.argmax(fit))
-        if fit[i] > self.best_fitness or self.best_genome is None:
-            if fit[i] > self.best_fitness:
+        i = int(np.argmax(rank_values(fit)))
+        if beats(fit[i], self.best_fitness) or self.best_genome is None:
+            if beats(fit[i], self.best_fitness):
                 self.last_improvement = gen
             self.best_fitness = float(fit[i])
             self.best_genome = pop[i].copy()
@@ -184,7 +184,7 @@ class GA(Optimizer):
         n_keep = self.n_survivors()
         if n_keep == 0:  # the classic generational GA: nothing to rank or draw
             return np.zeros(0, dtype=np.intp)
-        order = np.argsort(-self.fitness, kind="stable")
+        order = np.argsort(-rank_values(self.fitness), kind="stable")
         elite = order[: self.s.elitism]
         rest = order[self.s.elitism :]
         extra = n_keep - elite.size

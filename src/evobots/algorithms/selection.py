@@ -2,8 +2,10 @@
 scaling), vectorised.
 
 Every method accepts any fitness: negative values and all-equal populations work and never
-divide by zero, and non-finite values (NaN, ±inf: an exploded simulation) rank as the worst.
-Higher fitness is better.
+divide by zero. Higher fitness is better, so +inf is the best there is and -inf the worst
+number; NaN (no measurement: an exploded simulation, a function that failed) ranks below
+every number, -inf included (:func:`rank_values`). Roulette gives NaN and -inf no chance,
+and +inf all of it.
 """
 
 from __future__ import annotations
@@ -19,16 +21,33 @@ ScalingKind = Literal["none", "linear", "range"]
 TRUNCATION_FRACTION = 0.5
 
 
-def sanitise(fitness: np.ndarray) -> np.ndarray:
-    """Non-finite fitness replaced by the worst finite value (0 when none is finite)."""
+def rank_values(fitness: np.ndarray) -> np.ndarray:
+    """Finite stand-ins with the order selection uses: NaN < -inf < every finite value <
+    +inf (ties stay ties). All-finite fitness comes back as it is. Otherwise the finite
+    values keep theirs, +inf becomes one span (of the finite values, at least 1) above the
+    best, -inf one below the worst, NaN two below."""
     f = np.asarray(fitness, dtype=np.float64)
-    bad = ~np.isfinite(f)
-    if not bad.any():
+    finite = np.isfinite(f)
+    if finite.all():
         return f
-    good = f[~bad]
+    good = f[finite]
+    lo, hi = (float(good.min()), float(good.max())) if good.size else (0.0, 0.0)
+    span = max(hi - lo, 1.0)
     out = f.copy()
-    out[bad] = float(good.min()) if good.size else 0.0
+    out[np.isposinf(f)] = hi + span
+    out[np.isneginf(f)] = lo - span
+    out[np.isnan(f)] = lo - 2 * span
     return out
+
+
+def beats(a: float, b: float) -> bool:
+    """``a`` ranks above ``b`` (NaN below everything, -inf included)."""
+    return a > b or (b != b and a == a)
+
+
+def ties(a: float, b: float) -> bool:
+    """``a`` and ``b`` rank the same (two NaNs do)."""
+    return a == b or (a != a and b != b)
 
 
 def linear_scaling(fitness: np.ndarray, c: float = 2.0) -> np.ndarray:
@@ -123,6 +142,26 @@ def ranks(fitness: np.ndarray) -> np.ndarray:
     return r
 
 
+def _roulette(raw: np.ndarray, f: np.ndarray, scaling: ScalingKind, scaling_c: float,
+              scaling_range: float) -> np.ndarray:
+    """Roulette's probabilities: of the scaled fitness; with non-finite values, +inf takes
+    every chance (shared), else NaN and -inf get none and the numbers theirs among
+    themselves, as if the others were not there."""
+    if f is raw:  # all finite
+        return roulette_weights(scale(f, scaling, scaling_c=scaling_c,
+                                      scaling_range=scaling_range))
+    best = np.isposinf(raw)
+    if best.any():
+        return best / best.sum()
+    finite = np.isfinite(raw)
+    if not finite.any():
+        return np.full(raw.size, 1.0 / raw.size)
+    p = np.zeros(raw.size)
+    p[finite] = roulette_weights(scale(raw[finite], scaling, scaling_c=scaling_c,
+                                       scaling_range=scaling_range))
+    return p
+
+
 def select(
     rng: np.random.Generator,
     fitness: np.ndarray,
@@ -143,13 +182,13 @@ def select(
     best performers (parent1 and child2) are selected to cross over again"
     (000_bb4c17d2725c2faa.txt, "Genetic Algorithms").
     """
-    f = sanitise(fitness)
+    raw = np.asarray(fitness, dtype=np.float64)
+    f = rank_values(raw)
     size = f.size
     if n <= 0:
         return np.zeros(0, dtype=np.int64)
     if kind == "roulette":
-        weights = scale(f, scaling, scaling_c=scaling_c, scaling_range=scaling_range)
-        return rng.choice(size, size=n, p=roulette_weights(weights))
+        return rng.choice(size, size=n, p=_roulette(raw, f, scaling, scaling_c, scaling_range))
     if kind == "tournament":
         entrants = rng.integers(0, size, size=(n, max(1, tournament_size)))
         winner = np.argmax(f[entrants], axis=1)

@@ -266,7 +266,10 @@ def cmd_show(args: argparse.Namespace) -> int:
     print(f"final mean:   {_num(last['mean'])}")
     print(f"wall time:    {sum(r['wall_s'] for r in rows):.2f} s")
     if best:
-        print(f"champion:     fitness {_num(best['fitness'])}, generation {best['generation']}")
+        from ..runs.store import fitness_value
+
+        print(f"champion:     fitness {_num(fitness_value(best.get('fitness')))}, "
+              f"generation {best.get('generation')}")
         print(f"phenotype:    {_brief(best.get('phenotype'))}")
         info = best.get("info") or {}
         details = [f"{k} {_num(v)}" for k, v in info.items()

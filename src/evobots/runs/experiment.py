@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ..algorithms import Optimizer
+from ..algorithms import Optimizer, rank_values
 from ..config import BaseConfig
 from ..problem import Champion, Environment, EvalResult, eval_keys
 from ..registry import ENVIRONMENTS, OPTIMIZERS
@@ -84,14 +84,27 @@ def fitness_stats(fit: np.ndarray) -> tuple[float, float, float, float]:
             d = x - mean
             var += d * d
         return max(xs), mean, min(xs), math.sqrt(var / n)
-    return float(fit.max()), float(fit.mean()), float(fit.min()), float(fit.std())
+    with np.errstate(invalid="ignore", over="ignore"):  # inf - inf: NaN, said no more
+        return float(fit.max()), float(fit.mean()), float(fit.min()), float(fit.std())
+
+
+def nan_count(fit: np.ndarray) -> int:
+    """How many of a generation's fitness values are NaN (a few values: counted in plain
+    Python, which is quicker than numpy's calls on them)."""
+    if fit.size <= SMALL_STATS:
+        return sum(x != x for x in fit.tolist())
+    return int(np.count_nonzero(np.isnan(fit)))
 
 
 def history_row(optimizer: Optimizer, wall: float) -> dict[str, Any]:
     """The history.csv row of the generation ``optimizer`` has just been told."""
     fit = optimizer.fitness
     assert fit is not None and optimizer.population is not None
-    best, mean, low, std = fitness_stats(fit)
+    if nan_count(fit):
+        # NaN measured nothing: the statistics are of the numbers (NaN when there are none;
+        # fitness.f64 keeps every value as measured).
+        fit = fit[~np.isnan(fit)]
+    best, mean, low, std = fitness_stats(fit) if fit.size else (math.nan,) * 4
     return {
         "generation": optimizer.generation,
         "evaluations": optimizer.evaluations,
@@ -162,7 +175,7 @@ class Experiment:
         opt = self.optimizer
         if self.environment.dynamic and opt.population is not None and opt.fitness is not None:
             assert opt.origin is not None
-            i = int(np.argmax(opt.fitness))
+            i = int(np.argmax(rank_values(opt.fitness)))
             genome, fitness = opt.population[i], float(opt.fitness[i])
             gen, idx = int(opt.origin[i, 0]), int(opt.origin[i, 1])
         else:

@@ -37,7 +37,7 @@ from ..problem import Champion, Environment
 from ..registry import STORES
 from ..sim.backend import available_cores
 from ..tasks.function import code_by_value
-from .experiment import Evaluate, Experiment, build_optimizer
+from .experiment import Evaluate, Experiment, build_optimizer, nan_count
 from .store import RunStore, atomic_write_text, compress_sizes, expand_sizes
 
 #: Seconds between two checkpoints: a run of many short generations (a (1+4)-ES) spends
@@ -296,6 +296,11 @@ class Runner:
                     self.step(evaluator.evaluate)
                     if progress:
                         progress(self.rows[-1])
+            except BaseException:
+                # The run stops here (a failing function, a run of NaN, Ctrl-C): it is
+                # written up to its last checkpoint, and another process may resume it.
+                self.release()
+                raise
             finally:
                 evaluator.close()
         return self.complete(quiet)
@@ -326,6 +331,15 @@ class Runner:
         run directory, and checkpoint when due."""
         fitness = self.optimizer.fitness
         assert fitness is not None
+        if nans := nan_count(fitness):
+            gen = self.optimizer.generation
+            if math.isnan(self.optimizer.best_fitness):
+                # Nothing but NaN so far: nothing to select on, and no champion to write.
+                raise UserError(f"{self._function_name()}: every fitness value was NaN "
+                                f"({nans} of {len(fitness)} in generation {gen}); the run "
+                                "stops, as there is nothing to select on")
+            print(f"evobots: warning: {nans} of {len(fitness)} fitness values were NaN in "
+                  f"generation {gen} (ranked worst)", file=sys.stderr)
         self.rows.append(row)
         self.sizes.append(len(fitness))
         self._logged(self.store.append_generation(row, fitness))
@@ -333,6 +347,13 @@ class Runner:
         if self.optimizer.done or now - self._saved_at >= CHECKPOINT_SECONDS:
             self.save()
             self._saved_at = now
+
+    def _function_name(self) -> str:
+        """What scores this run, for messages: the function's reference, else the
+        environment."""
+        section = getattr(self.config, "function", None)
+        name = getattr(section, "name", None)
+        return str(name) if name else f"environment {self.config.environment}"
 
     def _logged(self, data: bytes) -> None:
         self._history_bytes += len(data)

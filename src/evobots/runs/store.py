@@ -98,6 +98,16 @@ def cell_text(v: float) -> str:
     return str(int(v)) if v.is_integer() else repr(v)
 
 
+def fitness_value(v: Any) -> float:
+    """best.json's fitness as a float: a number, or the text JSON keeps non-finite values
+    as ("inf", "-inf", "nan"); anything else is NaN."""
+    if isinstance(v, int | float) and not isinstance(v, bool):
+        return float(v)
+    if v in ("inf", "-inf", "nan"):
+        return float(v)
+    return float("nan")
+
+
 def _fmt(v: Any) -> str:
     if isinstance(v, float | np.floating):
         return repr(float(v))
