@@ -244,6 +244,15 @@ def test_a_function_by_value_runs_only_with_trust(run_cli, tmp_path):
     assert (run / "best.json").read_bytes() == before["best.json"]
     assert evobots.open_run(run).resume(trust=True).finished
     assert (run / "history.csv").read_bytes() == before["history.csv"]
+    # Its config.toml repeats the run, function and all, only when trusted too.
+    again = tmp_path / "again"
+    args = ["run", str(run / "config.toml"), "--out", str(again), "--quiet"]
+    r = run_cli(*args)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and not again.exists()
+    assert f"`evobots run {run / 'config.toml'} --trust`" in r.stderr
+    r = run_cli(*args, "--trust")
+    assert r.returncode == 0, r.stderr
+    assert read_history(again / "history.csv") == read_history(run / "history.csv")
 
 
 def _forge(run: Path, marker: Path) -> None:
