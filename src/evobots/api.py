@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -259,7 +260,11 @@ def _sendable(fitness: Callable[..., Any], workers: int) -> None:
 
 
 #: The command line's flags as the API's arguments, in messages of the layers below.
-_FLAGS = (("--force", "force=True"), ("--seed: ", ""), ("--workers: ", ""))
+_FLAGS = (("--force", "force=True"), ("--seed: ", "{call}: "),
+          ("--workers: run.workers = ", "{call}: workers = "), ("--workers: ", "{call}: "),
+          ("evolve(): run.workers = ", "evolve(): workers = "))
+#: evolve()'s [ga] keys are its own keyword arguments: ``population``, not ``ga.population``.
+_GA_KEY = re.compile(r"^evolve\(\): ga\.(\w+) = ")
 
 
 @contextlib.contextmanager
@@ -275,7 +280,8 @@ def _api_words(call: str, path: Path | None, resume: str) -> Iterator[None]:
                                 resume.format(out=repr(str(path))))
             text = text.replace(f"--out {path}", f"{call}: out={str(path)!r}")
         for flag, words in _FLAGS:
-            text = text.replace(flag, words or f"{call}: ")
+            text = text.replace(flag, words.format(call=call))
+        text = _GA_KEY.sub(r"evolve(): \1 = ", text)
         if text != str(e):
             e.args = (text, *e.args[1:])
         raise
