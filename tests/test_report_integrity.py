@@ -145,6 +145,7 @@ def test_refused_in_one_line_and_nothing_changes(root, capsys, prepare, args, me
     assert (code, out) == (2, ""), err
     assert err.splitlines() == ["evobots: error: " + message.format(root=root)]
     assert hashes(root) == before
+    assert not Path("/dev/summary.md").exists() and not Path("/dev/null.summary.md").exists()
 
 
 #: (id, args with {root}, the files written, relative to root).
