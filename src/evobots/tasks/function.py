@@ -28,6 +28,7 @@ import hashlib
 import importlib
 import inspect
 import sys
+import types
 from collections.abc import Callable, Iterator
 from typing import Any, ClassVar, Literal
 
@@ -51,6 +52,9 @@ class FunctionSection(Section):
     source_sha256: str | None = None
     #: The function by value (cloudpickle, base64), only on request: loading it runs code.
     pickle: str = ""
+    #: The file the function by value was defined in (cloudpickle drops it: tracebacks
+    #: would say ``<dynamic-code>``).
+    file: str = ""
     space: Literal["real", "bits", "ints"] = "real"
     genes: int = Field(10, ge=1, le=10_000_000)
     #: Real genes: bounds (one for all genes, or one per gene) and the mutation step as a
@@ -152,7 +156,35 @@ def function_keys(fn: Callable[..., Any], store: StoreFunction = "reference") ->
         except Exception as e:  # noqa: BLE001 - whatever the function holds that cannot go
             raise UserError(f"store_function = 'value': {out['name']} cannot be stored by "
                             f"value ({type(e).__name__}: {e})".splitlines()[0]) from None
+        code = getattr(fn, "__code__", None)
+        if isinstance(code, types.CodeType):
+            out["file"] = code.co_filename
     return out
+
+
+def _with_filename(code: types.CodeType, filename: str) -> types.CodeType:
+    """``code`` and the code objects inside it (nested functions, lambdas) as compiled
+    from ``filename``."""
+    consts = tuple(_with_filename(c, filename) if isinstance(c, types.CodeType) else c
+                   for c in code.co_consts)
+    return code.replace(co_filename=filename, co_consts=consts)
+
+
+def load_by_value(data: str, name: str, file: str = "") -> Callable[..., Any]:
+    """A function stored by value (``function.pickle``), its code again naming ``file``, so
+    that a traceback through it shows the user's file and lines. Loading runs code: only
+    for a trusted run."""
+    import cloudpickle
+
+    try:
+        fn: Callable[..., Any] = cloudpickle.loads(base64.b64decode(data))
+    except Exception as e:  # noqa: BLE001 - any failure is the config's
+        raise UserError(f"function.pickle: cannot load {name} "
+                        f"({type(e).__name__}: {e})".splitlines()[0]) from None
+    code = getattr(fn, "__code__", None)
+    if file and isinstance(code, types.CodeType):
+        fn.__code__ = _with_filename(code, file)
+    return fn
 
 
 def importable(name: str) -> bool:
@@ -232,14 +264,7 @@ class FunctionEnvironment(Environment):
         if f.pickle:
             # Only past the trust check (Runner refuses a config holding code by value
             # unless trusted; see code_by_value).
-            import cloudpickle
-
-            try:
-                fn: Callable[..., Any] = cloudpickle.loads(base64.b64decode(f.pickle))
-            except Exception as e:  # noqa: BLE001 - any failure is the config's
-                raise UserError(f"function.pickle: cannot load {f.name} "
-                                f"({type(e).__name__}: {e})".splitlines()[0]) from None
-            return fn
+            return load_by_value(f.pickle, f.name, f.file)
         if not importable(f.name):
             raise UserError(
                 f"function.name = {f.name!r}: defined in a script, a notebook or a closure, "
