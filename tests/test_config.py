@@ -220,3 +220,15 @@ def test_a_run_config_keeps_its_preset_name(tmp_path):
     odd = tmp_path / "odd.toml"
     odd.write_text(run_config_header("../../etc") + 'environment = "onemax"\n')
     assert build_config(str(odd))[1] == "odd"
+
+
+def test_a_file_named_like_a_preset_is_not_taken_for_it(tmp_path, monkeypatch):
+    # The file would shadow the preset silently (while config.toml named the preset).
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "onemax").write_text('environment = "x-squared"\n')
+    with pytest.raises(UserError) as err:
+        build_config("onemax")
+    assert str(err.value) == ("onemax: both a preset and a file here; give the file as "
+                              "./onemax to use it, or run from another folder for the preset")
+    config, _ = build_config("./onemax")
+    assert config.environment == "x-squared"

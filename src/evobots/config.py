@@ -182,6 +182,11 @@ def _load_source(spec: str) -> tuple[dict[str, Any], str, str]:
         hint = (f"; to repeat that run give {path / 'config.toml'}"
                 if (path / "config.toml").is_file() else "")
         raise UserError(f"{spec}: is a folder, not a config file{hint}")
+    if path.is_file() and not spec.endswith(".toml") and spec in preset_names():
+        # Which one was meant? Reading the file would run it while config.toml named the
+        # preset; reading the preset would ignore the user's file.
+        raise UserError(f"{spec}: both a preset and a file here; give the file as ./{spec} "
+                        "to use it, or run from another folder for the preset")
     if spec.endswith(".toml") or path.is_file():
         if not path.is_file():
             raise UserError(f"{spec}: no such config file")
