@@ -91,3 +91,19 @@ def test_a_sweep_table_survives_bad_runs_at_any_depth(run_cli, tmp_path):
     r = run_cli("show", str(sweep / "b" / "damaged"))
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
     assert "best.json: unreadable" in r.stderr
+
+
+def test_an_unfinished_runs_best_skips_generations_of_only_nan(run_cli, tmp_path):
+    from evobots.runs.results import summarise
+
+    out = tmp_path / "r"
+    assert run_cli("run", "x-squared", "--seed", "1", "--out", str(out), "--quiet").returncode == 0
+    (out / "best.json").unlink()  # as if killed before its end
+    lines = (out / "history.csv").read_text().splitlines()
+    head, first, rest = lines[0], lines[1].split(","), lines[2:]
+    cols = head.split(",")
+    first[cols.index("best")] = "nan"  # a first generation of nothing but NaN
+    (out / "history.csv").write_text("\n".join([head, ",".join(first), *rest]) + "\n")
+    row = summarise(out)
+    assert row.note == "unfinished"
+    assert row.fitness == max(float(r.split(",")[cols.index("best")]) for r in rest)

@@ -86,7 +86,10 @@ def summarise(run_dir: Path, root: Path | None = None) -> RunRow:
             note = ", ".join((best.get("info") or {}).get("labels") or [])
     fitness = best.get("fitness")
     if not isinstance(fitness, int | float):
-        fitness = max((r["best"] for r in rows), default=math.nan)
+        # NaN ranks below every number (a generation of only NaN has best NaN): max()
+        # would keep whichever came first.
+        numbers = [r["best"] for r in rows if not math.isnan(r["best"])]
+        fitness = max(numbers, default=math.nan)
     return RunRow(
         run=name,
         preset=str(best.get("preset") or config.get("environment", "?")),
