@@ -97,6 +97,11 @@ def test_a_csv_without_a_spec_says_which_spec_it_assumed(tmp_path, capsys):
     assert main(["evaluate", str(csv), "--set", "sim.seconds=0.3"]) == 0
     first = capsys.readouterr().out.splitlines()[0]
     assert "assuming gene spec 1/4" in first and "does not record" in first
+    # A spec given with --set is no assumption either.
+    assert main(["evaluate", str(csv), "--set", "sim.seconds=0.3", "--set",
+                 'dna.gene_spec="2/2"']) == 0
+    out = capsys.readouterr().out
+    assert "assuming" not in out and "gene spec 2/2" in out
     # A spec beside the file (as an evobots export writes it) is read instead.
     write_dna_csv(np.full((2, 17), 0.3), csv, "2/3")
     assert main(["evaluate", str(csv), "--set", "sim.seconds=0.3"]) == 0

@@ -127,7 +127,8 @@ def _say_spec(args: argparse.Namespace, csv: Path) -> None:
     """Read the gene spec a DNA file's sidecar names (``FILE.csv.json``, written by
     ``export --format dna-csv``) when ``--gene-spec`` is not given, or say in one line
     which spec is assumed: a CSV does not record its spec."""
-    if getattr(args, "gene_spec", None) is not None:
+    if getattr(args, "gene_spec", None) is not None or any(
+            s.split("=", 1)[0].strip() == "dna.gene_spec" for s in args.sets):
         return
     from ..sim.dna_csv import read_gene_spec
 
