@@ -534,3 +534,19 @@ def test_a_pickled_checkpoint_of_an_earlier_evobots_resumes_only_with_trust(here
     assert code == 0, err
     assert (run / "best.json").exists()
     assert (run / "checkpoint").read_bytes().startswith(statedata.ZIP_MAGIC)
+
+
+def test_a_sweep_over_the_progress_size_says_how_far_its_expansion_got(tmp_path, capsys):
+    from evobots.runs.sweep import PROGRESS_RUNS, load_sweep
+
+    n = int(PROGRESS_RUNS ** 0.5) + 1
+    path = tmp_path / "big.toml"
+    path.write_text(
+        'base = "onemax"\nname = "p{population}-m{mutation_rate}-{seed}"\nseeds = 1\n'
+        f'[grid]\n"ga.population" = {list(range(10, 10 + n))}\n'
+        f'"ga.mutation_rate" = {[round(0.0001 * i, 4) for i in range(1, n + 1)]}\n')
+    cells = load_sweep(str(path)).cells(max_runs=None)
+    assert len(cells) == n * n >= PROGRESS_RUNS
+    lines = capsys.readouterr().err.splitlines()
+    assert 9 <= len(lines) <= 11
+    assert lines[-1] == f"{path}: expanding runs, {n * n:,} of {n * n:,}"

@@ -70,6 +70,7 @@ import math
 import re
 import socket
 import string
+import sys
 import tomllib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
@@ -117,6 +118,8 @@ def _field(key: str) -> str:
 
 #: The most runs (cells × seeds) a sweep makes unless told more (``--max-runs``).
 MAX_RUNS = 10_000
+#: Sweeps of at least this many runs say how far their expansion has got.
+PROGRESS_RUNS = 100_000
 
 #: The files a sweep folder holds besides its runs; a [[plots]] file must be none of them.
 SWEEP_FILES = ("sweep.json", "sweep-id.json", "table.md", "table.csv", "fitness.png",
@@ -380,7 +383,10 @@ class Sweep:
                             f"more than the limit of {max_runs:,}; give --max-runs {count} "
                             "to run them all, or fewer values")
         out = []
+        # A sweep this big (only past --max-runs) takes a while to expand: say how far.
+        step = count // 10 if count >= PROGRESS_RUNS else 0
         for combo in itertools.product(*[values for _, values in self.axes()]):
+            before = len(out) // step if step else 0
             labels: dict[str, str] = {}
             over: Overrides = dict(self.spec.set)
             for lab, sets in combo:
@@ -391,6 +397,9 @@ class Sweep:
             for seed in self.seed_list(seeds):
                 out.append(Cell(self._name(labels, seed), seed, labels, over,
                                 self.spec.name))
+            if step and (len(out) // step > before or len(out) == count):
+                print(f"{self.source}: expanding runs, {len(out):,} of {count:,}",
+                      file=sys.stderr, flush=True)
         seen: set[str] = set()
         for c in out:
             if c.name in seen:
