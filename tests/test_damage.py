@@ -8,7 +8,6 @@ wrong in one ``evobots: error:`` line and leaves every file as it found it.
 from __future__ import annotations
 
 import gc
-import hashlib
 import os
 import shutil
 import subprocess
@@ -19,25 +18,9 @@ import pytest
 
 from evobots.cli import main
 
+from .cli_helpers import evobots, hashes
+
 TINY = ["--set", "ga.generations=5", "--set", "ga.population=10", "--set", "onemax.bits=20"]
-
-
-def evobots(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
-    """``evobots ARGS`` in this process: (exit status, stdout, stderr)."""
-    capsys.readouterr()
-    try:
-        code = main([str(a) for a in args])
-    except SystemExit as e:  # argparse's own errors
-        code = e.code if isinstance(e.code, int) else 2
-    gc.collect()  # a refused command's run lock closes, as at a process's exit
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def hashes(folder: Path) -> dict[str, str]:
-    """sha256 of every file below ``folder`` (the lock file aside: taking it writes a pid)."""
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file() and p.name != ".lock"}
 
 
 @pytest.fixture(scope="module")

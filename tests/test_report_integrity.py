@@ -9,7 +9,6 @@ and the page says so, and progress is shown.
 
 from __future__ import annotations
 
-import gc
 import hashlib
 import json
 import os
@@ -20,21 +19,8 @@ from pathlib import Path
 
 import pytest
 
-from evobots.cli import main
-
+from .cli_helpers import evobots
 from .test_report import fake_run
-
-
-def evobots(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
-    """``evobots ARGS`` in this process: (exit status, stdout, stderr)."""
-    capsys.readouterr()
-    try:
-        code = main([str(a) for a in args])
-    except SystemExit as e:  # argparse's own errors
-        code = e.code if isinstance(e.code, int) else 2
-    gc.collect()
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def hashes(folder: Path) -> dict[str, str]:

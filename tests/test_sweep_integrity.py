@@ -31,6 +31,8 @@ from evobots.cli import main
 from evobots.registry import EXECUTORS
 from evobots.runs.executors import LocalExecutor, execute
 
+from .cli_helpers import evobots
+
 SETTINGS = """
 [set]
 "onemax.bits" = 12
@@ -47,18 +49,6 @@ name = "r{seed:02d}"
 [quick]
 "ga.generations" = 2
 """
-
-
-def evobots(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
-    """``evobots ARGS`` in this process: (exit status, stdout, stderr)."""
-    capsys.readouterr()
-    try:
-        code = main([str(a) for a in args])
-    except SystemExit as e:  # argparse's own errors
-        code = e.code if isinstance(e.code, int) else 2
-    gc.collect()
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def snapshot(root: Path) -> dict[str, str]:

@@ -108,7 +108,8 @@ def first_change(old: Any, new: Any, key: str = "") -> tuple[str, Any, Any] | No
     return None if old == new and type(old) is type(new) else (key, old, new)
 
 
-def _shown(v: Any) -> str:
+def shown_value(v: Any) -> str:
+    """A config value as a message names it (``unset``, ``'text'``, JSON, a number)."""
     if v is None:
         return "unset"
     if isinstance(v, str):
@@ -278,7 +279,7 @@ class Runner:
             # Only keys added since the checkpoint was written, each unset (a run from an
             # earlier evobots): the same config.
             return
-        what = (f"{change[0]} changed from {_shown(change[1])} to {_shown(change[2])}"
+        what = (f"{change[0]} changed from {shown_value(change[1])} to {shown_value(change[2])}"
                 if change else "changed")
         raise UserError(f"{where}: {what} since the run started; undo the edit or start a "
                         "new run")

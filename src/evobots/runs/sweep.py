@@ -382,7 +382,7 @@ class Sweep:
             raise UserError(f"{self.source}: the sweep has {count:,} runs (cells x seeds), "
                             f"more than the limit of {max_runs:,}; give --max-runs {count} "
                             "to run them all, or fewer values")
-        out = []
+        out: list[Cell] = []
         # A sweep this big (only past --max-runs) takes a while to expand: say how far.
         step = count // 10 if count >= PROGRESS_RUNS else 0
         for combo in itertools.product(*[values for _, values in self.axes()]):
@@ -592,11 +592,9 @@ def _comparable(data: dict[str, Any]) -> dict[str, Any]:
 
 
 def _shown(v: Any) -> str:
-    if v is None:
-        return "unset"
-    if isinstance(v, str):
-        return repr(v)
-    return json.dumps(v) if isinstance(v, list | dict | bool) else str(v)
+    from .runner import shown_value
+
+    return shown_value(v)
 
 
 def config_change(run_dir: Path, config: Any) -> str | None:

@@ -1,0 +1,30 @@
+"""What the table-driven tests of refusals share: a command run in this process, and the
+sha256 of every file a refused command must leave as it was."""
+
+from __future__ import annotations
+
+import gc
+import hashlib
+from pathlib import Path
+
+import pytest
+
+from evobots.cli import main
+
+
+def evobots(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
+    """``evobots ARGS`` in this process: (exit status, stdout, stderr)."""
+    capsys.readouterr()
+    try:
+        code = main([str(a) for a in args])
+    except SystemExit as e:  # argparse's own errors
+        code = e.code if isinstance(e.code, int) else 2
+    gc.collect()  # a refused command's run lock closes, as at a process's exit
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def hashes(folder: Path) -> dict[str, str]:
+    """sha256 of every file below ``folder`` (the lock file aside: taking it writes a pid)."""
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file() and p.name != ".lock"}
