@@ -373,3 +373,33 @@ def test_a_run_that_fails_before_its_first_generation_leaves_the_outputs_whole(t
     assert (out / "fitness.png").stat().st_size > 0
     table = (out / "table.md").read_text()
     assert "| p6-01 | nan | failed: " in table and "| p8-02 | " in table
+
+
+def test_a_run_finished_by_another_driver_is_not_claimed_again(tmp_path):
+    # A driver lists its pending runs first and claims each just before it starts it: a run
+    # another driver finished in between must not be run (and its best.json replaced) again.
+    import types
+
+    import sqlalchemy as sa
+
+    from evobots.runs.db import ResultsDB, runs
+
+    db = ResultsDB(f"sqlite:///{tmp_path / 'results.db'}", writer=True)
+    sid = db.ensure_sweep("u-1", name="s", description="", source="", spec="", base="onemax",
+                          metrics=["best"], out=tmp_path)
+    cells = [types.SimpleNamespace(name=n, cell_label="c", overrides={}, labels={}, seed=1)
+             for n in ("r01", "r02", "r03")]
+    ids = db.ensure_runs(sid, cells)
+    assert db.claim(ids["r01"], "here", pid=1)  # pending: taken
+    assert not db.claim(ids["r01"], "there", pid=2)  # running, fresh heartbeat: not taken
+    with db.begin() as conn:
+        conn.execute(runs.update().where(runs.c.id == ids["r02"])
+                     .values(status="finished", heartbeat=0.0))
+        conn.execute(runs.update().where(runs.c.id == ids["r03"])
+                     .values(status="running", heartbeat=0.0))
+    assert not db.claim(ids["r02"], "here", pid=1)  # finished long ago: never again
+    assert db.claim(ids["r03"], "here", pid=1)  # running with a stale heartbeat: taken over
+    with db.begin() as conn:
+        status = dict(conn.execute(sa.select(runs.c.name, runs.c.status)).all())
+    assert status == {"r01": "running", "r02": "finished", "r03": "running"}
+    db.close()

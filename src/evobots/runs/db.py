@@ -450,16 +450,21 @@ class ResultsDB:
         return self.now(conn) - stale_after
 
     def claim(self, run_id: int, host: str, stale_after: float = STALE_SECONDS, *,
-              pid: int | None = None, orphan_of: int | None = None) -> bool:
+              pid: int | None = None, orphan_of: int | None = None,
+              finished: bool = False) -> bool:
         """Mark a run running for this driver (process ``pid``), unless another live driver
-        has it: the compare-and-set takes only a row that is not running, whose heartbeat
-        is stale, or (``orphan_of``) that a process of this host now gone still holds."""
+        has it, or has finished it since this driver listed its runs: the compare-and-set
+        takes only a row that is pending or failed, or running with a stale heartbeat or
+        (``orphan_of``) held by a process of this host now gone; a finished row only with
+        ``finished`` (its folder, which the caller checked, says the run is unfinished)."""
         with self.begin() as conn:
             now = self.now(conn)
-            free = [runs.c.status != "running", runs.c.heartbeat.is_(None),
-                    runs.c.heartbeat < now - stale_after]
+            held = [runs.c.heartbeat.is_(None), runs.c.heartbeat < now - stale_after]
             if orphan_of is not None:
-                free.append(sa.and_(runs.c.host == host, runs.c.pid == orphan_of))
+                held.append(sa.and_(runs.c.host == host, runs.c.pid == orphan_of))
+            taken = ["running"] if finished else ["running", "finished"]
+            free = [runs.c.status.notin_(taken),
+                    sa.and_(runs.c.status == "running", sa.or_(*held))]
             values: dict[str, Any] = {"status": "running", "heartbeat": now, "host": host,
                                       "error": None, "started": time.time(), "finished": None}
             if pid is not None:

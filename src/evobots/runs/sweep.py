@@ -840,8 +840,14 @@ def execute_sweep(sweep: Sweep, out: Path, *, seeds: int | None = None, quick: b
 
         def start(job: RunJob) -> bool:
             head = f"[{index[job.name]}/{len(cells)}] {job.name}"
+            if (Path(job.run_dir) / "best.json").exists():
+                # Another sweep process finished it since this one listed its runs.
+                say(f"{head}: finished meanwhile by another sweep process, skipped")
+                return False
+            # The folder says the run is unfinished, so a "finished" row is stale: the run
+            # folder wins. (A driver records a run finished only after its best.json.)
             if not results.claim(ids[job.name], host, pid=os.getpid(),
-                                 orphan_of=orphans.get(job.name)):
+                                 orphan_of=orphans.get(job.name), finished=True):
                 say(f"{head}: another sweep process holds it, left alone")
                 elsewhere.append(job.name)
                 return False
