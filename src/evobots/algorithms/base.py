@@ -1,4 +1,4 @@
-"""The optimizer interface: ask/tell with explicit state, in the style of pyribs and evosax.
+"""The optimizer contract: a template whose subclasses write only their algorithm.
 
 An optimizer proposes genomes (:meth:`Optimizer.ask`), takes their fitness
 (:meth:`Optimizer.tell`), and keeps everything it needs to go on in :meth:`Optimizer.state`,
@@ -6,15 +6,33 @@ a plain dict including its bit generator, so a run resumes bit-identically after
 That state is data: numpy arrays (of numbers or booleans) and plain values (numbers,
 strings, None, lists, dicts with string keys; the bit generator's ``state`` dict), which a
 checkpoint stores as JSON and ``.npy`` arrays (:mod:`evobots.runs.statedata`) and reads
-back without unpickling anything. It knows genome spaces and fitness, nothing of robots or
-run directories. Optimizers are
-registered by name (:data:`evobots.registry.OPTIMIZERS`) and their settings are the config
-section of that name (``[ga]``).
+back without unpickling anything.
+
+The base owns what every optimizer shares, in the style of evosax and EvoTorch: the
+generation and evaluation counters, the best so far and where it was measured, the
+stopping rules (``generations``, ``target_fitness``, ``stagnation``), the checks on call
+order and batch size, and :meth:`~Optimizer.state` / :meth:`~Optimizer.load_state`. A
+subclass writes:
+
+- ``_ask()``: the genomes to score next (an array), or a dict of arrays and plain values
+  whose ``"asked"`` entry is that array (what it needs again in ``_tell``);
+- ``_tell(fitness, proposal)``: update itself from the fitness of ``proposal["asked"]``,
+  setting :attr:`~Optimizer.population`, :attr:`~Optimizer.fitness` and
+  :attr:`~Optimizer.origin` (the generation being told is :attr:`~Optimizer.generation`);
+- ``state_fields``: the names of its own attributes to checkpoint, each with the function
+  that turns a value read back from data into the attribute (``float``, :func:`origin_of`,
+  :func:`as_is`);
+- optionally ``_incumbent()`` (which individual is its best now) and ``_stop_reason()``
+  (its own stopping rules).
+
+It knows genome spaces and fitness, nothing of robots or run directories. Optimizers are
+registered by name (:data:`evobots.registry.OPTIMIZERS`).
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable, Mapping
 from typing import Any, ClassVar
 
 import numpy as np
@@ -22,6 +40,7 @@ from pydantic import Field
 
 from ..genomes import GenomeSpace
 from ..settings import Section
+from .selection import beats, rank_values
 
 
 class OptimizerSettings(Section):
@@ -34,19 +53,50 @@ class OptimizerSettings(Section):
     stagnation: int | None = Field(None, ge=0, le=100_000_000)
 
 
+def as_is(value: Any) -> Any:
+    """A state field kept as it was read (arrays, None, plain values)."""
+    return value
+
+
+def origin_of(value: Any) -> tuple[int, int]:
+    """A (generation, index) pair, which data gives back as a list."""
+    return int(value[0]), int(value[1])
+
+
+#: The fields the base checkpoints, in the order they are written.
+_BASE_FIELDS: dict[str, Callable[[Any], Any]] = {
+    "generation": int,
+    "evaluations": int,
+    "population": as_is,
+    "fitness": as_is,
+    "origin": as_is,
+    "best_genome": as_is,
+    "best_fitness": float,
+    "best_origin": origin_of,
+    "last_improvement": int,
+}
+
+
 class Optimizer(ABC):
     """Ask/tell search over a :class:`GenomeSpace`.
 
-    ``reevaluate`` (set from the environment, not the config) re-scores survivors each
-    generation, for environments that change between generations; ``initial`` is
-    generation 0 when the environment seeds it.
+    ``settings`` is the optimizer's config section (its ``Settings``), ``rng`` its only
+    source of randomness. ``reevaluate`` (set from the environment, not the config) asks
+    an optimizer that keeps survivors to re-score them each generation, for environments
+    that change between generations; ``initial`` is generation 0 when the environment
+    seeds it.
     """
 
-    #: Set by the registry: the name (and config section) of this optimizer.
+    #: Set by the registry: the name of this optimizer.
     registered_name: ClassVar[str] = ""
-    Settings: ClassVar[type[OptimizerSettings]]
+    Settings: ClassVar[type[OptimizerSettings]] = OptimizerSettings
+    #: The subclass's own checkpointed attributes: name -> how to read it back from data.
+    state_fields: ClassVar[Mapping[str, Callable[[Any], Any]]] = {}
 
     space: GenomeSpace
+    s: Any
+    rng: np.random.Generator
+    reevaluate: bool
     #: Index of the last generation told; -1 before the first.
     generation: int
     evaluations: int
@@ -58,33 +108,118 @@ class Optimizer(ABC):
     best_genome: np.ndarray | None
     best_fitness: float
     best_origin: tuple[int, int]
+    #: The generation of the last new best (-1 before any).
+    last_improvement: int
 
-    @abstractmethod
     def __init__(self, space: GenomeSpace, settings: Any, rng: np.random.Generator, *,
-                 reevaluate: bool = False, initial: np.ndarray | None = None) -> None: ...
+                 reevaluate: bool = False, initial: np.ndarray | None = None) -> None:
+        self.space = space
+        self.s = settings
+        self.rng = rng
+        self.reevaluate = reevaluate
+        self._initial = initial
+        self.generation = -1
+        self.evaluations = 0
+        self.population = self.fitness = self.origin = None
+        self.best_genome = None
+        self.best_fitness = -np.inf
+        self.best_origin = (-1, -1)
+        self.last_improvement = -1
+        self._pending: dict[str, Any] | None = None
+
+    @property
+    def initial(self) -> np.ndarray | None:
+        """The environment's own generation 0, when it seeds one."""
+        return self._initial
+
+    # ------------------------------------------------------------------ what subclasses write
+    @abstractmethod
+    def _ask(self) -> np.ndarray | dict[str, Any]:
+        """The next genomes to score, or a dict whose ``"asked"`` entry they are."""
 
     @abstractmethod
+    def _tell(self, fitness: np.ndarray, proposal: dict[str, Any]) -> None:
+        """Learn from ``fitness`` (float64, one per row of ``proposal["asked"]``, kept as
+        measured: NaN and ±inf included) and set ``population``, ``fitness`` and ``origin``."""
+
+    def _incumbent(self) -> tuple[np.ndarray, float, tuple[int, int]] | None:
+        """This optimizer's best individual after a tell: (genome, fitness, origin). By
+        default the best of :attr:`population` (NaN ranked lowest, the first of ties)."""
+        if self.population is None or self.fitness is None or self.origin is None:
+            return None
+        i = int(np.argmax(rank_values(self.fitness)))
+        return self.population[i], float(self.fitness[i]), origin_of(self.origin[i])
+
+    def _stop_reason(self) -> str | None:
+        """A stopping rule of the subclass's own (checked after the shared ones)."""
+        return None
+
+    # ------------------------------------------------------------------ ask / tell
     def ask(self) -> np.ndarray:
         """Genomes to evaluate next (asking again before telling returns the same)."""
+        if self._pending is None:
+            proposal = self._ask()
+            self._pending = (dict(proposal) if isinstance(proposal, dict)
+                             else {"asked": np.asarray(proposal)})
+        asked: np.ndarray = self._pending["asked"]
+        return asked
 
-    @abstractmethod
     def tell(self, fitness: np.ndarray) -> None:
         """Fitness of the genomes of the last :meth:`ask`, in the same order."""
+        if self._pending is None:
+            raise RuntimeError("tell() without ask()")
+        proposal = self._pending
+        f = np.asarray(fitness, dtype=np.float64).reshape(-1)
+        if f.size != len(proposal["asked"]):
+            raise ValueError(f"expected {len(proposal['asked'])} fitness values, got {f.size}")
+        self.generation += 1
+        self.evaluations += f.size
+        self._pending = None
+        self._tell(f, proposal)
+        best = self._incumbent()
+        if best is None:
+            return
+        genome, value, where = best
+        if beats(value, self.best_fitness) or self.best_genome is None:
+            if beats(value, self.best_fitness):
+                self.last_improvement = self.generation
+            self.best_fitness = float(value)
+            self.best_genome = genome.copy()
+            self.best_origin = where
 
-    @abstractmethod
+    # ------------------------------------------------------------------ termination
     def stop_reason(self) -> str | None:
-        """Why the search should stop now, or None to go on."""
+        """Why the search should stop now, or None to go on (reaching the target is
+        reported even when it happens in the last generation)."""
+        s = self.s
+        if s.target_fitness is not None and self.best_fitness >= s.target_fitness:
+            return "target_fitness"
+        if self.generation + 1 >= s.generations:
+            return "generations"
+        if s.stagnation and self.generation - self.last_improvement >= s.stagnation:
+            return "stagnation"
+        return self._stop_reason()
 
     @property
     def done(self) -> bool:
         return self.generation >= 0 and self.stop_reason() is not None
 
-    @abstractmethod
+    # ------------------------------------------------------------------ state
     def state(self) -> dict[str, Any]:
         """Everything needed to continue exactly from here, as data: arrays and plain
-        values only, never an object that would need pickling."""
+        values only (the pending ask's too), never an object that would need pickling."""
+        out: dict[str, Any] = {}
+        for name in (*_BASE_FIELDS, *self.state_fields):
+            value = getattr(self, name)
+            out[name] = list(value) if isinstance(value, tuple) else value
+        out["rng"] = self.rng.bit_generator.state
+        out["pending"] = None if self._pending is None else dict(self._pending)
+        return out
 
-    @abstractmethod
     def load_state(self, state: dict[str, Any]) -> None:
         """Continue from a :meth:`state`, also one read back from data (tuples then come
         back as lists)."""
+        for name, read in (*_BASE_FIELDS.items(), *self.state_fields.items()):
+            setattr(self, name, read(state[name]))
+        self.rng.bit_generator.state = state["rng"]
+        self._pending = state.get("pending")

@@ -20,8 +20,8 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field
 
-from ..genomes import GenomeSpace
-from .base import Optimizer, OptimizerSettings
+from ..genomes import ExpressedGenes, GenomeSpace
+from .base import Optimizer, OptimizerSettings, as_is, origin_of
 from .selection import beats, rank_values, ties
 
 
@@ -38,43 +38,25 @@ class ESSettings(OptimizerSettings):
 
 
 class ES(Optimizer):
-    """(1+λ)-ES over any genome space (CGP's ``phenotype`` skips neutral children)."""
+    """(1+λ)-ES over any genome space (an :class:`ExpressedGenes` space such as CGP's
+    skips the children that compute what their parent computes)."""
 
     Settings = ESSettings
+    s: ESSettings
+    state_fields = {"parent": as_is, "parent_fitness": float, "parent_origin": origin_of}
 
     def __init__(self, space: GenomeSpace, settings: ESSettings, rng: np.random.Generator, *,
                  reevaluate: bool = False, initial: np.ndarray | None = None) -> None:
-        if settings.mutation == "single-active" and not hasattr(space, "mutate_active"):
+        if settings.mutation == "single-active" and not isinstance(space, ExpressedGenes):
             raise ValueError(f"es.mutation = 'single-active' needs CGP genomes, not "
                              f"{type(space).__name__}")
-        self.space = space
-        self.s = settings
-        self.rng = rng
-        self.reevaluate = reevaluate
-        # Generation 0 is λ + 1 genomes; an environment's own initial population is cut or
-        # topped up to that.
-        self._initial = initial
-        self.generation = -1
-        self.evaluations = 0
-        self.population: np.ndarray | None = None
-        self.fitness: np.ndarray | None = None
-        self.origin: np.ndarray | None = None
+        super().__init__(space, settings, rng, reevaluate=reevaluate, initial=initial)
         self.parent: np.ndarray | None = None
         self.parent_fitness = -np.inf
         self.parent_origin = (-1, -1)
-        self.best_genome: np.ndarray | None = None
-        self.best_fitness = -np.inf
-        self.best_origin = (-1, -1)
-        self.last_improvement = -1
-        self._pending: dict[str, Any] | None = None
 
-    # ------------------------------------------------------------------ ask / tell
-    def ask(self) -> np.ndarray:
-        if self._pending is None:
-            self._pending = self._breed()
-        return self._pending["asked"]
-
-    def _breed(self) -> dict[str, Any]:
+    # ------------------------------------------------------------------ ask
+    def _ask(self) -> dict[str, Any]:
         lam = self.s.population
         if self.parent is None:
             pop = self._first(lam + 1)
@@ -94,28 +76,22 @@ class ES(Optimizer):
         computes. A space that does it all at once for per-gene mutation (CGP's
         ``family``, the same draws and answers) is asked to."""
         assert self.parent is not None
-        family = getattr(self.space, "family", None)
-        if family is not None and self.s.mutation == "probabilistic":
-            pop, same = family(self.rng, self.parent, lam, self.s.mutation_rate)
+        if isinstance(self.space, ExpressedGenes) and self.s.mutation == "probabilistic":
+            pop, same = self.space.family(self.rng, self.parent, lam, self.s.mutation_rate)
             return pop, np.asarray(same, dtype=bool)
         kids = self._mutate(np.repeat(self.parent[None], lam, axis=0))
         return np.concatenate([self.parent[None], kids]), self._same(kids)
 
     def _same(self, kids: np.ndarray) -> np.ndarray:
         """Which children compute exactly what the parent computes: equal phenotypes
-        (CGP's ``same_phenotype`` finds them without decoding the children), else equal
-        genomes."""
+        (found without decoding the children), else equal genomes."""
         assert self.parent is not None
-        same = getattr(self.space, "same_phenotype", None)
-        if same is not None:
-            return np.asarray(same(self.parent, kids), dtype=bool)
-        pheno = getattr(self.space, "phenotype", None)
-        if pheno is not None:
-            return np.all(pheno(kids) == pheno(self.parent[None]), axis=1)
+        if isinstance(self.space, ExpressedGenes):
+            return np.asarray(self.space.same_phenotype(self.parent, kids), dtype=bool)
         return np.all(kids == self.parent[None], axis=1)
 
     def _first(self, n: int) -> np.ndarray:
-        init = self._initial
+        init = self.initial
         if init is None or len(init) == 0:
             return self.space.sample(self.rng, n)
         if len(init) >= n:
@@ -125,7 +101,8 @@ class ES(Optimizer):
     def _mutate(self, kids: np.ndarray) -> np.ndarray:
         s = self.s
         if s.mutation == "single-active":
-            return self.space.mutate_active(self.rng, kids)  # type: ignore[attr-defined]
+            assert isinstance(self.space, ExpressedGenes)
+            return self.space.mutate_active(self.rng, kids)
         if s.mutation == "point":
             out = kids.copy()
             for i in range(len(kids)):  # exactly N points per child, not per batch
@@ -133,101 +110,52 @@ class ES(Optimizer):
             return out
         return self.space.mutate_rate(self.rng, kids, s.mutation_rate)
 
-    def tell(self, fitness: np.ndarray) -> None:
-        if self._pending is None:
-            raise RuntimeError("tell() without ask()")
-        p = self._pending
-        f = np.asarray(fitness, dtype=np.float64).reshape(-1)
-        values = f.tolist()  # kept as measured: NaN and ±inf are ranked, not replaced
+    # ------------------------------------------------------------------ tell
+    def _tell(self, fitness: np.ndarray, proposal: dict[str, Any]) -> None:
+        values = fitness.tolist()  # kept as measured: NaN and ±inf are ranked, not replaced
         finite = all(map(math.isfinite, values))
-        if len(values) != len(p["asked"]):
-            raise ValueError(f"expected {len(p['asked'])} fitness values, got {len(values)}")
-        gen = self.generation + 1
-        pop = p["population"]
+        gen = self.generation
+        pop = proposal["population"]
         n = len(pop)
         # A (1+λ) generation is a few rows: built as lists, then as arrays once. Rows not
         # asked keep the parent's fitness and origin.
         fits = [self.parent_fitness] * n
         origins = [*self.parent_origin] * n  # (generation, index) pairs, flat
-        for j, (r, v) in enumerate(zip(p["asked_rows"].tolist(), values, strict=True)):
+        for j, (r, v) in enumerate(zip(proposal["asked_rows"].tolist(), values, strict=True)):
             fits[r] = v
             origins[2 * r : 2 * r + 2] = gen, j
         fit = np.array(fits, dtype=np.float64)
         origin = np.array(origins, dtype=np.int64).reshape(n, 2)
         self.population, self.fitness, self.origin = pop, fit, origin
-        self.generation = gen
-        self.evaluations += len(values)
-        self._pending = None
         if self.parent is None:
             # Ties go to the last one, as in drift.
             i = n - 1 - int(np.argmax(rank_values(fit)[::-1]))
             self._adopt(pop[i], fit[i], origin[i])
+            return
+        if self.reevaluate:
+            self.parent_fitness = fits[0]
+        kids = fits[1:]
+        if finite and math.isfinite(self.parent_fitness):
+            # The last of the best (all finite here, so max and == are argmax's).
+            i = len(kids) - 1 - kids[::-1].index(max(kids))
+            best = kids[i]
+            better = best > self.parent_fitness
+            tie = best == self.parent_fitness
         else:
-            if self.reevaluate:
-                self.parent_fitness = fits[0]
-            kids = fits[1:]
-            if finite and math.isfinite(self.parent_fitness):
-                # The last of the best (all finite here, so max and == are argmax's).
-                i = len(kids) - 1 - kids[::-1].index(max(kids))
-                best = kids[i]
-                better = best > self.parent_fitness
-                tie = best == self.parent_fitness
-            else:
-                order = rank_values(np.array(kids)).tolist()
-                i = len(kids) - 1 - order[::-1].index(max(order))
-                best = kids[i]
-                better, tie = (beats(best, self.parent_fitness),
-                               ties(best, self.parent_fitness))
-            if better or (self.s.neutral_drift and tie):
-                self._adopt(pop[1 + i], best, (origins[2 + 2 * i], origins[3 + 2 * i]))
-        if beats(self.parent_fitness, self.best_fitness) or self.best_genome is None:
-            if beats(self.parent_fitness, self.best_fitness):
-                self.last_improvement = gen
-            self.best_fitness = self.parent_fitness
-            self.best_genome = None if self.parent is None else self.parent.copy()
-            self.best_origin = self.parent_origin
+            order = rank_values(np.array(kids)).tolist()
+            i = len(kids) - 1 - order[::-1].index(max(order))
+            best = kids[i]
+            better, tie = beats(best, self.parent_fitness), ties(best, self.parent_fitness)
+        if better or (self.s.neutral_drift and tie):
+            self._adopt(pop[1 + i], best, (origins[2 + 2 * i], origins[3 + 2 * i]))
+
+    def _incumbent(self) -> tuple[np.ndarray, float, tuple[int, int]] | None:
+        """The parent: the best so far as the ES sees it (the last of equals, by drift)."""
+        assert self.parent is not None
+        return self.parent, self.parent_fitness, self.parent_origin
 
     def _adopt(self, genome: np.ndarray, fitness: float,
                origin: np.ndarray | tuple[int, int]) -> None:
         self.parent = genome.copy()
         self.parent_fitness = float(fitness)
         self.parent_origin = (int(origin[0]), int(origin[1]))
-
-    # ------------------------------------------------------------------ termination
-    def stop_reason(self) -> str | None:
-        if self.s.target_fitness is not None and self.best_fitness >= self.s.target_fitness:
-            return "target_fitness"
-        if self.generation + 1 >= self.s.generations:
-            return "generations"
-        if self.s.stagnation and self.generation - self.last_improvement >= self.s.stagnation:
-            return "stagnation"
-        return None
-
-    # ------------------------------------------------------------------ state
-    def state(self) -> dict[str, Any]:
-        """Everything needed to continue exactly from here, as data: arrays and plain
-        values only (the pending ask's arrays too)."""
-        return {
-            "generation": self.generation, "evaluations": self.evaluations,
-            "population": self.population, "fitness": self.fitness, "origin": self.origin,
-            "parent": self.parent, "parent_fitness": self.parent_fitness,
-            "parent_origin": list(self.parent_origin), "best_genome": self.best_genome,
-            "best_fitness": self.best_fitness, "best_origin": list(self.best_origin),
-            "last_improvement": self.last_improvement,
-            "rng": self.rng.bit_generator.state,
-            "pending": None if self._pending is None else dict(self._pending),
-        }
-
-    def load_state(self, st: dict[str, Any]) -> None:
-        self.generation = int(st["generation"])
-        self.evaluations = int(st["evaluations"])
-        self.population, self.fitness, self.origin = st["population"], st["fitness"], st["origin"]
-        self.parent = st["parent"]
-        self.parent_fitness = float(st["parent_fitness"])
-        self.parent_origin = (int(st["parent_origin"][0]), int(st["parent_origin"][1]))
-        self.best_genome = st["best_genome"]
-        self.best_fitness = float(st["best_fitness"])
-        self.best_origin = (int(st["best_origin"][0]), int(st["best_origin"][1]))
-        self.last_improvement = int(st["last_improvement"])
-        self.rng.bit_generator.state = st["rng"]
-        self._pending = st.get("pending")

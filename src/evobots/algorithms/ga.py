@@ -23,9 +23,8 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..genomes import GenomeSpace
 from .base import Optimizer, OptimizerSettings
-from .selection import ScalingKind, SelectionKind, beats, rank_values, select
+from .selection import ScalingKind, SelectionKind, rank_values, select
 
 
 class GASettings(OptimizerSettings):
@@ -72,82 +71,12 @@ class GA(Optimizer):
     """
 
     Settings = GASettings
+    s: GASettings
 
-    def __init__(
-        self,
-        space: GenomeSpace,
-        settings: GASettings,
-        rng: np.random.Generator,
-        *,
-        reevaluate: bool = False,
-        initial: np.ndarray | None = None,
-    ) -> None:
-        self.space = space
-        self.s = settings
-        self.rng = rng
-        self.reevaluate = reevaluate
-        self._initial = initial
-        self.generation = -1  # index of the last generation told; -1 before the first
-        self.evaluations = 0
-        self.population: np.ndarray | None = None
-        self.fitness: np.ndarray | None = None
-        # Where each individual's current fitness was measured: (generation, batch index).
-        self.origin: np.ndarray | None = None
-        self.best_genome: np.ndarray | None = None
-        self.best_fitness = -np.inf
-        self.best_origin = (-1, -1)
-        self.last_improvement = -1
-        self._pending: dict[str, Any] | None = None
-
-    # ------------------------------------------------------------------ ask / tell
-    def ask(self) -> np.ndarray:
-        """Genomes to evaluate for the next generation (repeated asks return the same)."""
-        if self._pending is None:
-            self._pending = self._breed()
-        return self._pending["asked"]
-
-    def tell(self, fitness: np.ndarray) -> None:
-        """Fitness of the genomes returned by :meth:`ask`, in the same order."""
-        if self._pending is None:
-            raise RuntimeError("tell() without ask()")
-        p = self._pending
-        f = np.asarray(fitness, dtype=np.float64).reshape(-1)
-        if f.size != len(p["asked"]):
-            raise ValueError(f"expected {len(p['asked'])} fitness values, got {f.size}")
-        # Kept as measured (NaN, ±inf too): selection and survival rank them (rank_values).
-        gen = self.generation + 1
-        pop, fit, origin = p["population"], p["fitness"].copy(), p["origin"].copy()
-        fit[p["asked_rows"]] = f
-        origin[p["asked_rows"]] = np.stack([np.full(f.size, gen), np.arange(f.size)], axis=1)
-        self.population, self.fitness, self.origin = pop, fit, origin
-        self.generation = gen
-        self.evaluations += f.size
-        self._pending = None
-        i = int(np.argmax(rank_values(fit)))
-        if beats(fit[i], self.best_fitness) or self.best_genome is None:
-            if beats(fit[i], self.best_fitness):
-                self.last_improvement = gen
-            self.best_fitness = float(fit[i])
-            self.best_genome = pop[i].copy()
-            self.best_origin = (int(origin[i, 0]), int(origin[i, 1]))
-
-    # ------------------------------------------------------------------ termination
-    def stop_reason(self) -> str | None:
-        """Why the run should stop now, or None to go on (reaching the target is reported
-        even when it happens in the last generation)."""
-        if self.s.target_fitness is not None and self.best_fitness >= self.s.target_fitness:
-            return "target_fitness"
-        if self.generation + 1 >= self.s.generations:
-            return "generations"
-        if self.s.stagnation and self.generation - self.last_improvement >= self.s.stagnation:
-            return "stagnation"
-        return None
-
-    # ------------------------------------------------------------------ breeding
-    def _breed(self) -> dict[str, Any]:
+    def _ask(self) -> dict[str, Any]:
         n = self.s.population
         if self.population is None:
-            pop = self._initial if self._initial is not None else self.space.sample(self.rng, n)
+            pop = self.initial if self.initial is not None else self.space.sample(self.rng, n)
             if len(pop) != n:
                 raise ValueError(f"initial population has {len(pop)} rows, expected {n}")
             return {
@@ -158,12 +87,11 @@ class GA(Optimizer):
                 "asked_rows": np.arange(n),
             }
         assert self.fitness is not None and self.origin is not None
-        fit = self.fitness
         keep = self.survivors()
         n_child = n - keep.size
         children = self.breed_children(n_child)
         pop = np.concatenate([self.population[keep], children])
-        fitness = np.concatenate([fit[keep], np.zeros(n_child)])
+        fitness = np.concatenate([self.fitness[keep], np.zeros(n_child)])
         origin = np.concatenate([self.origin[keep], np.full((n_child, 2), -1)])
         rows = np.arange(n) if self.reevaluate else np.arange(keep.size, n)
         return {
@@ -173,6 +101,15 @@ class GA(Optimizer):
             "asked": pop[rows],
             "asked_rows": rows,
         }
+
+    def _tell(self, fitness: np.ndarray, proposal: dict[str, Any]) -> None:
+        # Kept as measured (NaN, ±inf too): selection and survival rank them (rank_values).
+        fit, origin = proposal["fitness"].copy(), proposal["origin"].copy()
+        rows = proposal["asked_rows"]
+        fit[rows] = fitness
+        origin[rows] = np.stack([np.full(fitness.size, self.generation),
+                                 np.arange(fitness.size)], axis=1)
+        self.population, self.fitness, self.origin = proposal["population"], fit, origin
 
     def n_survivors(self) -> int:
         n = self.s.population
@@ -219,34 +156,3 @@ class GA(Optimizer):
         kids = self.space.mutate_rate(self.rng, kids, s.mutation_rate, s.mutation_probability)
         kids = self.space.mutate_points(self.rng, kids, s.mutations_per_generation)
         return self.space.vary(self.rng, kids)
-
-    # ------------------------------------------------------------------ state
-    def state(self) -> dict[str, Any]:
-        """Everything needed to continue exactly where this GA is now, as data: arrays and
-        plain values only (the pending ask's arrays too), never an object to pickle."""
-        return {
-            "generation": self.generation,
-            "evaluations": self.evaluations,
-            "population": self.population,
-            "fitness": self.fitness,
-            "origin": self.origin,
-            "best_genome": self.best_genome,
-            "best_fitness": self.best_fitness,
-            "best_origin": list(self.best_origin),
-            "last_improvement": self.last_improvement,
-            "rng": self.rng.bit_generator.state,
-            "pending": None if self._pending is None else dict(self._pending),
-        }
-
-    def load_state(self, st: dict[str, Any]) -> None:
-        self.generation = int(st["generation"])
-        self.evaluations = int(st["evaluations"])
-        self.population = st["population"]
-        self.fitness = st["fitness"]
-        self.origin = st["origin"]
-        self.best_genome = st["best_genome"]
-        self.best_fitness = float(st["best_fitness"])
-        self.best_origin = (int(st["best_origin"][0]), int(st["best_origin"][1]))
-        self.last_improvement = int(st["last_improvement"])
-        self.rng.bit_generator.state = st["rng"]
-        self._pending = st.get("pending")

@@ -7,7 +7,7 @@ checkpoint any genome type the same way. Variable-length strings pad their rows 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -92,6 +92,30 @@ class GenomeSpace(ABC):
         row = np.full(self.width, -1, dtype=self.dtype)
         row[: len(data)] = data
         return row
+
+
+
+@runtime_checkable
+class ExpressedGenes(Protocol):
+    """A genome space whose genomes carry genes they do not express (CGP's inactive nodes):
+    what a (1+λ)-ES needs to skip children that compute what their parent computes, and to
+    mutate until an expressed gene changes. A space without these hooks compares whole
+    genomes instead."""
+
+    def phenotype(self, pop: np.ndarray) -> np.ndarray:
+        """The genomes with every unexpressed gene blanked: equal rows compute the same."""
+
+    def same_phenotype(self, parent: np.ndarray, kids: np.ndarray) -> np.ndarray:
+        """Which ``kids`` (rows) compute exactly what ``parent`` computes."""
+
+    def family(self, rng: np.random.Generator, parent: np.ndarray, n: int, rate: float
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """The parent (row 0) and ``n`` children by per-gene mutation with ``rate``, and
+        which children have its phenotype: the draws and answers of mutating ``n`` copies
+        and comparing them, done at once."""
+
+    def mutate_active(self, rng: np.random.Generator, pop: np.ndarray) -> np.ndarray:
+        """Mutate each genome until one of its expressed genes has changed."""
 
 
 def categorical_diversity(pop: np.ndarray, valid: np.ndarray | None = None) -> float:
