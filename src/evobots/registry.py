@@ -106,6 +106,7 @@ class Registry(Generic[T]):
 OPTIMIZERS: Registry[Any] = Registry("optimizer", {
     "ga": "evobots.algorithms.ga:GA",
     "es": "evobots.algorithms.es:ES",
+    "cma-es": "evobots.algorithms.cmaes:CMAES",
 })
 ENVIRONMENTS: Registry[Any] = Registry("environment", {
     "x-squared": "evobots.tasks.x_squared:XSquared",

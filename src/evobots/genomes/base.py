@@ -69,6 +69,11 @@ class GenomeSpace(ABC):
         mask[rows, cols] = True
         return self.mutate(rng, pop, mask)
 
+    def real_bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(low, high) of every gene when the genomes are fixed-length real vectors in a
+        box (what a continuous optimizer such as CMA-ES needs), else None."""
+        return None
+
     def vary(self, rng: np.random.Generator, pop: np.ndarray) -> np.ndarray:
         """Variation of this genome type beyond crossover and mutation, applied to bred
         children last (variable-length DNA gains and loses genes); none by default, and

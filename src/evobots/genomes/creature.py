@@ -164,6 +164,14 @@ class CreatureSpace(GenomeSpace):
     def dtype(self) -> np.dtype:
         return np.dtype(np.float64)
 
+    def real_bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Genes in [0, 1) when every creature has ``max_genes`` genes (``min_genes =
+        max_genes``): a body plan of fixed size whose shape and motors are real numbers. A
+        variable number of genes is no vector space: None."""
+        if self.min_genes != self.max_genes:
+            return None
+        return np.zeros(self.width), np.full(self.width, np.nextafter(1.0, 0.0))
+
     @property
     def start_lo(self) -> int:
         return self.min_genes if self.start_min_genes is None else self.start_min_genes

@@ -59,6 +59,9 @@ class RealSpace(GenomeSpace):
     def hi(self) -> np.ndarray:
         return np.asarray(self.high, dtype=np.float64)
 
+    def real_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.lo, self.hi
+
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
         return self.lo + rng.random((n, self.width)) * (self.hi - self.lo)
 
