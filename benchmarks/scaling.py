@@ -24,10 +24,10 @@ serial, ms per evaluation and Ray's overhead per evaluation over the pool. Targe
 
 Then what stays on the driver however many nodes evaluate: a generation's ask/tell, history
 row and run-directory writes (``Runner.step`` with the evaluation already done), and the
-results database's write of one finished run (``read_run`` + ``ResultsDB.record``, SQLite),
-the cost a sweep driver pays per run, and what one Ray task costs the driver (no-op actor
-calls sent at once). From those it predicts one run's speed-up on 2 to 64 CPUs and how many
-runs at once one database keeps up with (see :func:`scaling_model`).
+results database's write of one finished run (``read_run_summary`` + ``ResultsDB.record``,
+SQLite), the cost a sweep driver pays per run, and what one Ray task costs the driver
+(no-op actor calls sent at once). From those it predicts one run's speed-up on 2 to 64
+CPUs and how many runs at once one database keeps up with (see :func:`scaling_model`).
 
     python benchmarks/scaling.py [--individuals 64] [--seconds 7] [--repeats 5]
         [--generations 30] [--db URL] [--json] [--quick]
@@ -172,8 +172,9 @@ def driver(individuals: int, seconds: float, generations: int,
     """ms per generation the driver spends outside evaluation, and ms per run recorded in
     the results database (a new SQLite file, or ``db_url``)."""
     from evobots.problem import EvalResult
-    from evobots.runs.db import ResultsDB, read_run
+    from evobots.runs.db import ResultsDB
     from evobots.runs.runner import Runner
+    from evobots.runs.summary import read_run_summary
 
     config = _config(individuals, seconds, generations)
     rng = np.random.default_rng(1)
@@ -205,7 +206,7 @@ def driver(individuals: int, seconds: float, generations: int,
             writes = []
             for run_id in ids.values():
                 t0 = time.perf_counter()
-                data = read_run(run_dir)
+                data = read_run_summary(run_dir)
                 db.record(run_id, status="finished", error=None, host="here",
                           started=None, finished=time.time(), data=data)
                 writes.append(time.perf_counter() - t0)

@@ -4,14 +4,12 @@ it writes, folders without sweep.json, single runs, and the page in real headles
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import html
 import json
 import os
 import re
 import shutil
-import sqlite3
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -80,14 +78,36 @@ def known_sweep(tmp_path: Path) -> Path:
     (out / "sweep.json").write_text(json.dumps({
         "label": "known", "description": "Known fitness values", "source": "test",
         "base": "onemax", "metrics": ["best", "evaluations_to_success"], "cells": cells}))
-    # Only the columns the report reads of the sweep runner's runs table.
-    with contextlib.closing(sqlite3.connect(out / "results.db")) as db, db:
-        db.execute("CREATE TABLE runs (id INTEGER PRIMARY KEY, name TEXT, status TEXT, "
-                   "error TEXT)")
-        db.executemany("INSERT INTO runs (name, status, error) VALUES (?, ?, ?)",
-                       [("Low01", "finished", None),
-                        ("High06", "failed", "RuntimeError: the worker died\nmore")])
+    record_statuses(out, cells, {"Low01": ("finished", None),
+                                 "High06": ("failed", "RuntimeError: the worker died\nmore")})
     return out
+
+
+def record_statuses(out: Path, cells: list[dict], told: dict[str, tuple[str, str | None]],
+                    db: str | None = None) -> None:
+    """The sweep's results database as its driver writes it (``db``, else OUT/results.db,
+    recorded in sweep-id.json) holding the runs of ``told`` (of ``cells``), each with its
+    status and error; the others have no row, as before a sweep lists them."""
+    from types import SimpleNamespace
+
+    from evobots.runs.db import ResultsDB, database_url
+    from evobots.runs.summary import read_run_summary
+    from evobots.runs.sweep import sweep_identity
+
+    results = ResultsDB(database_url(db, out), writer=True)
+    try:
+        sweep_id = results.ensure_sweep(sweep_identity(out, db), name="known",
+                                        description="", source="test", spec="",
+                                        base="onemax", metrics=["best"], out=out)
+        ids = results.ensure_runs(sweep_id, [
+            SimpleNamespace(name=c["run"], cell_label=c["cell"], overrides=c["overrides"],
+                            labels=c["labels"], seed=c["seed"])
+            for c in cells if c["run"] in told])
+        for name, (status, error) in told.items():
+            results.record(ids[name], status=status, error=error, host="test", started=None,
+                           finished=None, data=read_run_summary(out / name))
+    finally:
+        results.close()
 
 
 MEDIA_SWEEP = """

@@ -93,3 +93,17 @@ def test_curves_are_padded_with_their_last_best_and_banded_by_t():
     assert (lo[0], hi[0]) == pytest.approx((t_lo, t_hi))
     one = stats.mean_band(runs[:1])
     assert all(np.array_equal(v, [1.0, 3.0, 3.0]) for v in one)
+
+
+def test_the_t_interval_of_values_is_the_textbook_one_and_the_bands_per_column():
+    from scipy.stats import t
+
+    values = np.array([1.0, 2.0, 4.0, 8.0])
+    mean, lo, hi = stats.t_interval(values)
+    half = t.ppf(0.975, 3) * values.std(ddof=1) / 2.0
+    assert (float(mean), float(lo), float(hi)) == (3.75, 3.75 - half, 3.75 + half)
+    # Curves (runs, generations): the same interval for each generation's column.
+    band = stats.mean_band(np.stack([values, 2 * values], axis=1))
+    assert [float(x[0]) for x in band] == [float(mean), float(lo), float(hi)]
+    assert np.allclose([x[1] for x in band], [2 * mean, 2 * lo, 2 * hi])
+    assert [float(x) for x in stats.t_interval(values[:1])] == [1.0, 1.0, 1.0]

@@ -482,10 +482,11 @@ def test_status_table_and_report_agree_after_an_edited_grid_and_fewer_seeds(here
 
 def test_a_sweep_made_before_config_hashes_is_adopted(here, capsys):
     """A sweep folder from before the database kept config hashes (no config_sha256 or pid
-    column): its runs are checked by their config.toml and skipped, and the database gets
-    the columns."""
+    column, and so from before the schema's versions): its runs are checked by their
+    config.toml and skipped, and the database gets the columns."""
     db = here / "s" / "results.db"
     with sqlite3.connect(db) as conn:
+        conn.execute("drop table alembic_version")
         conn.execute("alter table runs drop column config_sha256")
         conn.execute("alter table runs drop column pid")
     code, _, err = evobots(capsys, "sweep", "om.toml", "--out", "s")

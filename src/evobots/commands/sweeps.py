@@ -130,36 +130,18 @@ def sweep_status_text(folder: Path, db: str | None) -> str:
     """The --status report of the sweep in ``folder``: ``--db``, else the database its
     sweep-id.json names (without a password), else ``folder/results.db``."""
     from ..errors import UserError
-    from ..runs.db import ResultsDB, database_url, format_status, shown_url
-    from ..runs.sweep import SWEEP_ID_FILE, read_sweep_id
+    from ..runs.db import ResultsDB, format_status, shown_url
+    from ..runs.sweep import sweep_database
 
-    where = folder / SWEEP_ID_FILE
-    if not folder.is_dir():
-        raise UserError(f"--status {folder}: no such sweep folder")
-    if not where.exists():
-        raise UserError(f"--status {folder}: not a sweep folder (no {SWEEP_ID_FILE}; has "
-                        "the sweep started?)")
-    record = read_sweep_id(where)
-    if not record.get("id"):
-        raise UserError(f"{where}: names no id; it records the sweep's key in its results "
-                        "database")
-    ident = str(record["id"])
-    recorded = record.get("db")
-    given = db
-    if not db and recorded:
-        if "***" in recorded:
-            raise UserError(f"--status {folder}: the sweep writes to {recorded}; give "
-                            "--db URL with its password")
-        db = recorded
-    url = database_url(db, folder)
-    origin = f"--db {shown_url(url)}" if given else (
-        f"{where}: db {shown_url(url)}" if db else str(folder / "results.db"))
-    results = ResultsDB(url, origin=origin)
+    where = sweep_database(folder, db)
+    url = where.url
+    results = ResultsDB(url, origin=where.origin)
     try:
-        sweep_id = results.sweep_id(ident)
+        sweep_id = results.sweep_id(where.ident)
         if sweep_id is None:
             raise UserError(f"--status {folder}: the database {shown_url(url)} holds no "
-                            f"record of this sweep" + ("" if db else "; give its --db URL"))
+                            f"record of this sweep" + ("" if where.named else
+                                                       "; give its --db URL"))
         status = results.status(sweep_id, only=current_runs(folder))
     finally:
         results.close()

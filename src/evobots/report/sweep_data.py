@@ -14,7 +14,6 @@ import csv
 import io
 import json
 import math
-import sqlite3
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,8 +22,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import UserError
-from ..runs.results import find_runs, summarise
+from ..runs.results import find_runs
 from ..runs.store import RunStore
+from ..runs.summary import read_run_summary
 from . import stats
 
 #: A run's media, first found wins: stills, videos, CGP diagrams, exported code.
@@ -199,21 +199,11 @@ def load_run(run_dir: Path, name: str | None = None, root: Path | None = None,
     if not run_dir.is_dir():
         status, error = told or ("not started", "")
         return RunData(label, run_dir, None, status, math.nan, 0, 0, error=error)
-    store = RunStore(run_dir)
-    row = summarise(run_dir, root)
-    best: dict[str, Any] = {}
-    if store.best.exists():
-        try:
-            best = store.read_best()
-        except UserError:
-            best = {}
-    # summarise's note says why a run without a readable best.json is not finished.
-    status, error = (FINISHED, "") if best else told or (row.note or "unfinished", "")
-    try:
-        history = store.read_history()
-    except UserError:
-        history = []
-    curve = np.array([h["best_ever"] for h in history], dtype=np.float64)
+    summary = read_run_summary(run_dir, root)
+    best: Mapping[str, Any] = summary.best or {}
+    # The summary's note says why a run without a readable best.json is not finished.
+    status, error = (FINISHED, "") if best else told or (summary.note or "unfinished", "")
+    curve = np.array([h["best_ever"] for h in summary.history], dtype=np.float64)
     info = best.get("info")
     info = info if isinstance(info, dict) else {}
     labels = (tuple(str(x) for x in info["labels"])
@@ -222,55 +212,49 @@ def load_run(run_dir: Path, name: str | None = None, root: Path | None = None,
     metrics = {m: float(v) if isinstance(v := best.get(key), int | float) else math.nan
                for m, key in METRIC_KEYS.items()} if best else {}
     return RunData(
-        name=label, path=run_dir, seed=row.seed, status=status,
-        fitness=row.fitness if status == FINISHED else (
+        name=label, path=run_dir, seed=summary.seed, status=status,
+        fitness=summary.fitness if status == FINISHED else (
             float(curve.max()) if len(curve) else math.nan),
-        generations=row.generations, evaluations=row.evaluations, labels=labels,
-        target=_target(store.config_data()),
+        generations=summary.generations, evaluations=summary.evaluations, labels=labels,
+        target=_target(summary.config),
         evaluations_to_success=int(ets) if isinstance(ets, int | float) else None,
-        stop_reason=str(best.get("stop_reason") or ""), preset=row.preset, error=error,
+        stop_reason=str(best.get("stop_reason") or ""), preset=summary.preset, error=error,
         curve=curve, media=_media(run_dir), metrics=metrics)
 
 
-def db_status(db: Path) -> dict[str, tuple[str, str]]:
-    """Run name -> (status, error) from ``results.db``, where it can be read.
+def db_status(folder: Path) -> dict[str, tuple[str, str]]:
+    """Run name -> (status, error's first line) of the sweep in ``folder``, from the
+    results database the sweep recorded in its sweep-id.json (as ``evobots sweep --status``
+    finds it: a PostgreSQL ``--db`` too), through the database layer.
 
-    The database is another layer's, so it is read leniently: any table with a run-name
-    column (``run`` or ``name``) and a ``status`` column, and its ``error`` column if it has
-    one; anything else, or a database that cannot be opened, gives nothing.
+    Read leniently: a folder without that record, a database that cannot be opened (a
+    server out of reach, a password the record hides, a newer evobots's schema) or that
+    holds no record of this sweep gives nothing, and the run directories alone say which
+    runs finished.
     """
-    if not db.is_file():
-        return {}
-    out: dict[str, tuple[str, str]] = {}
+    from ..runs.db import ResultsDB
+    from ..runs.sweep_folder import sweep_database
+
     try:
-        con = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True)
-        try:
-            tables = [t for (t,) in con.execute(
-                "SELECT name FROM sqlite_master WHERE type = 'table'")]
-            for table in tables:
-                quoted = '"' + table.replace('"', '""') + '"'
-                cols = [c[1] for c in con.execute(f"PRAGMA table_info({quoted})")]
-                key = next((c for c in ("run", "name") if c in cols), None)
-                if key is None or "status" not in cols:
-                    continue
-                err = "error" if "error" in cols else "''"
-                for run, status, error in con.execute(
-                        f'SELECT "{key}", status, {err} FROM {quoted}'):
-                    if isinstance(run, str) and status is not None:
-                        out[run] = (str(status), str(error or "").splitlines()[0]
-                                    if error else "")
-        finally:
-            con.close()
-    except sqlite3.Error:
+        where = sweep_database(Path(folder), flag="report")
+        results = ResultsDB(where.url, origin=where.origin)
+    except UserError:
         return {}
-    return out
+    try:
+        sweep_id = results.sweep_id(where.ident)
+        states = [] if sweep_id is None else results.states(sweep_id)
+    except UserError:
+        return {}
+    finally:
+        results.close()
+    return {s.name: (s.status, s.error.splitlines()[0] if s.error else "") for s in states}
 
 
 def load_sweep_dir(path: Path) -> SweepData:
     """A sweep folder: from its sweep.json, or its runs grouped by config."""
     path = Path(path)
     index = path / "sweep.json"
-    db = db_status(path / "results.db")
+    db = db_status(path)
     if not index.exists():
         return _grouped(path, db)
     try:

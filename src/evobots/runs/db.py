@@ -3,7 +3,8 @@
 One database may hold many sweeps (a team's PostgreSQL); by default each sweep directory
 has its own SQLite ``results.db``. Any SQLAlchemy URL works (``sqlite:///path``,
 ``postgresql+psycopg://user@host/db``; ``postgresql://`` means psycopg 3). The schema is
-SQLAlchemy Core tables, documented in docs/results.md.
+SQLAlchemy Core tables with Alembic revisions (runs/db_schema.py), documented in
+docs/results.md; the driver opening a database brings it to this evobots's revision.
 
 One writer: only the sweep driver writes, never an evaluation worker. After each run it reads
 the run directory (history.csv, best.json) and writes the run's status, generations and
@@ -28,28 +29,35 @@ import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import sqlalchemy as sa
-from sqlalchemy import (
-    BigInteger,
-    Column,
-    Float,
-    ForeignKey,
-    Index,
-    Integer,
-    MetaData,
-    String,
-    Table,
-    Text,
-    UniqueConstraint,
-)
 from sqlalchemy.engine import Connection, Engine
 
 from ..errors import UserError
-from .store import HISTORY_COLUMNS, HistoryError, RunStore
+from .db_schema import (  # the tables and versions, also read from here
+    ADDED_COLUMNS,  # noqa: F401
+    HEAD,  # noqa: F401
+    champions,
+    check_revision,
+    generations,
+    metadata,  # noqa: F401
+    migrate,
+    runs,
+    sweeps,
+)
+from .db_status import (  # --status's rows and table, also read from here
+    SHOWN,  # noqa: F401
+    CellStatus,  # noqa: F401
+    RunState,
+    SweepStatus,
+    format_status,  # noqa: F401
+    shown_status,  # noqa: F401
+    sweep_status,
+)
+from .store import HISTORY_COLUMNS
+from .summary import RunSummary
 
 #: Seconds between two heartbeats of a running run.
 HEARTBEAT_SECONDS = 10.0
@@ -60,74 +68,6 @@ STALE_SECONDS = 3 * HEARTBEAT_SECONDS
 STATUSES = ("pending", "running", "finished", "failed")
 #: The name of the default database in a sweep directory.
 DEFAULT_NAME = "results.db"
-#: Columns of ``runs`` added since the first schema: an older database gets them.
-ADDED_COLUMNS = {"config_sha256": "VARCHAR(64)", "pid": "INTEGER"}
-
-metadata = MetaData()
-
-sweeps = Table(
-    "sweeps", metadata,
-    Column("id", Integer, primary_key=True, autoincrement=True),
-    # The sweep's identity: kept in OUT/sweep-id.json, so one database holds many sweeps.
-    Column("uuid", String(36), nullable=False, unique=True),
-    Column("name", String(255), nullable=False),
-    Column("description", Text, nullable=False),
-    Column("source", Text, nullable=False),
-    Column("spec", Text, nullable=False),
-    Column("base", Text, nullable=False),
-    Column("metrics", Text, nullable=False),
-    Column("out", Text, nullable=False),
-    Column("host", String(255), nullable=False),
-    Column("created", Float, nullable=False),
-    Column("updated", Float, nullable=False),
-)
-
-runs = Table(
-    "runs", metadata,
-    Column("id", Integer, primary_key=True, autoincrement=True),
-    Column("sweep_id", Integer, ForeignKey("sweeps.id", ondelete="CASCADE"), nullable=False),
-    Column("name", String(255), nullable=False),
-    Column("cell", Text, nullable=False),
-    Column("params", Text, nullable=False),
-    Column("labels", Text, nullable=False),
-    Column("seed", Integer, nullable=False),
-    Column("status", String(16), nullable=False),
-    Column("error", Text),
-    Column("started", Float),
-    Column("finished", Float),
-    Column("heartbeat", Float),
-    Column("host", String(255)),
-    Column("best_fitness", Float),
-    Column("evaluations", BigInteger),
-    Column("generations", Integer),
-    Column("evaluations_to_success", BigInteger),
-    Column("wall_s", Float),
-    Column("note", Text),
-    # The sha256 of the resolved config the sweep gives the run (runner.config_record).
-    Column("config_sha256", String(64)),
-    # The driver process holding a running run, to tell a live holder from a killed one.
-    Column("pid", Integer),
-    UniqueConstraint("sweep_id", "name", name="runs_sweep_name"),
-    Index("runs_sweep_status", "sweep_id", "status"),
-)
-
-generations = Table(
-    "generations", metadata,
-    Column("run_id", Integer, ForeignKey("runs.id", ondelete="CASCADE"), primary_key=True),
-    Column("generation", Integer, primary_key=True, autoincrement=False),
-    *(Column(c, BigInteger if c == "evaluations" else Float)
-      for c in HISTORY_COLUMNS if c != "generation"),
-)
-
-champions = Table(
-    "champions", metadata,
-    Column("run_id", Integer, ForeignKey("runs.id", ondelete="CASCADE"), primary_key=True,
-           autoincrement=False),
-    Column("genome", Text, nullable=False),
-    Column("fitness", Float),
-    Column("labels", Text, nullable=False),
-    Column("generation", Integer),
-)
 
 
 # ---------------------------------------------------------------------------- URLs
@@ -179,51 +119,6 @@ def pid_alive(pid: int) -> bool:
 
 
 # ---------------------------------------------------------------------------- rows
-@dataclass
-class RunData:
-    """What the driver reads from a run directory for the database."""
-
-    generations: list[dict[str, float]]
-    best: dict[str, Any] | None
-    note: str
-
-
-@dataclass(frozen=True)
-class RunState:
-    """One row of ``runs`` as --status needs it."""
-
-    id: int
-    name: str
-    cell: str
-    seed: int
-    status: str
-    error: str | None
-    heartbeat: float | None
-    host: str | None
-    best_fitness: float | None
-    #: The process of ``host`` holding it while running (None: not recorded).
-    pid: int | None = None
-
-
-def read_run(run_dir: Path) -> RunData:
-    """The run directory's generations and champion (best.json, when finished). A damaged
-    or missing history gives no generations, never an error: the run's status says more."""
-    from .results import summarise
-
-    store = RunStore(Path(run_dir))
-    try:
-        rows = store.read_history()
-    except (UserError, HistoryError, OSError):
-        rows = []
-    best = None
-    if store.best.exists():
-        try:
-            best = store.read_best()
-        except UserError:
-            best = None
-    return RunData(rows, best, summarise(Path(run_dir)).note)
-
-
 def _number(v: Any) -> float | None:
     """A finite float, or None (best.json writes inf and nan as strings)."""
     try:
@@ -286,9 +181,13 @@ class ResultsDB:
         self.sqlite = backend == "sqlite"
         try:
             self.engine = self._engine()
-            if writer:
-                metadata.create_all(self.engine)
-                self._add_columns()
+            with self.engine.begin() as conn:
+                # The writer migrates in a transaction holding the write lock; a reader
+                # only refuses a database of a newer evobots.
+                if writer:
+                    migrate(conn, self.origin)
+                else:
+                    check_revision(conn, self.origin)
         except sa.exc.SQLAlchemyError as e:
             raise _db_error(self.origin, e) from None
         except ModuleNotFoundError as e:
@@ -296,22 +195,6 @@ class ResultsDB:
                    "install it with pip, or use sqlite:///PATH or postgresql://")
             raise UserError(f"{self.origin}: its driver is not installed ({e.name}); "
                             f"{fix}") from None
-
-    def _add_columns(self) -> None:
-        """Give a database made by an earlier evobots the columns added since."""
-        def columns() -> set[str]:
-            return {c["name"] for c in sa.inspect(self.engine).get_columns("runs")}
-
-        have = columns()
-        for name, kind in ADDED_COLUMNS.items():
-            if name in have:
-                continue
-            try:
-                with self.engine.begin() as conn:
-                    conn.exec_driver_sql(f"ALTER TABLE runs ADD COLUMN {name} {kind}")
-            except sa.exc.SQLAlchemyError:
-                if name not in columns():  # not another driver adding it just then
-                    raise
 
     def _engine(self) -> Engine:
         if not self.sqlite:
@@ -494,26 +377,27 @@ class ResultsDB:
                          .values(**values(conn)))
 
     def record(self, run_id: int, *, status: str, error: str | None, host: str | None,
-               started: float | None, finished: float | None, data: RunData) -> None:
-        """A run's outcome and its data (generations, champion), in one transaction."""
+               started: float | None, finished: float | None, data: RunSummary) -> None:
+        """A run's outcome and what its directory holds (generations, champion), in one
+        transaction."""
         if status not in STATUSES:
             raise ValueError(f"status {status!r}")
         best = data.best or {}
-        last = data.generations[-1] if data.generations else {}
+        last = data.history[-1] if data.history else {}
         values = {
             "status": status, "error": error, "host": host, "started": started,
             "finished": finished, "heartbeat": None, "note": data.note,
             "best_fitness": _number(best.get("fitness", max(
-                (r["best"] for r in data.generations), default=None))),
+                (r["best"] for r in data.history), default=None))),
             "evaluations": _int(best.get("evaluations", last.get("evaluations"))),
-            "generations": _int(best.get("generations", len(data.generations))),
+            "generations": _int(best.get("generations", len(data.history))),
             "evaluations_to_success": _int(best.get("evaluations_to_success")),
-            "wall_s": _number(best.get("wall_s", sum(r["wall_s"] for r in data.generations))),
+            "wall_s": _number(best.get("wall_s", sum(r["wall_s"] for r in data.history))),
         }
         gens = [{"run_id": run_id, "generation": int(r["generation"]),
                  **{c: (int(r[c]) if c == "evaluations" else _number(r[c]))
                     for c in HISTORY_COLUMNS if c != "generation"}}
-                for r in data.generations]
+                for r in data.history]
         with self.begin() as conn:
             conn.execute(runs.update().where(runs.c.id == run_id).values(**values))
             conn.execute(generations.delete().where(generations.c.run_id == run_id))
@@ -591,74 +475,3 @@ class Heartbeat:
                 if self._warn and not self._warned:
                     self._warn(f"heartbeat failed ({e}); retrying")
                     self._warned = True
-
-
-# ---------------------------------------------------------------------------- status
-@dataclass
-class CellStatus:
-    cell: str
-    counts: dict[str, int] = field(default_factory=dict)
-
-
-#: The columns of --status: the statuses, with running split into live and stale.
-SHOWN = ("finished", "running", "stale", "failed", "pending")
-
-
-@dataclass
-class SweepStatus:
-    cells: list[CellStatus]
-    failed: list[RunState]
-    stale: list[RunState]
-    #: Runs of the database that the sweep as last run no longer has.
-    left_out: list[str] = field(default_factory=list)
-
-    def total(self, what: str) -> int:
-        return sum(c.counts.get(what, 0) for c in self.cells)
-
-
-def shown_status(state: RunState, stale_before: float) -> str:
-    if state.status == "running" and (state.heartbeat is None
-                                      or state.heartbeat < stale_before):
-        return "stale"
-    return state.status
-
-
-def sweep_status(states: Sequence[RunState], stale_before: float) -> SweepStatus:
-    cells: dict[str, CellStatus] = {}
-    failed, stale = [], []
-    for s in states:
-        what = shown_status(s, stale_before)
-        counts = cells.setdefault(s.cell, CellStatus(s.cell)).counts
-        counts[what] = counts.get(what, 0) + 1
-        if what == "failed":
-            failed.append(s)
-        elif what == "stale":
-            stale.append(s)
-    return SweepStatus(list(cells.values()), failed, stale)
-
-
-def format_status(status: SweepStatus, title: str) -> str:
-    """The --status table: one row per cell (done, running, stale, failed, pending), a
-    total, then each failed run's error and each stale run's host."""
-    heads = ["cell", "done", "running", "stale", "failed", "pending"]
-    rows = [[c.cell, *(str(c.counts.get(k, 0)) for k in SHOWN)] for c in status.cells]
-    rows.append(["total", *(str(status.total(k)) for k in SHOWN)])
-    widths = [max(len(r[i]) for r in [heads, *rows]) for i in range(len(heads))]
-
-    def line(r: list[str]) -> str:
-        return "  ".join(x.ljust(widths[0]) if i == 0 else x.rjust(widths[i])
-                         for i, x in enumerate(r)).rstrip()
-
-    out = [title, line(heads), *map(line, rows)]
-    if status.failed:
-        out.append("failed runs:")
-        out += [f"  {s.name}: {s.error or 'no error recorded'}" for s in status.failed]
-    if status.stale:
-        out.append("stale runs (their driver stopped; `evobots sweep` again resumes them):")
-        out += [f"  {s.name} (on {s.host or '?'})" for s in status.stale]
-    if status.left_out:
-        names = ", ".join(status.left_out[:5]) + (", ..." if len(status.left_out) > 5 else "")
-        out.append(f"not counted: {len(status.left_out)} runs of the database that the sweep "
-                   f"as last run does not have (an edited grid, fewer --seeds), as in "
-                   f"table.md and reports: {names}")
-    return "\n".join(out) + "\n"

@@ -13,10 +13,10 @@ import math
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
-from typing import Any, Literal
+from typing import Literal
 
 from ..errors import UserError
-from .store import HistoryError, RunStore
+from .summary import RunSummary, read_run_summary
 
 TableFormat = Literal["text", "markdown", "csv"]
 
@@ -60,45 +60,14 @@ def summarise(run_dir: Path, root: Path | None = None) -> RunRow:
     history.csv) still gets its row, with the reason as its note: one bad run must not hide
     a sweep's table.
     """
-    store = RunStore(run_dir)
-    config = store.config_data()
-    name = str(Path(run_dir).relative_to(root)) if root else Path(run_dir).name
-    best: dict[str, Any] = {}
-    note = ""
-    try:
-        rows = store.read_history()
-    except UserError as e:
-        rows = []
-        note = (f"damaged history.csv (line {e.line})" if isinstance(e, HistoryError)
-                else "unreadable history.csv")
-    if note:
-        pass  # the history says nothing more
-    elif not rows:
-        note = "no generation yet"
-    elif not store.best.exists():
-        note = "unfinished"
-    else:
-        try:
-            best = store.read_best()
-        except UserError:
-            note = "unreadable best.json"
-        else:
-            note = ", ".join((best.get("info") or {}).get("labels") or [])
-    fitness = best.get("fitness")
-    if not isinstance(fitness, int | float):
-        # NaN ranks below every number (a generation of only NaN has best NaN): max()
-        # would keep whichever came first.
-        numbers = [r["best"] for r in rows if not math.isnan(r["best"])]
-        fitness = max(numbers, default=math.nan)
-    return RunRow(
-        run=name,
-        preset=str(best.get("preset") or config.get("environment", "?")),
-        seed=best.get("seed", config.get("seed")),
-        generations=len(rows),
-        evaluations=int(rows[-1]["evaluations"]) if rows else 0,
-        fitness=float(fitness),
-        note=note,
-    )
+    return run_row(read_run_summary(run_dir, root))
+
+
+def run_row(summary: RunSummary) -> RunRow:
+    """A run's summary as a table row."""
+    return RunRow(run=summary.run, preset=summary.preset, seed=summary.seed,
+                  generations=summary.generations, evaluations=summary.evaluations,
+                  fitness=summary.fitness, note=summary.note)
 
 
 def format_table(rows: list[RunRow], fmt: TableFormat = "text") -> str:

@@ -1,0 +1,243 @@
+"""A sweep's tables and plots: table.md and table.csv (one row per run, or per cell with
+the mean best fitness over its seeds and the 95% t interval), fitness.png and each
+``[[plots]]`` figure.
+
+A run counts in its cell's statistics only when it finished (its best.json is readable)
+and did not fail, as in ``evobots report``; the others keep their row, marked by their
+note ("failed: <error>", "unfinished").
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import itertools
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from .results import RunRow, run_row
+from .summary import RunSummary, read_run_summary
+from .sweep_spec import Cell, PlotSpec, Sweep, key_field, value_label
+
+
+def write_outputs(sweep: Sweep, out: Path, cells: list[Cell],
+                  failed: dict[str, str] | None = None) -> list[Path]:
+    """table.md, table.csv, fitness.png and the [[plots]]; a failed run's Note is
+    "failed: <error>" and it counts in no cell's average."""
+    failed = failed or {}
+    summaries = [read_run_summary(out / c.name, out) for c in cells]
+    rows = [run_row(s) for s in summaries]
+    rows = [replace(r, note=f"failed: {failed[c.name]}") if c.name in failed else r
+            for c, r in zip(cells, rows, strict=True)]
+    # Only a run with a readable best.json is finished, as for `evobots report`: the others
+    # keep their row (marked by their note) and count in no cell's average.
+    rows = [r if _failed(r) or s.finished else replace(r, note=_unfinished_note(r.note))
+            for s, r in zip(summaries, rows, strict=True)]
+    md, text = out / "table.md", out / "table.csv"
+    if sweep.spec.table == "cells":
+        groups = cell_groups(cells, rows)
+        md.write_text(cells_markdown(sweep, groups))
+        text.write_text(cells_csv(sweep, groups))
+    else:
+        md.write_text(table_markdown(sweep, rows))
+        text.write_text(table_csv(rows))
+    plots = [plot_against(sweep, p, cell_groups(cells, rows), out) for p in sweep.spec.plots]
+    return [md, text, plot_sweep(sweep, out, cells, summaries), *plots]
+
+
+def _failed(row: RunRow) -> bool:
+    return row.note.startswith("failed: ")
+
+
+#: The Note of a run that has no readable best.json starts with this.
+UNFINISHED = "unfinished"
+
+
+def _unfinished_note(note: str) -> str:
+    return note if note.startswith(UNFINISHED) else (
+        f"{UNFINISHED} ({note})" if note else UNFINISHED)
+
+
+def _counted(row: RunRow) -> bool:
+    """Whether a run counts in its cell's statistics: finished, not failed."""
+    return not _failed(row) and not row.note.startswith(UNFINISHED)
+
+
+@dataclass
+class Group:
+    """The runs of one cell (every seed)."""
+
+    cell: Cell
+    rows: list[RunRow]
+
+    def value(self, key: str) -> Any:
+        return self.cell.overrides.get(key)
+
+    def stats(self) -> tuple[float, float, float]:
+        """Mean best fitness over the seeds and its 95% t interval (the mean twice when
+        there is a single seed)."""
+        import numpy as np
+
+        from ..report.stats import t_interval
+
+        f = np.array([r.fitness for r in self.rows if _counted(r)], dtype=np.float64)
+        f = f[np.isfinite(f)]
+        if len(f) == 0:
+            return math.nan, math.nan, math.nan
+        mean, lo, hi = t_interval(f)
+        return float(mean), float(lo), float(hi)
+
+    def counted(self) -> int:
+        """How many of its runs the statistics use (finished, not failed)."""
+        return sum(map(_counted, self.rows))
+
+    def note(self) -> str:
+        labels = sorted({lb.strip() for r in self.rows if _counted(r)
+                         for lb in r.note.split(",") if lb.strip()})
+        n = sum(map(_failed, self.rows))
+        waiting = [r.run for r in self.rows if not _failed(r) and not _counted(r)]
+        return ", ".join([*labels, *([f"{n} failed"] if n else []),
+                          *([f"{len(waiting)} unfinished ({' '.join(waiting)}), not "
+                             "counted"] if waiting else [])])
+
+
+def cell_groups(cells: list[Cell], rows: list[RunRow]) -> list[Group]:
+    groups: dict[tuple[tuple[str, str], ...], Group] = {}
+    for c, r in zip(cells, rows, strict=True):
+        groups.setdefault(c.group, Group(c, [])).rows.append(r)
+    return list(groups.values())
+
+
+def _columns(sweep: Sweep, groups: list[Group]) -> dict[str, str]:
+    if sweep.spec.columns:
+        return sweep.spec.columns
+    return {k: k for g in groups[:1] for k in g.cell.overrides if k not in sweep.spec.set
+            and k not in sweep.spec.quick}
+
+
+def cells_markdown(sweep: Sweep, groups: list[Group]) -> str:
+    """One row per cell: its columns, the average best fitness over the seeds with its 95%
+    interval, the seeds, and the labels of its champions."""
+    cols = _columns(sweep, groups)
+    heads = [*cols, "Average Best Fitness", "95% CI", "Seeds", "Note"]
+    lines = [f"# {sweep.spec.description or sweep.label}", "",
+             "| " + " | ".join(heads) + " |",
+             "|" + "---:|" * (len(heads) - 1) + "---|"]
+    for g in groups:
+        mean, lo, hi = g.stats()
+        vals = [value_label(g.value(k)) for k in cols.values()]
+        lines.append("| " + " | ".join([*vals, f"{mean:.4g}", f"[{lo:.4g}, {hi:.4g}]",
+                                        _seeds(g), g.note()]) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _seeds(g: Group) -> str:
+    """The seeds a cell's average is over, "2 of 3" while some are not counted."""
+    n = g.counted()
+    return str(n) if n == len(g.rows) else f"{n} of {len(g.rows)}"
+
+
+def cells_csv(sweep: Sweep, groups: list[Group]) -> str:
+    cols = _columns(sweep, groups)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow([*cols, "Average Best Fitness", "CI Low", "CI High", "Seeds", "Note"])
+    for g in groups:
+        mean, lo, hi = g.stats()
+        w.writerow([*(g.value(k) for k in cols.values()), repr(mean), repr(lo), repr(hi),
+                    g.counted(), g.note()])
+    return buf.getvalue()
+
+
+def plot_against(sweep: Sweep, plot: PlotSpec, groups: list[Group], out: Path) -> Path:
+    """Mean best fitness over seeds (with its 95% interval as error bars) against
+    ``plot.x``, one line per value of ``plot.lines`` (seed 001's two study figures)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.5, 4.2), dpi=110)
+    ax = fig.subplots()
+    lines: dict[Any, list[tuple[Any, float, float, float]]] = {}
+    for g in groups:
+        key = g.value(plot.lines) if plot.lines else None
+        mean, lo, hi = g.stats()
+        lines.setdefault(key, []).append((g.value(plot.x), mean, lo, hi))
+    colours = _colours()
+    for key, points in lines.items():
+        points.sort(key=lambda p: p[0])
+        xs = [p[0] for p in points]
+        ys = [p[1] for p in points]
+        err = [[p[1] - p[2] for p in points], [p[3] - p[1] for p in points]]
+        label = f"{key_field(plot.lines)} = {value_label(key)}" if plot.lines else None
+        ax.errorbar(xs, ys, yerr=err, color=next(colours), marker="o", ms=4, lw=1.3,
+                    capsize=3, label=label)
+    ax.set_xlabel(key_field(plot.x).replace("_", " "))
+    ax.set_ylabel("average best fitness (95% CI)")
+    ax.set_title(plot.title or sweep.spec.description or sweep.label, fontsize=9)
+    ax.grid(alpha=0.25)
+    if plot.lines:
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    path = out / plot.filename()
+    fig.savefig(path)
+    return path
+
+
+def table_markdown(sweep: Sweep, rows: list[RunRow]) -> str:
+    """The thesis's table: Run, Max Fitness, Note."""
+    lines = [f"# {sweep.spec.description or sweep.label}", "",
+             "| Run | Max Fitness | Note |", "|---|---:|---|"]
+    lines += [f"| {r.run} | {r.fitness:.6g} | {r.note} |" for r in rows]
+    return "\n".join(lines) + "\n"
+
+
+def table_csv(rows: list[RunRow]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["Run", "Max Fitness", "Note", "Seed", "Generations", "Evaluations"])
+    for r in rows:
+        w.writerow([r.run, repr(r.fitness), r.note, r.seed, r.generations, r.evaluations])
+    return buf.getvalue()
+
+
+def plot_sweep(sweep: Sweep, out: Path, cells: list[Cell],
+               summaries: list[RunSummary] | None = None) -> Path:
+    """Each run's best fitness per generation; one colour per first-axis value, the
+    baseline's runs dotted (seed 002's comparison lines). ``summaries``: the cells' runs
+    as already read (read here when not given)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(8, 4.5), dpi=110)
+    ax = fig.subplots()
+    first = next(iter(sweep.spec.axes), None)
+    colours = _colours()
+    by_label: dict[str, str] = {}
+    if summaries is None:
+        summaries = [read_run_summary(out / c.name, out) for c in cells]
+    for c, summary in zip(cells, summaries, strict=True):
+        if not summary.history_readable:
+            continue  # a run that failed before its first generation has no curve to draw
+        rows = summary.history
+        label = c.labels[first] if first else sweep.label
+        new = label not in by_label
+        colour = by_label.setdefault(label, next(colours))
+        dotted = sweep.spec.baseline is not None and label == sweep.spec.baseline
+        ax.plot([r["generation"] for r in rows], [r["best"] for r in rows], color=colour,
+                lw=1.2, ls=":" if dotted else "-", label=label if new else None)
+    ax.set_xlabel("generation")
+    ax.set_ylabel("max fitness")
+    ax.set_title(sweep.spec.description or sweep.label, fontsize=9)
+    ax.grid(alpha=0.25)
+    ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    path = out / "fitness.png"
+    fig.savefig(path)
+    return path
+
+
+def _colours() -> Iterator[str]:
+    return itertools.cycle(["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b",
+                            "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"])
+
