@@ -23,7 +23,7 @@ import pytest
 
 from evobots import cli
 from evobots.runs.sweep import load_sweep
-from tests.test_results_db import TINY
+from tests.test_results_db import CRASHY, FUNCTION_CONFIG, TINY
 
 
 def _unavailable(reason: str) -> None:
@@ -101,6 +101,14 @@ def _query(url: str, sql: str) -> list[tuple]:
         return conn.execute(sql).fetchall()
 
 
+def _execute(url: str, sql: str) -> None:
+    import psycopg
+
+    host = url.split("host=", 1)[1]
+    with psycopg.connect(host=host, user="evobots", dbname="sweeps") as conn:
+        conn.execute(sql)
+
+
 def test_a_sweep_records_its_runs_in_postgres_and_a_rerun_adds_nothing(postgres, tmp_path,
                                                                        capsys):
     sweep_file = tmp_path / "tiny.toml"
@@ -136,3 +144,41 @@ def test_a_sweep_records_its_runs_in_postgres_and_a_rerun_adds_nothing(postgres,
     assert cli.main(["sweep", "--status", str(other)]) == 0
     assert capsys.readouterr().out.splitlines()[-1].split() == ["total", "2", "0", "0", "0",
                                                                 "0"]
+
+
+def test_a_postgres_database_gets_the_head_revision_and_an_older_one_is_stamped(
+        postgres, tmp_path, capsys):
+    sweep_file = tmp_path / "tiny.toml"
+    sweep_file.write_text(TINY)
+    out = tmp_path / "v"
+    args = ["sweep", str(sweep_file), "--out", str(out), "--db", postgres, "--seeds", "1"]
+    assert cli.main(args) == 0
+    assert _query(postgres, "select version_num from alembic_version") == [("0001",)]
+    # As an evobots from before the schema's versions left it: the same tables, no version.
+    _execute(postgres, "drop table alembic_version")
+    capsys.readouterr()
+    assert cli.main(args) == 0
+    assert capsys.readouterr().err.count("finished before, skipped") == 2
+    assert _query(postgres, "select version_num from alembic_version") == [("0001",)]
+    # A newer evobots's database is refused in one line.
+    _execute(postgres, "update alembic_version set version_num = '0099'")
+    try:
+        assert cli.main(args) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and "newer evobots (schema revision 0099" in err
+    finally:
+        _execute(postgres, "update alembic_version set version_num = '0001'")
+
+
+def test_the_report_of_a_postgres_sweep_reads_its_failed_runs(postgres, tmp_path, capsys):
+    (tmp_path / "fn.toml").write_text(FUNCTION_CONFIG)
+    path = tmp_path / "crashy.toml"
+    path.write_text(CRASHY.format(base=tmp_path / "fn.toml"))
+    out = tmp_path / "c"
+    assert cli.main(["sweep", str(path), "--out", str(out), "--db", postgres]) == 1
+    assert not (out / "results.db").exists()
+    assert cli.main(["report", str(out)]) == 0
+    md = (out / "summary.md").read_text()
+    # Only the database knows why these runs have no best.json.
+    assert "| g7-01 | 7 | failed | ValueError: seven genes are bad luck |" in md
+    assert "| g7-02 | 7 | failed | ValueError: seven genes are bad luck |" in md
