@@ -12,7 +12,7 @@ venv: $(STAMP)
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev,bench,ray,postgres]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,bench,all]'
 	@touch $(STAMP)
 
 # Debian packages for headless rendering: installs what is missing when it can (root or

@@ -16,6 +16,7 @@ import pytest
 
 from evobots.cli import main
 from evobots.config import build_config
+from evobots.errors import installed
 from evobots.genomes.creature import GENE_SPEC_VARIANTS, gene_scales
 from evobots.robots.framework import FrameworkMotors, framework_body
 from evobots.runs.experiment import build_environment
@@ -24,6 +25,9 @@ from evobots.sim.framework_mountain import FrameworkMountain, pnoise2
 
 FIXTURES = Path(__file__).parent / "fixtures" / "framework"
 CASES = sorted(FIXTURES.glob("*.npz"))
+#: The tests that run creatures on PyBullet, an extra; the others run without it.
+needs_pybullet = pytest.mark.skipif(not installed("pybullet"),
+                                    reason="needs the pybullet extra")
 
 
 def _fixture(path: Path) -> tuple[np.ndarray, str, str, np.ndarray, float]:
@@ -46,6 +50,7 @@ def test_the_fixtures_cover_both_grounds_and_several_specs():
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.stem for c in CASES])
+@needs_pybullet
 def test_compat_on_pybullet_repeats_the_frameworks_trajectory(case):
     dna, spec, ground, theirs, figure = _fixture(case)
     env = _env(spec, ground)
@@ -58,6 +63,7 @@ def test_compat_on_pybullet_repeats_the_frameworks_trajectory(case):
     assert ours == pytest.approx(figure, abs=1e-9)
 
 
+@needs_pybullet
 def test_evaluate_prints_the_frameworks_own_distance(tmp_path, capsys):
     case = FIXTURES / "flat-random-2_3-0.npz"
     dna, spec, _, _, figure = _fixture(case)
@@ -76,6 +82,7 @@ def test_evaluate_prints_the_frameworks_own_distance(tmp_path, capsys):
     assert json.loads((tmp_path / "d" / "dna.csv.json").read_text()) == {"gene_spec": spec}
 
 
+@needs_pybullet
 def test_evaluate_of_an_imported_file_prints_run_creatures_distance(tmp_path, capsys):
     # As a user would: import a framework elite under its copy's spec, evaluate it in
     # compat on PyBullet on the run's own terrain (a mountain): the figure the framework's
@@ -201,6 +208,7 @@ def _dna_with_repeated_framework_names() -> np.ndarray:
             return dna
 
 
+@needs_pybullet
 def test_a_body_whose_framework_names_repeat_still_runs_and_says_so():
     # PyBullet refuses such a URDF ("Link name is not unique"): the framework itself
     # would stop; compat runs it with unique names and notes it.

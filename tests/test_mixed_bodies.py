@@ -11,6 +11,7 @@ alone.
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 import pytest
@@ -19,7 +20,6 @@ from evobots.robots.quadruped import QuadrupedOptions, quadruped_plan
 from evobots.sim.backend import PhysicsOptions, Trajectory
 from evobots.sim.mujoco import MujocoBackend, MujocoWorld
 from evobots.sim.plan import BodyPlan
-from evobots.sim.pybullet import PybulletBackend, PybulletWorld
 from evobots.sim.terrain import Terrain
 
 SECONDS = 0.6
@@ -133,17 +133,24 @@ def test_a_mixed_batch_simulates_each_body_as_it_is_alone(worlds, closed):
 
 
 @pytest.fixture(scope="module")
-def pybullet_worlds() -> list[PybulletWorld]:
-    backend = PybulletBackend()
+def pybullet_backend() -> Any:
+    # The MuJoCo tests above run on an install without the pybullet extra.
+    return pytest.importorskip("evobots.sim.pybullet", reason="needs the pybullet extra")
+
+
+@pytest.fixture(scope="module")
+def pybullet_worlds(pybullet_backend) -> list[Any]:
+    backend = pybullet_backend.PybulletBackend()
     return [backend.compile(p, Terrain("flat"), PhysicsOptions(settle=0.2)) for p in bodies()]
 
 
 @pytest.mark.parametrize("closed", [False, True], ids=["open-loop", "closed-loop"])
-def test_a_mixed_pybullet_batch_simulates_each_body_as_it_is_alone(pybullet_worlds, closed):
+def test_a_mixed_pybullet_batch_simulates_each_body_as_it_is_alone(pybullet_backend,
+                                                                    pybullet_worlds, closed):
     order = [0, 1, 2, 1, 0, 2]
     batch = [pybullet_worlds[i] for i in order]
     pol = policy(len(order), closed)
-    backend = PybulletBackend()
+    backend = pybullet_backend.PybulletBackend()
     mixed = backend.simulate(batch, pol, SECONDS)
     alone = [backend.simulate(w, pol.take(np.array([i])), SECONDS)[0]
              for i, w in enumerate(batch)]

@@ -30,6 +30,11 @@ def test_every_preset_has_a_fixture():
 
 @pytest.mark.parametrize("preset", sorted(SHORT))
 def test_preset_history_is_unchanged(preset, tmp_path):
+    from evobots.config import build_config
+
+    sim = getattr(build_config(preset, SHORT[preset])[0], "sim", None)
+    if getattr(sim, "engine", None) == "pybullet":  # an extra
+        pytest.importorskip("pybullet", reason="needs the pybullet extra")
     expected = (FIXTURES / f"{preset}.csv").read_text()
     got = history_of(preset, tmp_path / preset)
     if got == expected:

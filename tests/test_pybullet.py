@@ -12,17 +12,26 @@ import dataclasses
 import math
 
 import numpy as np
-import pybullet as pb
 import pytest
 
-import evobots.sim.pybullet as pbmod
-from evobots.controllers.base import Constant, Controller, Schedule
-from evobots.robots.quadruped import QuadrupedOptions, quadruped_plan
-from evobots.sim.backend import PhysicsOptions, Trajectory, get_backend
-from evobots.sim.plan import Actuator, BodyPlan, Geom, Joint, Link, Sensor, quat_to_mat
-from evobots.sim.pybullet import PybulletBackend, PybulletWorld
-from evobots.sim.terrain import Box, Terrain, TerrainSpec
-from evobots.sim.urdf import plan_to_urdf
+pb = pytest.importorskip("pybullet", reason="needs the pybullet extra")
+
+import evobots.sim.pybullet as pbmod  # noqa: E402
+from evobots.controllers.base import Constant, Controller, Schedule  # noqa: E402
+from evobots.robots.quadruped import QuadrupedOptions, quadruped_plan  # noqa: E402
+from evobots.sim.backend import PhysicsOptions, Trajectory, get_backend  # noqa: E402
+from evobots.sim.plan import (  # noqa: E402
+    Actuator,
+    BodyPlan,
+    Geom,
+    Joint,
+    Link,
+    Sensor,
+    quat_to_mat,
+)
+from evobots.sim.pybullet import PybulletBackend, PybulletWorld  # noqa: E402
+from evobots.sim.terrain import Box, Terrain, TerrainSpec  # noqa: E402
+from evobots.sim.urdf import plan_to_urdf  # noqa: E402
 
 FIELDS = ("time", "root_pos", "up_z", "foot_contact", "body_contact", "cheat", "targets",
           "joint_speed", "root_speed", "sensors")

@@ -178,5 +178,10 @@ class Environment(ABC):
         out.write_text(self.encoding.export(champion.genome, fmt, self._note(champion)))
         return out
 
+    def require(self) -> None:  # noqa: B027 - optional hook, most need nothing optional
+        """Raise a one-line :class:`~evobots.errors.UserError` when this install lacks an
+        optional package the settings need (an engine's extra). The runner asks before a
+        run writes a file or starts a worker; reading a run never asks."""
+
     def close(self) -> None:  # noqa: B027 - optional hook, most environments hold nothing
         """Release engine resources (thread pools, renderers)."""

@@ -242,6 +242,7 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
     from ..problem import eval_keys
     from ..runs import Runner
     from ..runs.store import atomic_write_text
+    from ..sim.backend import require_engine
 
     runner = Runner.open(args.run_dir)
     run_config: Any = runner.config
@@ -261,6 +262,8 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
         runner.environment.close()
     here = run_config.sim.engine
     there = other_engine(here)
+    # Before the first line of the table: both engines score every creature.
+    require_engine(there, f"crosscheck on {there}")
     config_here = run_config
     config_there, _ = build_config(str(runner.store.config), overrides={"sim.engine": there},
                                    overrides_from="crosscheck")

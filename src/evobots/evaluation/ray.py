@@ -84,14 +84,15 @@ def _probe(address: str, option: str) -> None:
                         f"({e.strerror or e}); start one with `ray start --head`") from None
 
 
-def connect(address: str | None = None, option: str = "--address") -> Any:
+def connect(address: str | None = None, option: str = "--address",
+            what: str = "--executor ray") -> Any:
     """Connect this process to Ray (once) and return the ``ray`` module.
 
     ``address`` (else ``EVOBOTS_RAY_ADDRESS``) is probed first so that a wrong one is one
     line, not minutes of retries; without one, ``ray.init()`` decides (see the module's
     docstring). Ray's logging stays quiet: no dashboard, no worker output on this terminal.
     """
-    ray = import_ray()
+    ray = import_ray(what)
     if ray.is_initialized():
         return ray
     address = resolve_address(address)
@@ -161,7 +162,8 @@ class RayEvaluator:
         config = environment.settings
         if address is None:
             address = getattr(config.run, "address", None)
-        self._ray = ray = connect(address, "--address" if address else "run.address")
+        self._ray = ray = connect(address, "--address" if address else "run.address",
+                                  "run.evaluator = 'ray'")
         self.workers = workers
         self._config = config.model_dump(mode="json")
         self._parts = parts_of(config.parts())

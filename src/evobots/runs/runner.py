@@ -185,6 +185,7 @@ class Runner:
         # A bad config fails before any I/O.
         runner = cls(config, run_dir, workers, preset, environment, trust=trust,
                      hint=hint or "`evobots run ... --trust`")
+        runner.environment.require()
         writable_folder(run_dir, f"--out {run_dir}")
         runner._lock = store.lock()
         # --force: nothing of the old run may outlive it (a stale best.json reads "finished",
@@ -288,6 +289,7 @@ class Runner:
     def run(self, progress: Progress | None = None, quiet: bool = True) -> RunResult:
         """Evolve to the end, then write the outputs (``quiet=False``: say what is slow)."""
         if not self.optimizer.done:  # a finished run only rewrites its outputs
+            self.environment.require()
             # Ray's workers are the cluster's CPUs, not this machine's: it warns itself.
             workers = worker_count(self.requested_workers, self.config.search.population,
                                    warn=self.config.run.evaluator != "ray")

@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 import numpy as np
 
+from ..errors import require_extra
 from .plan import BodyPlan
 from .replay import Poses
 from .terrain import Terrain
@@ -178,6 +179,17 @@ BACKENDS: dict[str, str] = {
     "mujoco": "evobots.sim.mujoco:MujocoBackend",
     "pybullet": "evobots.sim.pybullet:PybulletBackend",
 }
+#: Engines that come with an extra of evobots, not with every install: name -> (the module
+#: the engine imports, the extra that installs it).
+ENGINE_EXTRAS: dict[str, tuple[str, str]] = {"pybullet": ("pybullet", "pybullet")}
+
+
+def require_engine(name: str, what: str | None = None) -> None:
+    """A one-line :class:`~evobots.errors.UserError` naming the extra when engine ``name``
+    is not installed (``what``: how the message names the choice, e.g. the config key)."""
+    if name in ENGINE_EXTRAS:
+        module, extra = ENGINE_EXTRAS[name]
+        require_extra(module, extra, what or f"physics engine {name!r}")
 
 
 def get_backend(name: str = "mujoco", **kwargs: Any) -> Backend:
@@ -186,5 +198,6 @@ def get_backend(name: str = "mujoco", **kwargs: Any) -> Backend:
     except KeyError:
         raise ValueError(f"physics backend {name!r}: must be one of "
                          f"{', '.join(BACKENDS)}") from None
+    require_engine(name)
     module, cls = target.split(":")
     return getattr(import_module(module), cls)(**kwargs)

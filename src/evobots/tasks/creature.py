@@ -50,7 +50,15 @@ from ..controllers.base import Controller
 from ..errors import UserError
 from ..problem import Champion, Environment, EvalResult, rng_for
 from ..settings import Section
-from ..sim.backend import Backend, PhysicsOptions, Trajectory, World, available_cores, get_backend
+from ..sim.backend import (
+    Backend,
+    PhysicsOptions,
+    Trajectory,
+    World,
+    available_cores,
+    get_backend,
+    require_engine,
+)
 from ..sim.labels import (
     CREATURE_LABELS,
     CreatureThresholds,
@@ -334,6 +342,7 @@ class Creature(Environment):
 
     def framework_world(self, genome: np.ndarray, key: np.ndarray) -> World:
         """The framework's body for one genome, to be run call for call as it runs it."""
+        self.require()
         from ..robots.framework import framework_body
         from ..sim.pybullet.framework import FrameworkWorld
 
@@ -353,6 +362,10 @@ class Creature(Environment):
                               start=(x, y, 2.5 if z is None else z), arena=t.arena)
 
     # ------------------------------------------------------------------ engine
+    def require(self) -> None:
+        engine = self.settings.sim.engine
+        require_engine(engine, f"sim.engine = {engine!r}")
+
     @property
     def physics(self) -> PhysicsOptions:
         return self.settings.sim.options()
@@ -360,6 +373,7 @@ class Creature(Environment):
     @property
     def backend(self) -> Backend:
         if self._backend is None:
+            self.require()
             sim = self.settings.sim
             threads = sim.threads or max(1, available_cores() // max(1, self.settings.run.workers))
             self._backend = get_backend(sim.engine, threads=threads)
@@ -444,6 +458,7 @@ class Creature(Environment):
 
     def _simulate_framework(self, genome: np.ndarray, key: np.ndarray
                             ) -> tuple[Trajectory | None, World | None, list[str]]:
+        self.require()
         from ..sim.pybullet.build import p
         from ..sim.pybullet.framework import FrameworkWorld
 

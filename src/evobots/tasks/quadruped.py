@@ -37,6 +37,7 @@ from ..sim.backend import (
     World,
     available_cores,
     get_backend,
+    require_engine,
 )
 from ..sim.labels import (
     LABELS,
@@ -283,6 +284,10 @@ class Quadruped(Environment):
         if self._plan is None:
             self._plan = quadruped_plan(self.settings.robot.options())
         return self._plan
+
+    def require(self) -> None:
+        backend = self.settings.physics.backend
+        require_engine(backend, f"physics.backend = {backend!r}")
 
     @property
     def backend(self) -> Backend:

@@ -56,6 +56,7 @@ from typing import Any
 
 import numpy as np
 
+from ...errors import missing_extra
 from ..backend import PhysicsOptions
 from ..plan import BodyPlan, Geom, Link
 from ..start import start_angles
@@ -85,8 +86,15 @@ def _quiet_stderr() -> Iterator[None]:
         os.close(saved)
 
 
-with _quiet_stderr():
-    p: Any = import_module("pybullet")
+try:
+    with _quiet_stderr():
+        p: Any = import_module("pybullet")
+except ModuleNotFoundError as e:
+    if e.name != "pybullet":  # PyBullet is there but broken: its own error says more
+        raise
+    # Every path to PyBullet (backend, framework runs, cross-checks) imports this module,
+    # so this is the one line for all of them.
+    raise missing_extra("physics engine 'pybullet'", "pybullet") from None
 
 #: Joint speed clamp (rad/s); Bullet's own default is 100.
 MAX_JOINT_VELOCITY = 1000.0
