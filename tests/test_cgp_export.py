@@ -11,6 +11,7 @@ import pytest
 
 from evobots.controllers.cgp_graph import active_graph
 from evobots.report.cgp_diagram import draw_graph, to_dot
+from evobots.report.cgp_export import to_c, to_python
 
 from .conftest import make_task
 
@@ -56,7 +57,7 @@ CASES = [("cyclic", True), ("recurrent", True), ("feed-forward", True), ("cyclic
 def test_python_export_repeats_the_simulated_controller(mode, sensors, tmp_path):
     env, genome, times, inputs, targets = _recorded(mode, sensors, seed=11)
     path = tmp_path / "controller.py"
-    path.write_text(env.encoding.export(genome, "python", "test"))
+    path.write_text(to_python(env.encoding, genome, "test"))
     spec = importlib.util.spec_from_file_location("exported", path)
     assert spec and spec.loader
     module = importlib.util.module_from_spec(spec)
@@ -73,7 +74,7 @@ def test_python_export_repeats_the_simulated_controller(mode, sensors, tmp_path)
 def test_c_export_compiles_without_warnings_and_repeats_the_controller(mode, sensors,
                                                                        tmp_path):
     env, genome, times, inputs, targets = _recorded(mode, sensors, seed=12)
-    (tmp_path / "controller.c").write_text(env.encoding.export(genome, "c", "test"))
+    (tmp_path / "controller.c").write_text(to_c(env.encoding, genome, "test"))
     recurrent = mode == "recurrent"
     (tmp_path / "main.c").write_text(HARNESS % {
         "state": "    struct evobots_state s; evobots_reset(&s);" if recurrent else "",

@@ -16,6 +16,7 @@ from evobots.config import build_config
 from evobots.controllers.blocks import EXAMPLE, LIGHT_GA, SCOUT_ROM, expand, parse_behaviour
 from evobots.problem import Champion, eval_keys
 from evobots.report.lasm import lasm_program
+from evobots.report.render import render
 from evobots.runs.experiment import step_together
 from evobots.runs.runner import Runner
 from evobots.sim.field2d import EGA_RGB, PATH_CODE, Arena, World, path_fitness
@@ -372,12 +373,12 @@ def test_lasm_program_has_the_seeds_format():
 
 
 def test_outputs_path_png_and_gif(tmp_path):
-    """write_outputs with ``output.gif``: path.png, best.lasm and an animation whose path
+    """The outputs with ``output.gif``: path.png, best.lasm and an animation whose path
     grows frame by frame and ends where the simulated robot ends, in every panel."""
     task = _task("output.gif=true")
     genome = _genes("B05B01B01B02B01B03")
     champ = Champion(genome, 0.0, 0, 0, np.zeros(3, dtype=np.int64))
-    outs = task.write_outputs(tmp_path, champ)
+    outs = render(task.write_outputs(tmp_path, champ), tmp_path)
     assert {o.name for o in outs} == {"path.png", "best.lasm", "path.gif"}
     import imageio.v3 as iio
 
@@ -396,7 +397,7 @@ def test_outputs_path_png_and_gif(tmp_path):
         lx, ly = task.arena.positions[j]
         assert (frames[0, int(ly) // 2, j * (w + 2) + int(lx) // 2] == 255).all()
     # Off by default.
-    outs = _task().write_outputs(tmp_path / "b", champ)
+    outs = render(_task().write_outputs(tmp_path / "b", champ), tmp_path / "b")
     assert "path.gif" not in {o.name for o in outs}
 
 

@@ -17,6 +17,7 @@ from evobots.controllers.base import ControllerIO
 from evobots.controllers.cgp import CGPEncoding, CGPSettings, Graphs
 from evobots.controllers.cgp_functions import CONST_INTEGERS, FUNCTIONS, wave
 from evobots.errors import UserError
+from evobots.report.cgp_export import to_c, to_python
 from evobots.runs.sweep import load_sweep, sweep_names
 
 from .conftest import make_task
@@ -165,7 +166,7 @@ def test_python_and_c_exports_repeat_the_thesis_controller(tmp_path):
     assert {"wave", "wave2-shared", "const-int"} <= {
         n["function"] for n in env.encoding.decode(genome)["nodes"].values()}
     path = tmp_path / "controller.py"
-    path.write_text(env.encoding.export(genome, "python", "test"))
+    path.write_text(to_python(env.encoding, genome, "test"))
     spec = importlib.util.spec_from_file_location("exported_thesis", path)
     assert spec and spec.loader
     module = importlib.util.module_from_spec(spec)
@@ -175,7 +176,7 @@ def test_python_and_c_exports_repeat_the_thesis_controller(tmp_path):
     cc = shutil.which("cc")
     if cc is None:
         pytest.skip("no C compiler (cc)")
-    (tmp_path / "controller.c").write_text(env.encoding.export(genome, "c", "test"))
+    (tmp_path / "controller.c").write_text(to_c(env.encoding, genome, "test"))
     (tmp_path / "main.c").write_text(HARNESS)
     subprocess.run([cc, "-Wall", "-Werror", "-O1", "-o", str(tmp_path / "ctl"),
                     str(tmp_path / "main.c"), "-lm"], check=True, cwd=tmp_path)

@@ -18,8 +18,15 @@ from typing import Any
 
 import numpy as np
 
+from .artifacts import install_renderer
 from .errors import UserError
 from .genomes import GenomeSpace
+from .report.render import render
+
+# Runs hand back artifacts (a fitness history, a replay, a program) and never import
+# report/; the layer above both plugs report's renderer in, in every process that imports
+# evobots (a pool worker, a sweep's Ray task), so every run writes the same files.
+install_renderer(render)
 
 
 @dataclass(frozen=True)

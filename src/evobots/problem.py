@@ -2,17 +2,21 @@
 
 An environment (EvoTorch's "problem": it owns evaluation) declares its config sections, the
 genome space it evolves (its own, or the one of the controller encoding it drives), scores
-batches of genomes and writes its outputs. Evaluators and the run loop only see this
-interface; optimizers only see the genome space. Worker processes rebuild an environment
-from the plain config (never a pickled instance), so engine models live in lazy caches.
+batches of genomes and hands back its outputs: data files it writes itself and artifacts
+(:mod:`evobots.artifacts`) that report/ renders. Evaluators and the run loop only see this
+interface; optimizers only see the genome space. Worker processes build their own
+environment from plain config data (:func:`build_environment`, never a pickled instance),
+so engine models live in lazy caches.
 
 Every individual's randomness comes from its evaluation key ``(run seed, generation, index)``
-through :func:`rng_for`, so results never depend on worker count, chunking or scheduling.
+through :func:`rng_for` (:mod:`evobots.keys`), so results never depend on worker count,
+chunking or scheduling.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -20,7 +24,12 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 from pydantic import BaseModel
 
+from .artifacts import Artifact, Output
+from .config import validate
 from .genomes import GenomeSpace
+from .keys import eval_keys as eval_keys
+from .keys import rng_for as rng_for
+from .registry import CONTROLLERS, ENVIRONMENTS
 from .settings import NoSettings
 
 if TYPE_CHECKING:
@@ -47,21 +56,6 @@ class EvalResult:
             assert p.info is not None
             info.extend(p.info)
         return EvalResult(fit, info)
-
-
-def eval_keys(seed: int, generation: int, n: int, start: int = 0) -> np.ndarray:
-    """Evaluation keys (seed, generation, index) for a batch of ``n`` individuals."""
-    keys = np.empty((n, 3), dtype=np.int64)
-    keys[:, 0] = seed
-    keys[:, 1] = generation
-    keys[:, 2] = np.arange(start, start + n)
-    return keys
-
-
-def rng_for(key: np.ndarray | tuple[int, int, int], stream: int = 0) -> np.random.Generator:
-    """The evaluation RNG of one individual; ``stream`` separates independent uses."""
-    k = [int(x) for x in key]
-    return np.random.default_rng(np.random.SeedSequence([*k, stream]))
 
 
 @dataclass
@@ -109,6 +103,11 @@ class Environment(ABC):
         self.settings: Any = settings
         self.seed = seed
         self._encoding: Encoding | None = None
+        #: The plain config data this environment was built from and the parts it names
+        #: (``{kind: name}``), set by :func:`build_environment`: what a worker process
+        #: builds its own from. Empty for one made by hand.
+        self.data: dict[str, Any] = {}
+        self.parts: dict[str, str] = {}
 
     # ------------------------------------------------------------------ genome
     def controller_io(self) -> ControllerIO:
@@ -119,8 +118,6 @@ class Environment(ABC):
     def encoding(self) -> Encoding:
         """The controller encoding picked by ``[controller] kind`` (built once)."""
         if self._encoding is None:
-            from .registry import CONTROLLERS
-
             section = self.settings.controller
             self._encoding = CONTROLLERS.get(section.kind)(section, self.controller_io())
         return self._encoding
@@ -149,15 +146,20 @@ class Environment(ABC):
             return self.encoding.decode(genome)
         return {}
 
-    def write_outputs(self, run_dir: Path, champion: Champion, quiet: bool = False) -> list[Path]:
-        """Write environment-specific outputs (paths, programs, videos) into the run dir."""
+    def write_outputs(self, run_dir: Path, champion: Champion,
+                      quiet: bool = False) -> Sequence[Output]:
+        """The champion's outputs, in order: data files written here into ``run_dir``
+        (robot.json, replay.npz) and artifacts for report/ to render there (a replay's
+        video, the paths on a field, a program). ``quiet``: kept for environments that
+        render files of their own and say what is slow."""
         return []
 
-    def controller_outputs(self, run_dir: Path, champion: Champion) -> list[Path]:
-        """What the champion's controller writes of itself (a CGP's diagram and code)."""
+    def controller_outputs(self, champion: Champion) -> list[Artifact]:
+        """What the champion's controller shows of itself (a CGP graph: its diagram and
+        code), as artifacts."""
         if not self.controllers:
             return []
-        return self.encoding.write_outputs(run_dir, champion.genome, self._note(champion))
+        return self.encoding.artifacts(champion.genome, self._note(champion))
 
     def _note(self, champion: Champion) -> str:
         """Where an exported controller came from, for its header comment."""
@@ -170,13 +172,16 @@ class Environment(ABC):
         own = type(self).export_formats
         return own + (self.encoding.export_formats if self.controllers else ())
 
-    def export(self, champion: Champion, fmt: str, out: Path) -> Path:
-        """Write the champion in an external format; here the controller's formats."""
+    def export(self, champion: Champion, fmt: str, out: Path) -> Path | Artifact:
+        """The champion in an external format: a file written here (a model file) and its
+        path, or the artifact report/ renders in ``fmt`` to ``out`` (a program); here the
+        controller's formats."""
         if not self.controllers or fmt not in self.encoding.export_formats:
             raise NotImplementedError(fmt)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(self.encoding.export(champion.genome, fmt, self._note(champion)))
-        return out
+        for artifact in self.encoding.artifacts(champion.genome, self._note(champion)):
+            if fmt in artifact.formats:
+                return artifact
+        raise NotImplementedError(fmt)
 
     def require(self) -> None:  # noqa: B027 - optional hook, most need nothing optional
         """Raise a one-line :class:`~evobots.errors.UserError` when this install lacks an
@@ -185,3 +190,19 @@ class Environment(ABC):
 
     def close(self) -> None:  # noqa: B027 - optional hook, most environments hold nothing
         """Release engine resources (thread pools, renderers)."""
+
+
+def build_environment(data: dict[str, Any], source: str = "config") -> Environment:
+    """The environment that plain config data names, validated (errors are blamed on
+    ``source``) and built from its registered class; a worker process builds its own this
+    way from :attr:`Environment.data` once it has registered the parts."""
+    return environment_for(validate(data, source), data)
+
+
+def environment_for(config: Any, data: dict[str, Any] | None = None) -> Environment:
+    """The environment a validated config names (``data``: the plain data it was validated
+    from, else the config's own)."""
+    env: Environment = ENVIRONMENTS.get(config.environment)(config, config.seed)
+    env.data = data if data is not None else config.model_dump(mode="json")
+    env.parts = config.parts()
+    return env

@@ -348,12 +348,17 @@ def cmd_export(args: argparse.Namespace) -> int:
 def export_champion(runner: Any, fmt: str, out: Path | None, default_name: str) -> Path:
     """Write the champion of an opened run in ``fmt`` (a format its environment exports) to ``out``
     (default ``RUN_DIR/default_name``); returns the file written."""
+    from ..report.render import export
+
     try:
         if runner.optimizer.best_genome is None:
             raise UserError(f"{runner.store.root}: the run has no champion yet")
         out = writable_file(out, "--out") if out else runner.store.root / default_name
         try:
-            return Path(runner.environment.export(runner.champion(), fmt, out))
+            made = runner.environment.export(runner.champion(), fmt, out)
+            # A model file is written by the environment; a program is an artifact that
+            # report/ writes.
+            return made if isinstance(made, Path) else export(made, fmt, out)
         except OSError as e:
             raise UserError(f"--out {out}: cannot write ({e.strerror})") from None
     finally:

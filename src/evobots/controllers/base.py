@@ -19,11 +19,11 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 
+from ..artifacts import Artifact
 from ..genomes import GenomeSpace
 
 
@@ -146,7 +146,7 @@ class Encoding(ABC):
     #: Set by the registry: the name this encoding was registered under.
     registered_name: ClassVar[str] = ""
     Settings: ClassVar[type[Any]]
-    #: Code formats :meth:`export` writes (``evobots export --format``).
+    #: Code formats its :meth:`artifacts` are rendered to (``evobots export --format``).
     export_formats: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, settings: Any, io: ControllerIO) -> None:
@@ -166,10 +166,8 @@ class Encoding(ABC):
         """A human-readable phenotype of one genome, for best.json."""
         return {}
 
-    def export(self, genome: np.ndarray, fmt: str, note: str = "") -> str:
-        """One genome's controller as standalone code in ``fmt``."""
-        raise NotImplementedError(fmt)
-
-    def write_outputs(self, run_dir: Path, genome: np.ndarray, note: str = "") -> list[Path]:
-        """Files that show or carry the champion's controller (diagrams, code)."""
+    def artifacts(self, genome: np.ndarray, note: str = "") -> list[Artifact]:
+        """What shows or carries one genome's controller (a CGP graph, drawn as a diagram
+        and written as code for :attr:`export_formats`), for report/ to render; ``note``
+        says where it came from."""
         return []

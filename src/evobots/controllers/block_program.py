@@ -22,7 +22,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from ..genomes import PAD, IntSpace
-from ..problem import rng_for
+from ..keys import rng_for
 from ..settings import Section
 from .base import Controller, ControllerIO, Encoding
 from .blocks import BlockSet, BlockSetName, format_sequence, get_block_set

@@ -27,18 +27,20 @@ front for the batch and simulated open loop.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import cached_property, lru_cache
-from pathlib import Path
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
+from ..artifacts import Artifact
 from ..errors import UserError
 from ..genomes.cgp import MODES, CGPSpace, Mode
 from ..settings import Section
 from .base import Controller, ControllerIO, Encoding
 from .cgp_functions import FUNCTION_SETS, Fn, Function, function_table
+from .cgp_graph import ActiveGraph, active_graph, describe
 
 #: Node values are kept within this magnitude, so no product or sum overflows to inf/NaN.
 BIG = 1e12
@@ -496,28 +498,31 @@ class CGPEncoding(Encoding):
         return tuple(f"in{i}" for i in range(self.n_inputs))
 
     def decode(self, genome: np.ndarray) -> dict[str, Any]:
-        from .cgp_graph import describe
-
         return describe(self, genome)
 
-    def export(self, genome: np.ndarray, fmt: str, note: str = "") -> str:
-        from ..report import cgp_export
+    def program(self, genome: np.ndarray, note: str = "") -> CGPProgram:
+        """One genome's controller as plain data, for report/ to draw and write as code."""
+        return CGPProgram(active_graph(self, genome), self.reads,
+                          self.settings.output_scaling, self.space.n_nodes, note)
 
-        if fmt == "c":
-            return cgp_export.to_c(self, genome, note)
-        if fmt == "python":
-            return cgp_export.to_python(self, genome, note)
-        raise NotImplementedError(fmt)
+    def artifacts(self, genome: np.ndarray, note: str = "") -> list[Artifact]:
+        """The champion's graph: ``cgp.svg`` and ``cgp.png`` (its diagram),
+        ``controller.c`` and ``controller.py`` (the same controller as standalone code)."""
+        return [self.program(genome, note)]
 
-    def write_outputs(self, run_dir: Path, genome: np.ndarray, note: str = "") -> list[Path]:
-        """``cgp.svg`` and ``cgp.png`` (the active graph), ``controller.c`` and
-        ``controller.py`` (the same controller as standalone code)."""
-        from ..report.cgp_diagram import draw_graph
-        from .cgp_graph import active_graph
 
-        out = draw_graph(active_graph(self, genome), run_dir / "cgp.svg")
-        for fmt, name in (("c", "controller.c"), ("python", "controller.py")):
-            path = run_dir / name
-            path.write_text(self.export(genome, fmt, note))
-            out.append(path)
-        return out
+@dataclass(frozen=True)
+class CGPProgram(Artifact):
+    """A CGP controller as plain data: its active graph and what code written from it
+    needs (whether it reads its inputs, how outputs are scaled, the node count)."""
+
+    formats: ClassVar[tuple[str, ...]] = ("c", "python")
+
+    graph: ActiveGraph
+    #: False: evolved without sensors, every input reads DEFAULT_INPUT.
+    reads: bool
+    #: ``controller.output_scaling``: "clip" or "tanh".
+    scaling: str
+    n_nodes: int
+    #: Where it came from, for the code's header comment.
+    note: str = ""

@@ -1,9 +1,10 @@
 """A persistent process-pool evaluator: each worker rebuilds the environment once.
 
 Workers receive plain data, never a pickled environment or a config class made at run
-time: the config as a dict and the classes of the parts it names (pickled by reference
-when they live in a module, by value when they were defined in a script or a notebook).
-Each worker registers those parts, validates the config and builds its own environment,
+time: the config data the environment was built from (:attr:`Environment.data`) and the
+classes of the parts it names (pickled by reference when they live in a module, by value
+when they were defined in a script or a notebook). Each worker registers those parts and
+builds its own environment from the data (:func:`evobots.problem.build_environment`),
 engine models included. The pool is loky's (joblib's) ProcessPoolExecutor: fresh
 interpreters like ``spawn`` (no engine state, thread or GL context is inherited), but it
 never re-runs the user's ``__main__``, so a script without an ``if __name__ ==
@@ -17,20 +18,26 @@ from typing import Any
 
 import numpy as np
 
-from ..problem import Environment, EvalResult
+from ..problem import Environment, EvalResult, build_environment
+from ..registry import parts_of, register_parts
 from .base import split
 
 _ENVIRONMENT: Environment | None = None
 
 
-def _init(config: dict[str, Any], parts: dict[str, dict[str, Any]]) -> None:
+def _init(data: dict[str, Any], parts: dict[str, dict[str, Any]]) -> None:
     global _ENVIRONMENT
-    from ..config import validate
-    from ..registry import register_parts
-    from ..runs.experiment import build_environment
-
     register_parts(parts)
-    _ENVIRONMENT = build_environment(validate(config, "worker config"))
+    _ENVIRONMENT = build_environment(data, "worker config")
+
+
+def worker_data(environment: Environment) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
+    """What a worker builds its own ``environment`` from: the config data it was built
+    from and the classes of the parts that names."""
+    if not environment.data:
+        raise ValueError(f"{type(environment).__name__}: not made by build_environment, so "
+                         "no worker can build it from plain data")
+    return environment.data, parts_of(environment.parts)
 
 
 def _work(genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
@@ -44,17 +51,14 @@ class ProcessPool:
     def __init__(self, environment: Environment, workers: int, chunks_per_worker: int = 2) -> None:
         from loky import ProcessPoolExecutor
 
-        from ..registry import parts_of
-
         if workers < 1:
             raise ValueError("workers must be >= 1")
         self.workers = workers
         self.chunks = workers * chunks_per_worker
-        config = environment.settings
         self._pool = ProcessPoolExecutor(
             max_workers=workers,
             initializer=_init,
-            initargs=(config.model_dump(mode="json"), parts_of(config.parts())),
+            initargs=worker_data(environment),
         )
 
     def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:

@@ -1,7 +1,8 @@
 """A Ray evaluator: fitness evaluation spread over the actors of a Ray cluster.
 
 Each actor builds its own environment once, from plain data as a process-pool worker does
-(the config as a dict and the classes of the parts it names), and keeps it, compiled
+(the config data the environment was built from and the classes of the parts it names),
+and keeps it, compiled
 simulator models included, for every batch of the run. A batch is cut into contiguous
 chunks, each one Ray task: big enough to cost at least :data:`MIN_TASK_S` (Ray spends about
 a millisecond on every task), and no more than :data:`CHUNKS_PER_WORKER` per actor. The
@@ -33,8 +34,11 @@ from typing import Any
 import numpy as np
 
 from ..errors import UserError
-from ..problem import Environment, EvalResult
+from ..problem import Environment, EvalResult, build_environment
+from ..registry import register_parts
+from ..sim.backend import available_cores
 from .base import split
+from .pool import worker_data
 
 #: The shortest task worth sending: Ray's own cost per task is about 1 ms.
 MIN_TASK_S = 0.010
@@ -118,16 +122,11 @@ class _Worker:
     """One actor: its own environment, built once from plain data."""
 
     def __init__(self, config: dict[str, Any], parts: dict[str, dict[str, Any]]) -> None:
-        from ..config import validate
-        from ..registry import register_parts
-        from ..runs.experiment import build_environment
-        from ..sim.backend import available_cores
-
         register_parts(parts)
         # An actor holds one CPU, so an engine sizing its threads as the cores divided by
         # run.workers gets one; [run] never changes results.
         config = {**config, "run": {**config.get("run", {}), "workers": available_cores()}}
-        self.environment = build_environment(validate(config, "ray worker config"))
+        self.environment = build_environment(config, "ray worker config")
 
     def pid(self) -> int:
         return os.getpid()
@@ -155,18 +154,14 @@ class RayEvaluator:
 
     def __init__(self, environment: Environment, workers: int,
                  address: str | None = None) -> None:
-        from ..registry import parts_of
-
         if workers < 1:
             raise ValueError("workers must be >= 1")
-        config = environment.settings
+        self._config, self._parts = worker_data(environment)
         if address is None:
-            address = getattr(config.run, "address", None)
+            address = (self._config.get("run") or {}).get("address")
         self._ray = ray = connect(address, "--address" if address else "run.address",
                                   "run.evaluator = 'ray'")
         self.workers = workers
-        self._config = config.model_dump(mode="json")
-        self._parts = parts_of(config.parts())
         cpus = cluster_cpus(ray)
         if cpus and workers > cpus:
             print(f"evobots: warning: {workers} Ray workers on {cpus:g} cluster CPUs; more "

@@ -23,9 +23,9 @@ import re
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-from ..controllers.cgp import BIG, DEFAULT_INPUT
+from ..controllers.cgp import BIG, DEFAULT_INPUT, CGPProgram
 from ..controllers.cgp_functions import EXP_CAP, FUNCTIONS, TINY, WAVE_SECONDS
-from ..controllers.cgp_graph import ActiveGraph, Node, active_graph
+from ..controllers.cgp_graph import ActiveGraph, Node
 
 if TYPE_CHECKING:
     import numpy as np
@@ -127,10 +127,28 @@ def _lines(graph: ActiveGraph, lang: str, scaling: str = "clip"
 
 
 def to_c(encoding: CGPEncoding, genome: np.ndarray, note: str = "") -> str:
-    graph = active_graph(encoding, genome)
-    reads = encoding.reads
-    body, outs = _lines(graph, "c", encoding.settings.output_scaling)
-    nn = encoding.space.n_nodes
+    """One genome's controller as C (see the module's docstring)."""
+    return c_code(encoding.program(genome, note))
+
+
+def to_python(encoding: CGPEncoding, genome: np.ndarray, note: str = "") -> str:
+    """One genome's controller as Python (see the module's docstring)."""
+    return python_code(encoding.program(genome, note))
+
+
+def code(program: CGPProgram, fmt: str) -> str:
+    """``program`` in ``fmt``, one of :data:`FORMATS`."""
+    if fmt == "c":
+        return c_code(program)
+    if fmt == "python":
+        return python_code(program)
+    raise NotImplementedError(fmt)
+
+
+def c_code(program: CGPProgram) -> str:
+    graph, reads, note = program.graph, program.reads, program.note
+    body, outs = _lines(graph, "c", program.scaling)
+    nn = program.n_nodes
     ni = len(graph.inputs)
     passes = 2 if graph.mode == "cyclic" else 1
     recurrent = graph.mode == "recurrent"
@@ -189,11 +207,10 @@ def to_c(encoding: CGPEncoding, genome: np.ndarray, note: str = "") -> str:
     return "\n".join([*head, _helpers(C_HELPERS, code, "\n"), *code])
 
 
-def to_python(encoding: CGPEncoding, genome: np.ndarray, note: str = "") -> str:
-    graph = active_graph(encoding, genome)
-    reads = encoding.reads
-    body, outs = _lines(graph, "python", encoding.settings.output_scaling)
-    nn = encoding.space.n_nodes
+def python_code(program: CGPProgram) -> str:
+    graph, reads, note = program.graph, program.reads, program.note
+    body, outs = _lines(graph, "python", program.scaling)
+    nn = program.n_nodes
     ni = len(graph.inputs)
     passes = 2 if graph.mode == "cyclic" else 1
     ins = (", ".join(f"{i}: {n}" for i, n in enumerate(graph.inputs)) if reads

@@ -41,6 +41,7 @@ from .db_schema import (  # the tables and versions, also read from here
     HEAD,  # noqa: F401
     champions,
     check_revision,
+    create_wal_database,
     generations,
     metadata,  # noqa: F401
     migrate,
@@ -103,21 +104,6 @@ def _db_error(origin: str, e: Exception) -> UserError:
     return UserError(f"{origin}: {first}")
 
 
-def pid_alive(pid: int) -> bool:
-    """Whether a process ``pid`` runs on this machine (one of another user counts)."""
-    import os
-
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    except OSError:
-        return True
-    return True
-
-
 # ---------------------------------------------------------------------------- rows
 def _number(v: Any) -> float | None:
     """A finite float, or None (best.json writes inf and nan as strings)."""
@@ -138,35 +124,6 @@ def _cell_json(v: Any) -> str:
 
 
 # ---------------------------------------------------------------------------- the database
-def _create_wal_database(path: Path, origin: str | None = None) -> None:
-    """Make an empty SQLite database already in WAL mode, then put it in place: switching a
-    new file to WAL writes its header under a rollback journal, and a reader opening it
-    just then would find it locked."""
-    import os
-    import sqlite3
-
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        conn = sqlite3.connect(tmp)
-        try:
-            conn.execute("PRAGMA journal_mode = WAL")
-        finally:
-            conn.close()
-        try:
-            os.link(tmp, path)  # never replaces a database another driver just made
-        except FileExistsError:
-            pass
-    except (OSError, sqlite3.Error) as e:
-        why = getattr(e, "strerror", None) or str(e)
-        if not path.parent.is_dir():
-            why = f"no folder {path.parent}"
-        raise UserError(f"{origin or path}: cannot create the results database ({why})") \
-            from None
-    finally:
-        for leftover in (tmp, tmp.with_name(tmp.name + "-wal"), tmp.with_name(tmp.name + "-shm")):
-            leftover.unlink(missing_ok=True)
-
-
 class ResultsDB:
     """A results database (SQLAlchemy Core). ``writer=True`` (the sweep driver) creates the
     tables, switches SQLite to WAL and takes SQLite's write lock at the start of each
@@ -203,7 +160,7 @@ class ResultsDB:
         if path and path != ":memory:" and not Path(path).exists():
             if not self.writer:
                 raise UserError(f"{path}: no results database (has the sweep started?)")
-            _create_wal_database(Path(path), self.origin)
+            create_wal_database(Path(path), self.origin)
         engine = sa.create_engine(self.url, connect_args={"timeout": 30.0})
         begin = "BEGIN IMMEDIATE" if self.writer else "BEGIN"
 

@@ -1,5 +1,6 @@
-"""The results database's schema: its tables (SQLAlchemy Core) and their versions, Alembic
-migrations shipped in runs/migrations/ and applied when the sweep driver opens a database.
+"""The results database's making: its SQLite file, its tables (SQLAlchemy Core) and their
+versions, Alembic migrations shipped in runs/migrations/ and applied when the sweep driver
+opens a database.
 
 A shared PostgreSQL database outlives an evobots version, so the schema has revisions, as
 Optuna's RDB storage has: the driver upgrades a database to this evobots's head revision
@@ -120,6 +121,36 @@ champions = Table(
     Column("labels", Text, nullable=False),
     Column("generation", Integer),
 )
+
+
+# ---------------------------------------------------------------------------- the file
+def create_wal_database(path: Path, origin: str | None = None) -> None:
+    """Make an empty SQLite database already in WAL mode, then put it in place: switching a
+    new file to WAL writes its header under a rollback journal, and a reader opening it
+    just then would find it locked."""
+    import os
+    import sqlite3
+
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        conn = sqlite3.connect(tmp)
+        try:
+            conn.execute("PRAGMA journal_mode = WAL")
+        finally:
+            conn.close()
+        try:
+            os.link(tmp, path)  # never replaces a database another driver just made
+        except FileExistsError:
+            pass
+    except (OSError, sqlite3.Error) as e:
+        why = getattr(e, "strerror", None) or str(e)
+        if not path.parent.is_dir():
+            why = f"no folder {path.parent}"
+        raise UserError(f"{origin or path}: cannot create the results database ({why})") \
+            from None
+    finally:
+        for leftover in (tmp, tmp.with_name(tmp.name + "-wal"), tmp.with_name(tmp.name + "-shm")):
+            leftover.unlink(missing_ok=True)
 
 
 # ---------------------------------------------------------------------------- versions

@@ -22,8 +22,8 @@ import numpy as np
 
 from ..algorithms import Optimizer, rank_values
 from ..config import BaseConfig
-from ..problem import Champion, Environment, EvalResult, eval_keys
-from ..registry import ENVIRONMENTS, OPTIMIZERS
+from ..problem import Champion, Environment, EvalResult, environment_for, eval_keys
+from ..registry import OPTIMIZERS
 
 #: Separates the optimizer's random stream from anything else seeded by the run.
 GA_STREAM = 0x6A
@@ -44,9 +44,9 @@ def run_seed_sequences(seed: int) -> tuple[np.random.SeedSequence, np.random.See
 
 
 def build_environment(config: BaseConfig) -> Environment:
-    """The environment a config names, built from its registered class."""
-    env: Environment = ENVIRONMENTS.get(config.environment)(config, config.seed)
-    return env
+    """The environment a validated config names, built from its registered class (plain
+    config data: :func:`evobots.problem.build_environment`)."""
+    return environment_for(config)
 
 
 def build_optimizer(config: BaseConfig, environment: Environment) -> Optimizer:

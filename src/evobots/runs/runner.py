@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from ..algorithms import Optimizer
+from ..artifacts import FitnessHistory, Output, render
 from ..config import BaseConfig, load_run_config, run_config_header, to_toml
 from ..errors import UserError
 from ..evaluation import make_evaluator
@@ -389,10 +390,9 @@ class Runner:
                     None)
 
     def finish(self, quiet: bool = True) -> tuple[list[Path], Champion]:
-        """Write fitness.png, the environment's outputs and best.json; returns them and the
-        champion."""
-        from ..report.plots import plot_fitness
-
+        """Write fitness.png, the environment's and the controller's outputs and best.json;
+        returns them and the champion. The pictures and programs are artifacts, rendered
+        by the renderer the layer above installed (:func:`evobots.artifacts.render`)."""
         champ = self.champion()
         space = self.optimizer.space
         best = {
@@ -411,12 +411,14 @@ class Runner:
             "evaluations_to_success": self.evaluations_to_success(),
             "wall_s": round(sum(r["wall_s"] for r in self.rows), 3),
         }
+        root = self.store.root
         try:
-            plot_fitness(self.rows, self.store.read_fitness_log(self.sizes),
-                         self.store.fitness_png, title=f"{self.preset} (seed {self.config.seed})")
-            outputs = [self.store.fitness_png]
-            outputs += self.environment.write_outputs(self.store.root, champ, quiet=quiet)
-            outputs += self.environment.controller_outputs(self.store.root, champ)
+            history = FitnessHistory(self.rows, self.store.read_fitness_log(self.sizes),
+                                     title=f"{self.preset} (seed {self.config.seed})")
+            items: list[Output] = [history]
+            items += self.environment.write_outputs(root, champ, quiet=quiet)
+            items += self.environment.controller_outputs(champ)
+            outputs = render(items, root, quiet=quiet, video=self.config.run.video)
             # best.json last: it marks the run finished, so a run killed while its video
             # renders is still unfinished, and `evobots resume` writes the outputs again.
             self.store.write_best(best)

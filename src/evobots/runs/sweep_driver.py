@@ -70,6 +70,19 @@ def run_sweep(sweep: Sweep, out: Path, *, seeds: int | None = None, quick: bool 
                          force=force, max_runs=max_runs, trust=trust).outputs
 
 
+def pid_alive(pid: int) -> bool:
+    """Whether a process ``pid`` runs on this machine (one of another user counts)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    except OSError:
+        return True
+    return True
+
+
 def _silent(text: str) -> None:
     pass
 
@@ -237,8 +250,6 @@ class SweepDriver:
                         stale_before: float) -> bool:
         """Whether another live sweep process holds the run (then left alone); one of this
         machine whose process is gone is taken over."""
-        from .db import pid_alive
-
         if state.status != "running" or (state.heartbeat or 0) < stale_before:
             return False
         if (state.host == self.host and state.pid is not None

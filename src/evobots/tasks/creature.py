@@ -46,6 +46,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, Literal
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
+from ..artifacts import Output, ReplayMedia
 from ..controllers.base import Controller
 from ..errors import UserError
 from ..problem import Champion, Environment, EvalResult, rng_for
@@ -539,8 +540,10 @@ class Creature(Environment):
                                "distance": champion.info.get("distance"), "replayed": info,
                                "engine": self.settings.sim.engine})
 
-    def write_outputs(self, run_dir: Path, champion: Champion, quiet: bool = False) -> list[Path]:
-        from ..report.video import champion_media
+    def write_outputs(self, run_dir: Path, champion: Champion,
+                      quiet: bool = False) -> list[Output]:
+        """``robot.json``, ``dna.csv`` and ``replay.npz``, and the replay to film
+        (``champion.png``, ``champion.mp4``)."""
         from ..sim.dna_csv import write_dna_csv
 
         plan, _, _ = self.body(champion.genome)
@@ -549,9 +552,7 @@ class Creature(Environment):
         dna = write_dna_csv(self.space.genes(champion.genome), run_dir / "dna.csv",
                             self.settings.dna.gene_spec)
         saved = self.replay(champion).save(run_dir / "replay.npz")
-        return [robot, Path(dna), saved, *champion_media(Replay.load(saved), run_dir,
-                                                         basename="champion", quiet=quiet,
-                                                         video=self.settings.run.video)]
+        return [robot, Path(dna), saved, ReplayMedia(saved)]
 
     def export(self, champion: Champion, fmt: str, out: Path) -> Path:
         out.parent.mkdir(parents=True, exist_ok=True)

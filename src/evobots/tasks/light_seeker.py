@@ -20,12 +20,14 @@ LEGO Scout assembler program, also ``evobots export RUN_DIR --format lasm``) and
 
 from __future__ import annotations
 
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
+from ..artifacts import Artifact, Output
 from ..controllers.base import ControllerIO
 from ..controllers.block_program import BlockProgram, BlocksEncoding
 from ..controllers.blocks import BlockSet
@@ -219,29 +221,59 @@ class LightField(Environment):
         """Light positions shown in path.png: the one that was used, or all of them."""
         return [0] if self.mode == "fixed" else list(range(len(self.arena.positions)))
 
-    def write_outputs(self, run_dir: Path, champion: Champion, quiet: bool = False) -> list[Path]:
-        from ..report.paths import plot_paths, write_path_gif
-
+    def write_outputs(self, run_dir: Path, champion: Champion,
+                      quiet: bool = False) -> list[Output]:
+        """``path.png``, ``best.lasm`` and, with ``output.gif``, ``path.gif``: as
+        artifacts, which report/ renders."""
         idx = np.asarray(self.panels())
         per, rollout = self.on_lights(champion.genome[None], champion.key[None], idx,
                                       record=True)
-        fit = per[0]
         text = self.behaviour(champion.genome)
         assert rollout.xy is not None
-        outputs = [plot_paths(
-            self.arena, idx, rollout.xy, fit, run_dir / "path.png",
-            title=f"{text}  ({self.blocks.name}, light {self.mode})")]
-        outputs.append(self.export(champion, "lasm", run_dir / "best.lasm"))
+        paths = FieldPaths(self.arena, idx, rollout.xy, per[0],
+                           title=f"{text}  ({self.blocks.name}, light {self.mode})")
+        outputs: list[Output] = [paths, self.program(champion)]
         if self.settings.output.gif:
-            outputs.append(write_path_gif(self.arena, idx, rollout.xy, run_dir / "path.gif"))
+            outputs.append(replace(paths, animated=True))
         return outputs
 
-    def export(self, champion: Champion, fmt: str, out: Path) -> Path:
-        from ..report.lasm import write_lasm
-
-        if fmt != "lasm":
-            return super().export(champion, fmt, out)
-        genes = [int(g) for g in champion.genome if g != PAD]
+    def program(self, champion: Champion) -> LasmProgram:
+        """The champion as a LEGO Scout program (``best.lasm``)."""
+        genes = tuple(int(g) for g in champion.genome if g != PAD)
         note = (f"evobots light-seeker: seed {self.seed}, light {self.mode}, "
                 f"fitness {champion.fitness:g}")
-        return write_lasm(self.blocks, genes, out, note=note)
+        return LasmProgram(self.blocks, genes, note)
+
+    def export(self, champion: Champion, fmt: str, out: Path) -> Path | Artifact:
+        if fmt != "lasm":
+            return super().export(champion, fmt, out)
+        return self.program(champion)
+
+
+@dataclass(frozen=True)
+class FieldPaths(Artifact):
+    """The champion's paths on the field, one panel per light position: ``path.png``
+    (titled ``title``), or with ``animated`` the same panels growing in ``path.gif``."""
+
+    arena: Arena
+    #: The light position of each panel (indices into ``arena.positions``).
+    panels: np.ndarray
+    #: (panels, T, 2) pixel positions.
+    xy: np.ndarray
+    #: The fitness on each panel's light.
+    fitness: np.ndarray
+    title: str = ""
+    animated: bool = False
+
+
+@dataclass(frozen=True)
+class LasmProgram(Artifact):
+    """A flat block sequence (0-based indices into ``blocks``) as a LEGO Scout assembler
+    program (:mod:`evobots.report.lasm`)."""
+
+    formats: ClassVar[tuple[str, ...]] = ("lasm",)
+
+    blocks: BlockSet
+    genes: tuple[int, ...]
+    #: Where it came from, for the program's header comment.
+    note: str = ""

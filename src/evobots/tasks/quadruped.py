@@ -24,6 +24,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
+from ..artifacts import Artifact, Output, ReplayMedia
 from ..controllers.base import Controller, ControllerIO
 from ..errors import UserError
 from ..problem import Champion, Environment, EvalResult, rng_for
@@ -408,16 +409,15 @@ class Quadruped(Environment):
                                "labels": champion.info.get("labels"),
                                "distance": champion.info.get("distance"), "replayed": info})
 
-    def write_outputs(self, run_dir: Path, champion: Champion, quiet: bool = False) -> list[Path]:
+    def write_outputs(self, run_dir: Path, champion: Champion,
+                      quiet: bool = False) -> list[Output]:
+        """``robot.json`` and ``replay.npz``, and the replay to film (``champion.png``,
+        ``champion.mp4``)."""
         robot = run_dir / "robot.json"
         robot.write_text(self.plan.to_json() + "\n")
-        from ..report.video import champion_media
-
         # The video is drawn from the saved replay data, as any later viewer would draw it.
         saved = self.replay(champion).save(run_dir / "replay.npz")
-        return [robot, saved, *champion_media(Replay.load(saved), run_dir,
-                                              basename="champion", quiet=quiet,
-                                              video=self.settings.run.video)]
+        return [robot, saved, ReplayMedia(saved)]
 
     def model_text(self, champion: Champion, fmt: str) -> str:
         """The champion's robot and terrain as a model file (MJCF)."""
@@ -427,7 +427,7 @@ class Quadruped(Environment):
         return self.backend.export(self.plan, self.terrain(np.asarray(champion.key)),
                                    self.physics, fmt)
 
-    def export(self, champion: Champion, fmt: str, out: Path) -> Path:
+    def export(self, champion: Champion, fmt: str, out: Path) -> Path | Artifact:
         if fmt not in type(self).export_formats:  # the controller's code
             return super().export(champion, fmt, out)
         out.parent.mkdir(parents=True, exist_ok=True)
