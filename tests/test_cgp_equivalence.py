@@ -106,7 +106,7 @@ def test_a_family_equals_mutants_and_their_phenotype_check():
             # Children remembered with their parent's graph decode as they would alone.
             for kid in plain:
                 entry = sp._entry(kid)
-                fresh = sp._walk(kid)
+                fresh = sp.decoder.reference(kid)
                 assert (entry.nodes, entry.stages) == (fresh.nodes, fresh.stages)
                 nodes = np.array(fresh.nodes, dtype=np.int64)
                 np.testing.assert_array_equal(sp.expressed(kid[None])[0],
@@ -158,9 +158,11 @@ def test_walks_equal_a_plain_recursive_walk():
                                            odd[:, kinds == SOURCE])
         for genome in np.concatenate([pop, bad, odd]):
             active, levels = _plain_active_levels(sp, genome)
-            assert sp._walk(genome).active(sp.n_nodes).tolist() == active
-            if sp.mode == "feed-forward":
-                assert sp._walk(genome).levels(sp.n_nodes).tolist() == levels
+            # The fast walks behind the decoder's seam, and its readable reference.
+            for walked in (sp.decoder.walk(genome), sp.decoder.reference(genome)):
+                assert walked.active(sp.n_nodes).tolist() == active
+                if sp.mode == "feed-forward":
+                    assert walked.levels(sp.n_nodes).tolist() == levels
             _, stage, nodes = sp.stages(genome[None])
             assert nodes.tolist() == [k for k in range(sp.n_nodes) if active[k]]
             assert stage.tolist() == ([levels[k] for k in nodes] if sp.mode == "feed-forward"

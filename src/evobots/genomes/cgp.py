@@ -29,8 +29,6 @@ optimizer can tell that a mutation changed nothing that is expressed.
 
 from __future__ import annotations
 
-from collections import OrderedDict
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Literal
@@ -39,51 +37,15 @@ import numpy as np
 
 from . import operators as ops
 from .base import GenomeSpace, categorical_diversity
+from .cgp_decode import Decoded, Decoder
 
 Mode = Literal["feed-forward", "cyclic", "recurrent"]
 MODES: tuple[Mode, ...] = ("feed-forward", "cyclic", "recurrent")
 FUNCTION, SOURCE, PARAM, OUTPUT = 0, 1, 2, 3
-#: Genomes whose active nodes a space remembers.
-ACTIVE_CACHE = 4096
 #: Mutations of up to this many genes draw their values in Python, more in numpy.
 SMALL_DRAW = 32
 #: Populations up to this size measure their diversity by comparing rows pairwise.
 SMALL_POPULATION = 16
-
-
-class Decoded:
-    """What a space remembers of one genome: its active nodes in slot order and their
-    stages (see :meth:`CGPSpace.stages`), as lists (a kernel joins many genomes' lists
-    before it makes one array of them), its expressed genes once asked for, and the masks
-    made from them."""
-
-    __slots__ = ("_active", "_levels", "expressed", "expressed_list", "nodes", "stages")
-
-    def __init__(self, nodes: list[int], stages: list[int]) -> None:
-        self.nodes, self.stages = nodes, stages
-        self.expressed: np.ndarray | None = None
-        self.expressed_list: list[bool] | None = None
-        self._active: np.ndarray | None = None
-        self._levels: np.ndarray | None = None
-
-    def same_graph(self) -> Decoded:
-        """The entry of a genome with these active nodes and stages whose functions may
-        differ (so may its expressed parameters: found anew when asked for)."""
-        return Decoded(self.nodes, self.stages)
-
-    def active(self, n_nodes: int) -> np.ndarray:
-        """The (N,) mask of active nodes (read only)."""
-        if self._active is None:
-            self._active = np.zeros(n_nodes, dtype=bool)
-            self._active[self.nodes] = True
-        return self._active
-
-    def levels(self, n_nodes: int) -> np.ndarray:
-        """A feed-forward genome's (N,) levels, -1 where inactive (read only)."""
-        if self._levels is None:
-            self._levels = np.full(n_nodes, -1, dtype=np.int64)
-            self._levels[self.nodes] = self.stages
-        return self._levels
 
 
 @dataclass(frozen=True)
@@ -329,7 +291,7 @@ class CGPSpace(GenomeSpace):
             new_list = self._draw_list(rng, pos, cur)
             kids[at] = new_list
             expressed = self._expressed_list(parent, entry)
-            kind, arity_of = self._kind_list, self._arity_of
+            kind, arity_of = self._kind_list, self.decoder.arity_of
             # A child whose expressed changes are all functions of the same arity (and use
             # of parameters) has the parent's graph: its active nodes and levels.
             rewired = [False] * n
@@ -342,7 +304,7 @@ class CGPSpace(GenomeSpace):
                         rewired[i] = True
             for i in range(n):
                 if not (same[i] or rewired[i]):
-                    self._remember_as(entry.same_graph(), pop[1 + i])
+                    self.decoder.remember(entry.same_graph(), pop[1 + i])
         elif len(at):
             pos_a = at % w
             cur_a = parent[pos_a]
@@ -355,7 +317,7 @@ class CGPSpace(GenomeSpace):
         # have its fitness, and an ES's ties go to the last): that one is remembered.
         for i in range(n - 1, -1, -1):
             if same[i]:
-                self._remember_as(entry, pop[1 + i])
+                self.decoder.remember(entry, pop[1 + i])
                 break
         return pop, np.array(same, dtype=bool)
 
@@ -404,19 +366,6 @@ class CGPSpace(GenomeSpace):
             out[i] = self._entry(row).active(self.n_nodes)
         return out
 
-    def active_levels(self, pop: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-        """:meth:`active` and, for feed-forward genomes, :meth:`levels`, in one pass."""
-        pop = np.atleast_2d(pop)
-        nn = self.n_nodes
-        if not len(pop):
-            return np.zeros((0, nn), dtype=bool), (np.zeros((0, nn), dtype=np.int64)
-                                                   if self.mode == "feed-forward" else None)
-        entries = [self._entry(row) for row in pop]
-        active = np.stack([e.active(nn) for e in entries])
-        if self.mode != "feed-forward":
-            return active, None
-        return active, np.stack([e.levels(nn) for e in entries])
-
     def stages(self, pop: np.ndarray) -> np.ndarray:
         """Every active node of the batch, (3, k): its row, its stage and its node, in row
         order and each row's nodes in slot order. A node's stage is when a kernel may
@@ -434,168 +383,15 @@ class CGPSpace(GenomeSpace):
         return np.array([rows, stages, nodes], dtype=np.int64).reshape(3, len(rows))
 
     def _entry(self, row: np.ndarray) -> Decoded:
-        """A genome's remembered :class:`Decoded` (the most recently used kept)."""
-        cache = self._active_cache
-        key = row.tobytes()
-        entry = cache.get(key)
-        if entry is None:
-            if len(cache) >= ACTIVE_CACHE:
-                cache.popitem(last=False)
-            entry = cache[key] = self._walk(row)
-        else:
-            cache.move_to_end(key)  # the most recently used last: the oldest go first
-        return entry
+        """A genome's remembered :class:`Decoded` (see :mod:`evobots.genomes.cgp_decode`)."""
+        return self.decoder.entry(row)
 
     @cached_property
-    def _active_cache(self) -> OrderedDict[bytes, Decoded]:
-        # An OrderedDict, not a dict: a dict whose oldest keys keep going finds its first
-        # key ever more slowly (past the holes they leave).
-        return OrderedDict()
-
-    def _walk(self, genome: np.ndarray) -> Decoded:
-        """One genome's active nodes, found by a walk back from the outputs, and their
-        stages."""
-        ni, nl, nn = self.n_inputs, self.node_length, self.n_nodes
-        g = np.ascontiguousarray(genome).data  # a memoryview: ints on indexing, no copy
-        if self.mode == "feed-forward":
-            swept = self._walk_binary(g) if self._binary else None
-            if swept is None:
-                swept = self._walk_feed_forward(g)
-            if swept is not None:
-                return swept
-        arities, nf = self.arities, self.n_functions
-        active = [False] * nn
-        found = []
-        stack = [s - ni for s in g[nn * nl :] if s >= ni]
-        while stack:
-            k = stack.pop()
-            if active[k]:
-                continue
-            active[k] = True
-            found.append(k)
-            base = k * nl
-            f = g[base]
-            for s in g[base + 1 : base + 1 + (arities[f] if 0 <= f < nf else 0)]:
-                if s >= ni and not active[s - ni]:
-                    stack.append(s - ni)
-        found.sort()
-        # A "feed-forward" genome whose node reads a node at or after itself (not made by
-        # this space) runs in slot order: its levels are slot + 1.
-        return Decoded(found, found if self.mode != "feed-forward" else
-                       [k + 1 for k in found])
-
-    def _walk_feed_forward(self, g: memoryview) -> Decoded | None:
-        """:meth:`_walk` of a feed-forward genome (its genes ``g``, read one by one: the
-        few it needs, not a list of all). The nodes still to visit are the bits of one
-        integer and the highest goes first, so a node comes after every node that reads it
-        and each is visited once; the levels then follow in one pass back up. None when a
-        node reads one at or after itself (or beyond the graph): the general walk handles
-        those."""
-        ni, nl, nn = self.n_inputs, self.node_length, self.n_nodes
-        arity_of = self._arity_of
-        todo = 0
-        for s in g[nn * nl :]:
-            if s >= ni:
-                if s - ni >= nn:
-                    return None
-                todo |= 1 << (s - ni)
-        found = []
-        # Sources are read one by one, not looped over: functions read at most two.
-        while todo:
-            k = todo.bit_length() - 1
-            todo ^= 1 << k
-            found.append(k)
-            base = k * nl
-            ar = arity_of(g[base], 0)
-            if ar:
-                s = g[base + 1] - ni
-                if s >= 0:
-                    if s >= k:
-                        return None
-                    todo |= 1 << s
-                if ar > 1:
-                    s = g[base + 2] - ni
-                    if s >= 0:
-                        if s >= k:
-                            return None
-                        todo |= 1 << s
-                    if ar > 2:
-                        for s in g[base + 3 : base + 1 + ar]:
-                            if s - ni >= k:
-                                return None
-                            if s >= ni:
-                                todo |= 1 << (s - ni)
-        found.reverse()
-        level = [0] * nn
-        stages = []
-        for k in found:
-            base = k * nl
-            ar = arity_of(g[base], 0)
-            d = 0
-            if ar:
-                s = g[base + 1] - ni
-                if s >= 0:
-                    d = level[s]
-                if ar > 1:
-                    s = g[base + 2] - ni
-                    if s >= 0 and level[s] > d:
-                        d = level[s]
-                    if ar > 2:
-                        for s in g[base + 3 : base + 1 + ar]:
-                            if s >= ni and level[s - ni] > d:
-                                d = level[s - ni]
-            d += 1
-            level[k] = d
-            stages.append(d)
-        return Decoded(found, stages)
-
-    def _walk_binary(self, g: memoryview) -> Decoded | None:
-        """:meth:`_walk_feed_forward` when every function reads two sources (the Boolean
-        and arithmetic sets): no function gene read, and the levels looked up by source
-        gene (inputs at level 0). None for what that one declines, and for a source gene
-        below 0 (not made by this space)."""
-        ni, nl, nn = self.n_inputs, self.node_length, self.n_nodes
-        todo = 0
-        for s in g[nn * nl :]:
-            if s >= ni:
-                if s - ni >= nn:
-                    return None
-                todo |= 1 << (s - ni)
-        found = []
-        while todo:
-            k = todo.bit_length() - 1
-            todo ^= 1 << k
-            found.append(k)
-            base = k * nl
-            a = g[base + 1] - ni
-            b = g[base + 2] - ni
-            if a >= k or b >= k or a < -ni or b < -ni:
-                return None
-            if a >= 0:
-                todo |= 1 << a
-            if b >= 0:
-                todo |= 1 << b
-        found.reverse()
-        level = [0] * (ni + nn)
-        stages = []
-        for k in found:
-            base = k * nl
-            a = level[g[base + 1]]
-            b = level[g[base + 2]]
-            d = (a if a > b else b) + 1
-            level[ni + k] = d
-            stages.append(d)
-        return Decoded(found, stages)
-
-    @cached_property
-    def _binary(self) -> bool:
-        """Whether every function reads two sources."""
-        return set(self.arities) == {2}
-
-    @cached_property
-    def _arity_of(self) -> Callable[[int, int], int]:
-        """A function gene's arity (``get(f, 0)``: 0 for a gene out of range)."""
-        return dict(enumerate(self.arities)).get
+    def decoder(self) -> Decoder:
+        """Finds and remembers genomes' active nodes: the fast walks and the cache of recent
+        genomes live there, behind one seam, not in this space."""
+        return Decoder(self.n_inputs, self.n_outputs, self.rows * self.columns,
+                       self.node_length, self.arities, self.mode == "feed-forward")
 
     def levels(self, pop: np.ndarray) -> np.ndarray:
         """(n, N) feed-forward depth of each active node (1 + the deepest node it reads,
@@ -681,15 +477,7 @@ class CGPSpace(GenomeSpace):
         """Remember ``kids``, which have the ``parent``'s phenotype, with its entry."""
         entry = self._entry(parent)
         for kid in kids:
-            self._remember_as(entry, kid)
-
-    def _remember_as(self, entry: Decoded, genome: np.ndarray) -> None:
-        cache = self._active_cache
-        key = genome.tobytes()
-        if key not in cache:
-            if len(cache) >= ACTIVE_CACHE:
-                cache.popitem(last=False)
-            cache[key] = entry
+            self.decoder.remember(entry, kid)
 
     def diversity(self, pop: np.ndarray) -> float:
         """:func:`categorical_diversity`, to the last bit. A (1+λ)-ES population is a few
