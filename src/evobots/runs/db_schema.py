@@ -16,6 +16,7 @@ does not know) is refused in one line, by writers and readers alike.
 
 from __future__ import annotations
 
+import threading
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -55,6 +56,9 @@ ADDED_COLUMNS = {"config_sha256": "VARCHAR(64)", "pid": "INTEGER"}
 VERSION_TABLE = "alembic_version"
 #: The PostgreSQL advisory lock that makes migrations of one database take turns.
 LOCK_KEY = 0x65766F626F7473  # "evobots"
+#: Alembic's command context is one per process: two threads migrating two databases at
+#: once would share it.
+_ALEMBIC = threading.Lock()
 
 metadata = MetaData()
 
@@ -207,5 +211,7 @@ def migrate(conn: Connection, origin: str) -> None:
         for name, kind in ADDED_COLUMNS.items():
             if name not in have:
                 conn.exec_driver_sql(f"ALTER TABLE runs ADD COLUMN {name} {kind}")
-        command.stamp(config, INITIAL)
-    command.upgrade(config, HEAD)
+        with _ALEMBIC:
+            command.stamp(config, INITIAL)
+    with _ALEMBIC:
+        command.upgrade(config, HEAD)
