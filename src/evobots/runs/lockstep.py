@@ -26,8 +26,9 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from .jobs import Done, RunJob, RunOutcome, Start, error_line, execute, open_runner
+
 if TYPE_CHECKING:
-    from .executors import Done, RunJob, Start
     from .runner import Runner
 
 #: Fewer jobs than this in a group are run one at a time (nothing to batch).
@@ -73,9 +74,7 @@ def run_group(jobs: Sequence[RunJob], done: Done, start: Start | None = None,
               alone: Callable[[RunJob], Any] | None = None) -> None:
     """Run ``jobs`` (one lockstep group) in this process, reporting each through ``done``
     as it ends. ``alone(job)`` runs one job by itself (default
-    :func:`evobots.runs.executors.execute`): groups too small to batch, and the fallback."""
-    from .executors import execute
-
+    :func:`evobots.runs.jobs.execute`): groups too small to batch, and the fallback."""
     alone = alone or execute
     claimed = [j for j in jobs if start is None or start(j)]
     if len(claimed) < MIN_GROUP:
@@ -88,7 +87,6 @@ def run_group(jobs: Sequence[RunJob], done: Done, start: Start | None = None,
 def _stepped_together(jobs: Sequence[RunJob], done: Done,
                       alone: Callable[[RunJob], Any]) -> None:
     from ..evaluation import make_evaluator
-    from .executors import RunOutcome, error_line, open_runner
     from .experiment import step_together
     from .runner import worker_count
 
