@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..runs.intervals import t_interval
+
 #: Vargha and Delaney's thresholds on max(A, 1 - A) for small, medium and large effects.
 A12_THRESHOLDS = ((0.71, "large"), (0.64, "medium"), (0.56, "small"))
 
@@ -223,24 +225,8 @@ def pad_curves(curves: Sequence[Sequence[float] | np.ndarray]) -> np.ndarray:
     return np.stack([np.pad(c, (0, n - len(c)), mode="edge") for c in arrays])
 
 
-def t_interval(samples: np.ndarray, confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray,
-                                                                        np.ndarray]:
-    """The mean over the first axis of ``samples`` and its Student t interval: for values
-    (n,) numbers, for curves (runs, generations) one per generation; the mean itself, as
-    both ends, with a single sample. The one t interval of evobots (sweep tables, report
-    curves)."""
-    from scipy import stats
-
-    mean = samples.mean(axis=0)
-    n = samples.shape[0]
-    if n < 2:
-        return mean, mean.copy(), mean.copy()
-    half = stats.t.ppf(0.5 + confidence / 2, n - 1) * samples.std(axis=0, ddof=1) / math.sqrt(n)
-    return mean, mean - half, mean + half
-
-
 def mean_band(curves: np.ndarray, confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray,
                                                                       np.ndarray]:
     """Per column of ``curves`` (runs, generations): the mean and its t interval (the mean
-    itself with a single run)."""
+    itself with a single run), by the t interval the sweep tables use."""
     return t_interval(curves, confidence)

@@ -181,12 +181,6 @@ def _media(root: Path) -> Media:
                  tuple(root / n for n in CODE if (root / n).is_file()))
 
 
-def _target(config: Mapping[str, Any]) -> float | None:
-    section = config.get(str(config.get("optimizer", "")), {})
-    target = section.get("target_fitness") if isinstance(section, dict) else None
-    return float(target) if isinstance(target, int | float) else None
-
-
 def load_run(run_dir: Path, name: str | None = None, root: Path | None = None,
              db: Mapping[str, tuple[str, str]] | None = None) -> RunData:
     """A run directory as report data; a missing or damaged one still gives its row."""
@@ -216,7 +210,7 @@ def load_run(run_dir: Path, name: str | None = None, root: Path | None = None,
         fitness=summary.fitness if status == FINISHED else (
             float(curve.max()) if len(curve) else math.nan),
         generations=summary.generations, evaluations=summary.evaluations, labels=labels,
-        target=_target(summary.config),
+        target=summary.target,
         evaluations_to_success=int(ets) if isinstance(ets, int | float) else None,
         stop_reason=str(best.get("stop_reason") or ""), preset=summary.preset, error=error,
         curve=curve, media=_media(run_dir), metrics=metrics)

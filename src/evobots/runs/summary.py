@@ -38,6 +38,8 @@ class RunSummary:
     note: str
     preset: str
     seed: int | None
+    #: The config's target fitness (None: none set).
+    target: float | None
     generations: int
     evaluations: int
     #: The champion's fitness; before best.json, the best of the history (NaN without one).
@@ -89,12 +91,30 @@ def read_run_summary(run_dir: Path, root: Path | None = None) -> RunSummary:
         # would keep whichever came first.
         numbers = [r["best"] for r in rows if not math.isnan(r["best"])]
         fitness = max(numbers, default=math.nan)
+    environment, _ = config_part(config, "environment")
+    _, search = config_part(config, "optimizer")
+    target = search.get("target_fitness")
     return RunSummary(
         run=name, path=run_dir, config=config, history=tuple(rows),
         history_readable=readable, best=best, note=note,
-        preset=str(shown.get("preset") or config.get("environment", "?")),
+        preset=str(shown.get("preset") or environment or "?"),
         seed=shown.get("seed", config.get("seed")),
+        target=float(target) if isinstance(target, int | float) else None,
         generations=len(rows),
         evaluations=int(rows[-1]["evaluations"]) if rows else 0,
         fitness=float(fitness),
     )
+
+
+def config_part(config: Mapping[str, Any], part: str) -> tuple[str | None, Mapping[str, Any]]:
+    """A part's kind and keys in a raw config.toml of either form: a section with its
+    ``kind`` (``[optimizer] kind = "ga"``), or, as earlier run directories hold it, a
+    top-level name and the section of that name (``optimizer = "ga"`` and ``[ga]``)."""
+    value = config.get(part)
+    if isinstance(value, dict):
+        kind = value.get("kind")
+        return (str(kind) if kind is not None else None), value
+    if isinstance(value, str):
+        section = config.get(value)
+        return value, section if isinstance(section, dict) else {}
+    return None, {}

@@ -18,6 +18,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from .intervals import t_interval
 from .results import RunRow, run_row
 from .summary import RunSummary, read_run_summary
 from .sweep_spec import Cell, PlotSpec, Sweep, key_field, value_label
@@ -80,8 +81,6 @@ class Group:
         """Mean best fitness over the seeds and its 95% t interval (the mean twice when
         there is a single seed)."""
         import numpy as np
-
-        from ..report.stats import t_interval
 
         f = np.array([r.fitness for r in self.rows if _counted(r)], dtype=np.float64)
         f = f[np.isfinite(f)]
