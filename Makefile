@@ -26,7 +26,7 @@ system-deps:
 # and its code for a real robot (controller.c, controller.py).
 # `make demo DEMO=quadruped-sine DEMO_ARGS=` runs another preset.
 DEMO ?= quadruped-cgp
-DEMO_ARGS ?= --seed 1 --workers 2 --set ga.population=50 --set ga.generations=30
+DEMO_ARGS ?= --seed 1 --workers 2 --set optimizer.population=50 --set optimizer.generations=30
 demo: system-deps $(STAMP)
 	$(BIN)/evobots run $(DEMO) $(DEMO_ARGS) --out runs/demo --force
 

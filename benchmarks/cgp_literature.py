@@ -61,7 +61,7 @@ ROWS = (
 
 def setup(config: Any) -> str:
     """The row's CGP setup in words, from its validated config."""
-    c, s = config.controller, config.search
+    c, s = config.controller, config.optimizer
     functions = c.functions if isinstance(c.functions, str) else "+".join(c.functions)
     mutation = f"per-gene {s.mutation_rate}" if s.mutation == "probabilistic" else s.mutation
     return f"{c.rows}x{c.columns}, {functions}, (1+{s.population})-ES, {mutation}"

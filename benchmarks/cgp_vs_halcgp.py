@@ -162,7 +162,7 @@ def evobots_config(seed: int, sets: Sequence[str], preset: str = "cgp-parity3") 
 
 def _result(exp: Experiment, wall: float, cpu: float) -> Run:
     opt = exp.optimizer
-    target = exp.config.search.target_fitness
+    target = exp.config.optimizer.target_fitness
     solved = target is not None and opt.best_fitness >= target
     return Run(exp.config.seed, bool(solved), opt.evaluations, opt.generation + 1, wall, cpu,
                float(opt.best_fitness))

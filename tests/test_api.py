@@ -107,11 +107,11 @@ def test_evolve_says_in_one_line_what_a_bad_function_returned(tmp_path):
 def test_run_preset_with_overrides_and_open_run(tmp_path):
     run = evobots.run("x-squared", overrides={"ga.population": 12, "ga.generations": 4},
                       seed=3, out=tmp_path / "x")
-    assert run.config.search.population == 12
+    assert run.config.optimizer.population == 12
     assert run.best.phenotype["x_squared"] == run.best.fitness
     assert evobots.open_run(tmp_path / "x").history["generation"].tolist() == list(
         range(len(run)))
-    with pytest.raises(UserError, match="ga.population = 1: must be in"):
+    with pytest.raises(UserError, match="optimizer.population = 1: must be in"):
         evobots.run("x-squared", overrides={"ga.population": 1}, out=tmp_path / "y")
     with pytest.raises(UserError, match="no such run directory"):
         evobots.open_run(tmp_path / "nope")

@@ -91,7 +91,7 @@ ROWS: list[tuple[str, Callable[[Path], Any], str]] = [
      lambda root: evobots.run("onemax", overrides=["ga.population=5"],  # type: ignore[arg-type]
                               out=root / "x"),
      "run(): overrides = ['ga.population=5']: must be a dict of dotted keys to values, e.g. "
-     "{'ga.population': 50}"),
+     "{'optimizer.population': 50}"),
     ("run-seed", lambda root: evobots.run("onemax", seed=-1, out=root / "x"),
      "run(): seed = -1: must be an int >= 0 (or None: the preset's seed)"),
     ("run-workers", lambda root: evobots.run("onemax", workers=0, out=root / "x"),

@@ -202,11 +202,9 @@ def test_the_generational_ga_runs_cgp_too():
     """Miller and Harding's setup (seed 002, 2.3.1) on the GA: 40, tournament 5, elitism 5,
     no crossover, mutation on 5 % of the genes."""
     data, _ = load_source("cgp-parity3")
-    del data["es"]
-    data |= {"optimizer": "ga", "ga": {"population": 40, "generations": 60,
-                                       "crossover_rate": 0.0, "mutation_rate": 0.05,
-                                       "tournament_size": 5, "elitism": 5,
-                                       "target_fitness": 1.0}}
+    data["optimizer"] = {"kind": "ga", "population": 40, "generations": 60,
+                         "crossover_rate": 0.0, "mutation_rate": 0.05, "tournament_size": 5,
+                         "elitism": 5, "target_fitness": 1.0}
     exp = Experiment.assemble(validate(data, "test"))
     rows = exp.evolve()
     assert rows[-1]["evaluations"] == 40 + 35 * (len(rows) - 1)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from evobots.algorithms.cmaes import CMAES, CMAESSettings
+from evobots.errors import UserError
 from evobots.genomes import BitSpace, RealSpace
 from evobots.genomes.creature import CreatureSpace
 from evobots.registry import OPTIMIZERS
@@ -110,7 +111,7 @@ def test_fixed_size_creature_dna_is_real_and_variable_dna_is_refused():
     assert genomes.shape == (6, fixed.width)
     assert (genomes >= 0).all() and (genomes < 1).all()
     assert (fixed.gene_counts(genomes) == 3).all()
-    with pytest.raises(ValueError, match="fixed-length real genes"):
+    with pytest.raises(UserError, match="fixed-length real genes"):
         make(CreatureSpace(max_genes=4, min_genes=1, start_genes=2))
-    with pytest.raises(ValueError, match="BitSpace has none"):
+    with pytest.raises(UserError, match="BitSpace has none"):
         make(BitSpace(8))

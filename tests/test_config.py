@@ -13,27 +13,37 @@ from .conftest import read_history
 @pytest.mark.parametrize(
     ("args", "needle"),
     [
-        (["--set", "ga.crossover_rate=1.7"], "ga.crossover_rate = 1.7: must be in [0, 1]"),
-        (["--set", "ga.mutation_rate=-0.1"], "ga.mutation_rate = -0.1: must be in [0, 1]"),
-        (["--set", "ga.population=1"], "ga.population = 1: must be in [2,"),
-        (["--set", "ga.selection=fittest"],
+        (["--set", "optimizer.crossover_rate=1.7"],
+         "optimizer.crossover_rate = 1.7: must be in [0, 1]"),
+        (["--set", "optimizer.mutation_rate=-0.1"],
+         "optimizer.mutation_rate = -0.1: must be in [0, 1]"),
+        (["--set", "optimizer.population=1"], "optimizer.population = 1: must be in [2,"),
+        (["--set", "optimizer.selection=fittest"],
          "must be one of roulette, tournament, truncation, rank, best"),
-        (["--set", "ga.crossover=three_point"], "ga.crossover = 'three_point'"),
-        (["--set", "ga.generation_gap=0"], "ga.generation_gap = 0: must be in (0, 1]"),
-        (["--set", "ga.colour=red"], "ga.colour = 'red': unknown key (allowed: crossover,"),
+        (["--set", "optimizer.crossover=three_point"], "optimizer.crossover = 'three_point'"),
+        (["--set", "optimizer.generation_gap=0"],
+         "optimizer.generation_gap = 0: must be in (0, 1]"),
+        (["--set", "optimizer.colour=red"],
+         "optimizer.colour = 'red': unknown key (allowed: crossover,"),
         (["--set", "nonsense=1"], "nonsense = 1: unknown key"),
         (["--set", "nosection.key=1"],
-         "nosection: unknown key (allowed: description, environment, ga,"),
+         "nosection: unknown key (allowed: description, environment, evaluator,"),
         (["--set", "onemax.bits=many"], "onemax.bits = 'many'"),
-        (["--set", "ga.elitism=500"], "ga.elitism = 500: must be smaller than ga.population"),
-        (["--set", "ga.generation_gap=0.001"], "ga.generation_gap = 0.001: replaces nobody"),
-        (["--set", "ga.stagnation=-1"], "ga.stagnation = -1: must be in [0, 100000000]"),
-        (["--set", "ga.scaling=sigma"], "ga.scaling = 'sigma': must be one of none, linear"),
-        (["--set", "ga.scaling_c=0.5"], "ga.scaling_c = 0.5: must be in [1, 100]"),
-        (["--set", "ga.tournament_size=0"], "ga.tournament_size = 0: must be in [1, 10000000]"),
-        (["--set", "ga.target_fitness=lots"], "ga.target_fitness = 'lots'"),
-        (["--set", "ga.mutations_per_generation=1.5"], "ga.mutations_per_generation = 1.5"),
-        (["--set", "ga.population"], "expected key=value"),
+        (["--set", "optimizer.elitism=500"],
+         "optimizer.elitism = 500: must be smaller than optimizer.population"),
+        (["--set", "optimizer.generation_gap=0.001"],
+         "optimizer.generation_gap = 0.001: replaces nobody"),
+        (["--set", "optimizer.stagnation=-1"],
+         "optimizer.stagnation = -1: must be in [0, 100000000]"),
+        (["--set", "optimizer.scaling=sigma"],
+         "optimizer.scaling = 'sigma': must be one of none, linear"),
+        (["--set", "optimizer.scaling_c=0.5"], "optimizer.scaling_c = 0.5: must be in [1, 100]"),
+        (["--set", "optimizer.tournament_size=0"],
+         "optimizer.tournament_size = 0: must be in [1, 10000000]"),
+        (["--set", "optimizer.target_fitness=lots"], "optimizer.target_fitness = 'lots'"),
+        (["--set", "optimizer.mutations_per_generation=1.5"],
+         "optimizer.mutations_per_generation = 1.5"),
+        (["--set", "optimizer.population"], "expected key=value"),
         (["--seed", "-3"], "--seed: seed = -3: must be >= 0"),
         (["--seed", str(2**63)], "--seed: seed = 9223372036854775808: must be in [0, 92233"),
     ],
@@ -49,7 +59,7 @@ def test_bad_values_give_one_line_and_status_2(run_cli, args, needle, tmp_path):
 
 
 def test_acceptance_crossover_rate_line(run_cli):
-    r = run_cli("run", "onemax", "--set", "ga.crossover_rate=1.7")
+    r = run_cli("run", "onemax", "--set", "optimizer.crossover_rate=1.7")
     assert r.returncode == 2
     assert len(r.stderr.strip().splitlines()) == 1 and "crossover_rate" in r.stderr
 
@@ -59,7 +69,8 @@ def test_config_file_errors_name_the_file(run_cli, tmp_path):
     bad.write_text('environment = "onemax"\n[ga]\npopulation = 10\nmutation_rate = 3\n')
     r = run_cli("run", str(bad), "--out", str(tmp_path / "r"))
     assert r.returncode == 2
-    assert r.stderr.strip() == (f"evobots: error: {bad}: ga.mutation_rate = 3: must be in [0, 1]")
+    assert r.stderr.strip() == (f"evobots: error: {bad}: optimizer.mutation_rate = 3: must "
+                                "be in [0, 1]")
     broken = tmp_path / "broken.toml"
     broken.write_text("environment = \n")
     r = run_cli("run", str(broken))
@@ -71,7 +82,7 @@ def test_config_file_errors_name_the_file(run_cli, tmp_path):
     notask = tmp_path / "notask.toml"
     notask.write_text("[ga]\npopulation = 10\n")
     r = run_cli("run", str(notask))
-    assert r.returncode == 2 and "environment: required" in r.stderr
+    assert r.returncode == 2 and "environment.kind: required" in r.stderr
 
 
 def test_x_squared_initial_must_fit_in_its_bits(run_cli, tmp_path):
@@ -106,19 +117,20 @@ def test_ga_keys_are_the_issues_shared_list():
 
 
 def test_set_values_are_parsed_as_toml():
-    assert parse_set("ga.population=50") == (["ga", "population"], 50)
-    assert parse_set("ga.crossover_rate=0.5") == (["ga", "crossover_rate"], 0.5)
+    assert parse_set("optimizer.population=50") == (["optimizer", "population"], 50)
+    assert parse_set("optimizer.crossover_rate=0.5") == (["optimizer", "crossover_rate"], 0.5)
     assert parse_set("x_squared.initial=[200, 86]") == (["x_squared", "initial"], [200, 86])
     assert parse_set("light.mode=fixed") == (["light", "mode"], "fixed")
     assert parse_set('a.b="quoted"') == (["a", "b"], "quoted")
 
 
 def test_overrides_and_seed_apply():
-    cfg, name = build_config("onemax", ["ga.population=12", "onemax.bits=30"], seed=9, workers=2)
-    assert (cfg.ga.population, cfg.onemax.bits, cfg.seed, cfg.run.workers) == (12, 30, 9, 2)
+    cfg, name = build_config("onemax", ["optimizer.population=12", "onemax.bits=30"], seed=9,
+                             workers=2)
+    assert (cfg.optimizer.population, cfg.onemax.bits, cfg.seed, cfg.run.workers) == (12, 30, 9, 2)
     assert name == "onemax"
     with pytest.raises(UserError):
-        build_config("onemax", ["ga.population=12", "ga.elitism=12"])
+        build_config("onemax", ["optimizer.population=12", "optimizer.elitism=12"])
 
 
 def test_every_preset_validates():
@@ -126,7 +138,7 @@ def test_every_preset_validates():
 
     for name in preset_names():
         cfg, _ = build_config(name)
-        assert cfg.environment
+        assert cfg.environment.kind
 
 
 @pytest.mark.parametrize("args, needle", [
@@ -177,8 +189,8 @@ def test_a_file_that_is_not_utf8_is_one_line(run_cli, tmp_path):
     ("x-squared-inbreeding", "x_squared.bits=4",
      "--set: x_squared.initial[0] = 200: must be in [0, 15] (4 bits)"),
     # A check across keys names another key than the one set.
-    ("x-squared-inbreeding", "ga.population=2",
-     "--set: ga.elitism = 2: must be smaller than ga.population (2)"),
+    ("x-squared-inbreeding", "optimizer.population=2",
+     "--set: optimizer.elitism = 2: must be smaller than optimizer.population (2)"),
 ])
 def test_every_error_of_a_set_value_blames_set(preset, item, line):
     with pytest.raises(UserError) as err:
@@ -189,7 +201,7 @@ def test_every_error_of_a_set_value_blames_set(preset, item, line):
 def test_errors_of_the_file_are_not_blamed_on_an_unrelated_set(tmp_path):
     f = tmp_path / "ls.toml"
     f.write_text('environment = "light-field"\n[light]\npositions = [[10, 10], [700, 10]]\n')
-    for item in ["ga.population=10", "light.mode=fixed", "field.heading=0"]:
+    for item in ["optimizer.population=10", "light.mode=fixed", "field.heading=0"]:
         with pytest.raises(UserError) as err:
             build_config(str(f), [item])
         assert str(err.value).startswith(f"{f}: light.positions[1] = [700, 10]: outside")
@@ -202,7 +214,7 @@ def test_a_run_config_keeps_its_preset_name(tmp_path):
 
     from evobots.runs import Runner
 
-    cfg, name = build_config("x-squared-inbreeding", ["ga.generations=5"])
+    cfg, name = build_config("x-squared-inbreeding", ["optimizer.generations=5"])
     first = Runner.create(cfg, tmp_path / "a", preset=name)
     first.run()
     again, again_name = build_config(str(tmp_path / "a" / "config.toml"))
@@ -231,4 +243,4 @@ def test_a_file_named_like_a_preset_is_not_taken_for_it(tmp_path, monkeypatch):
     assert str(err.value) == ("onemax: both a preset and a file here; give the file as "
                               "./onemax to use it, or run from another folder for the preset")
     config, _ = build_config("./onemax")
-    assert config.environment == "x-squared"
+    assert config.environment.kind == "x-squared"

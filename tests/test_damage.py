@@ -102,11 +102,11 @@ CASES = {
     # An edited config.toml belongs to another run: resuming or re-scoring it is refused.
     "population edited": (_edit("config.toml", "population = 10", "population = 12"),
                           ["resume", "{run}"],
-                          "config.toml: ga.population changed from 10 to 12 since the run "
+                          "config.toml: optimizer.population changed from 10 to 12 since the run "
                           "started; undo the edit or start a new run"),
     "selection edited": (_edit("config.toml", 'selection = "tournament"',
                                'selection = "roulette"'), ["resume", "{run}"],
-                         "ga.selection changed from 'tournament' to 'roulette'"),
+                         "optimizer.selection changed from 'tournament' to 'roulette'"),
     "seed edited": (_edit("config.toml", "seed = 0", "seed = 3"), ["export", "{run}",
                                                                   "--format", "x"],
                     "config.toml: seed changed from 0 to 3"),
@@ -249,10 +249,10 @@ def test_show_and_resume_agree_on_a_run_without_its_outputs(run, capsys):
 
 # ------------------------------------------------------------------------ numbers and options
 @pytest.mark.parametrize(("item", "needle"), [
-    ("ga.target_fitness=nan", "ga.target_fitness = nan: input should be a finite number"),
-    ("ga.target_fitness=inf", "ga.target_fitness = inf: input should be a finite number"),
+    ("ga.target_fitness=nan", "optimizer.target_fitness = nan: input should be a finite number"),
+    ("ga.target_fitness=inf", "optimizer.target_fitness = inf: input should be a finite number"),
     ("ga.generations=99999999999999999999",
-     "ga.generations = 99999999999999999999: must be in [1, 100000000]"),
+     "optimizer.generations = 99999999999999999999: must be in [1, 100000000]"),
 ])
 def test_nonsense_numbers_are_refused(item, needle, tmp_path, capsys):
     refused(capsys, ["run", "onemax", "--set", item, "--out", str(tmp_path / "r")], needle)

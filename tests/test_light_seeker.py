@@ -488,7 +488,7 @@ def test_cli_run_writes_the_outputs(run_cli, tmp_path):
     # the moves), not the luckiest single score: its fitness is the last generation's max.
     hist = read_history(out / "history.csv")
     fit = np.fromfile(out / "fitness.f64", dtype="<f8")
-    pop = int(tomllib.loads((out / "config.toml").read_text())["ga"]["population"])
+    pop = int(tomllib.loads((out / "config.toml").read_text())["optimizer"]["population"])
     assert fit.size == pop * len(hist)
     assert best["fitness"] == fit[-pop:].max() == float(hist[-1]["best"])
     assert best["generation"] == len(hist) - 1

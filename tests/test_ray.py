@@ -161,7 +161,7 @@ def test_the_cli_executor_flag_runs_on_the_cluster(cluster, tmp_path, run_cli):
     assert run_cli("run", "light-seeker", "--seed", "4", "--set", "ga.population=8",
                    "--set", "ga.generations=2", "--out", str(ref), "--quiet").returncode == 0
     assert read_history(out / "history.csv") == read_history(ref / "history.csv")
-    assert 'evaluator = "ray"' in (out / "config.toml").read_text()
+    assert '[evaluator]\nkind = "ray"' in (out / "config.toml").read_text()
 
 
 class SlowOneMax(OneMax):

@@ -488,15 +488,14 @@ def test_a_ray_address_from_the_run_directory_is_not_dialled_unasked(run_cli, fi
     """A Ray cluster's replies are pickles: resume goes to one only when told so."""
     run = _copy(finished_run, tmp_path / "run")
     text = (run / "config.toml").read_text()
-    assert "[run]" in text
+    assert '[evaluator]\nkind = "auto"\n' in text
     (run / "config.toml").write_text(text.replace(
-        "[run]\n", '[run]\nevaluator = "ray"\naddress = "127.0.0.1:1"\n', 1).replace(
-        'evaluator = "auto"\n', ""))
+        '[evaluator]\nkind = "auto"\n', '[evaluator]\nkind = "ray"\naddress = "127.0.0.1:1"\n'))
     (run / "best.json").unlink()
     before = {f.name: f.read_bytes() for f in run.iterdir()}
     r = run_cli("resume", str(run), "--quiet")
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
-    assert "run.address = '127.0.0.1:1' would send this run to that Ray cluster" in r.stderr
+    assert "evaluator.address = '127.0.0.1:1' would send this run to that Ray cluster" in r.stderr
     assert {f.name: f.read_bytes() for f in run.iterdir()} == before
     r = run_cli("resume", str(run), "--quiet", "--executor", "auto")
     assert r.returncode == 0, r.stderr

@@ -92,7 +92,7 @@ def test_range_scaling_of_any_finite_fitness(f, d):
 
 def test_scaling_range_is_a_ga_key():
     cfg, _ = build_config("light-seeker", ["ga.scaling=range", "ga.scaling_range=4"])
-    assert (cfg.ga.scaling, cfg.ga.scaling_range) == ("range", 4.0)
+    assert (cfg.optimizer.scaling, cfg.optimizer.scaling_range) == ("range", 4.0)
     for bad in ("0", "-1", "inf"):
         with pytest.raises(UserError, match="scaling_range"):
             build_config("light-seeker", [f"ga.scaling_range={bad}"])
@@ -106,7 +106,7 @@ def test_best_selection_pairs_the_best_with_the_second_best(rng):
     cfg, _ = build_config("x-squared-inbreeding")
     parents = int_to_bits([214, 200], 8)
     for seed in range(20):
-        ga = GA(BitSpace(8), cfg.ga, np.random.default_rng(seed),
+        ga = GA(BitSpace(8), cfg.optimizer, np.random.default_rng(seed),
                 initial=int_to_bits([200, 86, 72, 214], 8))
         ga.ask()
         ga.tell(np.array([200.0, 86, 72, 214]) ** 2)

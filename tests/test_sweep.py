@@ -53,7 +53,7 @@ def test_a_sweep_runs_every_cell_and_writes_the_thesis_table(sweep_file, tmp_pat
     assert (out / "fitness.png").stat().st_size > 5000
     # Each cell is the run its config names: seed 2 of the "High" value, say.
     config, _ = build_config(str(out / "HighBits02" / "config.toml"))
-    assert (config.seed, config.search.mutation_rate, config.onemax.bits) == (2, 0.2, 24)
+    assert (config.seed, config.optimizer.mutation_rate, config.onemax.bits) == (2, 0.2, 24)
     capsys.readouterr()
     # Again: nothing runs, the table is the same.
     before = {n: (out / n / "history.csv").read_bytes() for n in names}
@@ -85,7 +85,7 @@ def test_an_unfinished_run_is_resumed_and_seeds_and_quick_apply(sweep_file, tmp_
     ("base = 'onemax'\nname = '{nope}{seed}'\n", "name = '{nope}{seed}'"),
     ("base = 'onemax'\ncolour = 'red'\n", "colour = 'red': unknown key"),
     ("base = 'onemax'\n[set]\n'ga.population' = 1\n",
-     "bad.toml: run 01: ga.population = 1: must be in"),
+     "bad.toml: run 01: optimizer.population = 1: must be in"),
     ("seeds = 2\n", "base: required key is missing"),
 ])
 def test_a_bad_sweep_file_is_one_line_before_any_run(tmp_path, capsys, text, message):
@@ -112,7 +112,7 @@ def test_every_named_sweep_assembles_its_runs():
         for c in cells:
             build_config(sweep.spec.base, seed=c.seed, overrides=c.overrides)
         quick = sweep.cells(quick=True)
-        assert all(c.overrides["ga.generations"] <= 3 for c in quick)
+        assert all(c.overrides["optimizer.generations"] <= 3 for c in quick)
     # Table 4.2's names, its stairs rows included (seed 002, 4.2.2 and 4.7.1).
     nf = [c.name for c in load_sweep("thesis-node-functions").cells()]
     assert len(nf) == 18 and nf[:3] == ["Basic01", "Basic02", "Basic03"]

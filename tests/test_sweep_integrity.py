@@ -172,21 +172,21 @@ CASES: dict[str, Case] = {
         write("other/om.toml", 'base = "x-squared"\nseeds = 2\nname = "r{seed:02d}"\n'
               '[set]\n"ga.population" = 6\n"ga.generations" = 3\n'),
         ["sweep", "other/om.toml", "--out", "s"],
-        "s/r01: environment is 'onemax' there, the sweep now asks for 'x-squared'; a sweep "
+        "s/r01: environment.kind is 'onemax' there, the sweep now asks for 'x-squared'; a sweep "
         "reuses only runs of its own config: undo the edit, or give another --out"),
     "[set] ga.generations edited": Case(
         edit("om.toml", '"ga.generations" = 3', '"ga.generations" = 2'),
         ["sweep", "om.toml", "--out", "s"],
-        "s/r01: ga.generations is 3 there, the sweep now asks for 2; a sweep reuses only "
+        "s/r01: optimizer.generations is 3 there, the sweep now asks for 2; a sweep reuses only "
         "runs of its own config: undo the edit, or give another --out"),
     "a --quick sweep carried on without --quick": Case(
         interrupted_quick, carry_on_without_quick,
-        "qs/r01: ga.generations is 2 there, the sweep now asks for 3 (it was made with "
+        "qs/r01: optimizer.generations is 2 there, the sweep now asks for 3 (it was made with "
         "--quick: add --quick); a sweep reuses only runs of its own config: undo the edit, "
         "or give another --out"),
     "a full sweep carried on with --quick": Case(
         None, ["sweep", "om.toml", "--out", "s", "--quick"],
-        "s/r01: ga.generations is 3 there, the sweep now asks for 2 (it was made without "
+        "s/r01: optimizer.generations is 3 there, the sweep now asks for 2 (it was made without "
         "--quick: drop --quick); a sweep reuses only runs of its own config: undo the edit, "
         "or give another --out"),
     # --out never writes over the user's files (as run --out).
@@ -298,8 +298,8 @@ CASES: dict[str, Case] = {
         "t.toml: seeds = '3': input should be a valid integer"),
     "a typo in [quick] without --quick": Case(
         sweep_file('[quick]\n"ga.popluation" = 3'), ["sweep", "t.toml", "--out", "n"],
-        "t.toml: quick: ga.popluation = 3: unknown key (allowed: crossover, crossover_rate, "
-        "elitism, generation_gap, generations, mutation_probability, mutation_rate, "
+        "t.toml: quick: optimizer.popluation = 3: unknown key (allowed: crossover, crossover_rate, "
+        "elitism, generation_gap, generations, kind, mutation_probability, mutation_rate, "
         "mutations_per_generation, population, scaling, scaling_c, scaling_range, selection, "
         "stagnation, target_fitness, tournament_size)"),
     "a baseline typo": Case(

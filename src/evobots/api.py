@@ -112,7 +112,7 @@ class Run:
         env = runner.environment
         try:
             if not callable(getattr(env, "replay", None)):
-                raise UserError(f"{self.path}: environment {runner.config.environment} is not "
+                raise UserError(f"{self.path}: environment {runner.config.environment.kind} is not "
                                 "a physics simulation; it has nothing to replay")
             if runner.optimizer.best_genome is None:
                 raise UserError(f"{self.path}: the run has no champion yet")
@@ -174,7 +174,7 @@ def run(preset: str, *, overrides: Mapping[str, Any] | None = None, seed: int | 
         out: str | Path | None = None, workers: int | None = None, force: bool = False,
         quiet: bool = True) -> Run:
     """Run a preset (or a config ``.toml``) with ``overrides`` such as
-    ``{"ga.population": 50}``; returns the finished :class:`Run`."""
+    ``{"optimizer.population": 50}``; returns the finished :class:`Run`."""
     from .config import build_config
     from .runs import Runner, default_run_dir
 
@@ -183,7 +183,7 @@ def run(preset: str, *, overrides: Mapping[str, Any] | None = None, seed: int | 
                         "(`evobots presets` lists them) or the path of a config .toml")
     if overrides is not None and not isinstance(overrides, Mapping):
         raise UserError(f"run(): overrides = {_short(overrides)}: must be a dict of dotted "
-                        "keys to values, e.g. {'ga.population': 50}")
+                        "keys to values, e.g. {'optimizer.population': 50}")
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
         raise UserError(f"run(): seed = {_short(seed)}: must be an int >= 0 (or None: the "
                         "preset's seed)")
@@ -199,10 +199,12 @@ def run(preset: str, *, overrides: Mapping[str, Any] | None = None, seed: int | 
 def evolve(fitness: Callable[[np.ndarray], Any], space: GenomeSpace, *, population: int = 100,
            generations: int = 50, seed: int = 0, out: str | Path | None = None,
            workers: int = 1, force: bool = False, resume: bool = False, quiet: bool = True,
-           store_function: str = "reference", trust: bool = False, **ga: Any) -> Run:
+           store_function: str = "reference", trust: bool = False, optimizer: str = "ga",
+           **options: Any) -> Run:
     """Evolve genomes of ``space`` to maximise ``fitness``, a function of a whole batch
-    (``(n, genes)`` array in, ``n`` numbers out), with the GA; ``ga`` takes any other
-    ``[ga]`` key (``mutation_rate=0.05``, ``selection="rank"``...).
+    (``(n, genes)`` array in, ``n`` numbers out), with the ``optimizer`` of that name
+    (``"ga"``, ``"es"``, ``"cma-es"`` or a registered one); ``options`` are its other keys
+    (``mutation_rate=0.05``, ``selection="rank"`` for the GA; ``sigma=0.2`` for CMA-ES...).
 
     The run directory (default ``runs/<function>-<time>``) is a normal run: with
     ``resume=True`` an unfinished run there continues; ``force=True`` starts it over.
@@ -220,10 +222,11 @@ def evolve(fitness: Callable[[np.ndarray], Any], space: GenomeSpace, *, populati
     if not callable(fitness):
         raise UserError(f"evolve(): fitness must be a function, not {type(fitness).__name__}")
     data = {
-        "environment": "function",
+        "environment": {"kind": "function"},
         "seed": seed,
         "description": f"evobots.evolve({name})",
-        "ga": {"population": population, "generations": generations, **ga},
+        "optimizer": {"kind": optimizer, "population": population,
+                      "generations": generations, **options},
         "run": {"workers": workers},
         "function": {**function_keys(fitness, store_function),  # type: ignore[arg-type]
                      **space_keys(space)},
@@ -267,11 +270,13 @@ def _sendable(fitness: Callable[..., Any], workers: int) -> None:
 
 
 #: The command line's flags as the API's arguments, in messages of the layers below.
-_FLAGS = (("--force", "force=True"), ("--seed: ", "{call}: "),
+_FLAGS = (("evolve(): optimizer.kind = ", "evolve(): optimizer = "),
+          ("--force", "force=True"), ("--seed: ", "{call}: "),
           ("--workers: run.workers = ", "{call}: workers = "), ("--workers: ", "{call}: "),
           ("evolve(): run.workers = ", "evolve(): workers = "))
-#: evolve()'s [ga] keys are its own keyword arguments: ``population``, not ``ga.population``.
-_GA_KEY = re.compile(r"^evolve\(\): ga\.(\w+) = ")
+#: evolve()'s optimizer keys are its own keyword arguments: ``population``, not
+#: ``optimizer.population``.
+_GA_KEY = re.compile(r"^evolve\(\): optimizer\.(\w+) = ")
 
 
 @contextlib.contextmanager

@@ -1,17 +1,31 @@
 """Run configuration: presets and TOML files, ``--set`` overrides, pydantic validation.
 
-A config is one TOML document that assembles an experiment from parts picked by name (see
-:mod:`evobots.registry`): top-level ``environment`` (where genomes are scored),
-``optimizer`` (default ``"ga"``), ``seed`` and ``description``; the optimizer's section,
-named after it (``[ga]``); ``[run]`` (workers, evaluator, store); the environment's own
-sections (``[light]``, ``[onemax]``, ``[physics]``...); and, for an environment that drives
-a controller, ``[controller]`` whose ``kind`` picks the encoding (``"sine"``, ``"blocks"``).
-The config model is assembled from those parts' settings for each combination.
+A config is one TOML document that assembles an experiment from parts, each picked the same
+way: a section whose ``kind`` names a registered part (see :mod:`evobots.registry`), holding
+that part's own keys.
+
+- ``[environment] kind = "quadruped"``: where genomes are scored; its own sections
+  (``[physics]``, ``[terrain]``, ``[light]``...) sit beside it;
+- ``[optimizer] kind = "ga"`` (the default) with ``population``, ``generations``...;
+- ``[controller] kind = "cgp"``, for an environment that drives a controller;
+- ``[evaluator] kind = "auto"`` (serial for one worker, a pool for more, or ``ray`` with
+  its ``address``) and ``[store] kind = "dir"``;
+- ``[run]``: ``workers`` and ``video``; top-level ``seed`` and ``description``.
+
+``--set optimizer.kind=cma-es`` swaps a part: the keys the file gave the old kind that the
+new one does not have are dropped (keys given on the command line never are). The model is
+assembled from the parts' settings for each combination (:func:`config_model`).
+
+Configs and run directories of the earlier form (``environment = "quadruped"``,
+``optimizer = "es"`` with its keys in ``[es]``, ``run.evaluator``, ``run.store``, an
+environment's renamed sections) are translated on read (:func:`upgrade`), ``--set
+ga.population=50`` included; a run's ``config.toml`` is always written in the form above.
+
 Every error becomes one line naming where it came from, the key, the value and what is
-allowed, e.g. ``--set: ga.crossover_rate = 1.7: must be in [0, 1]``. List items are named
-with their position in brackets (``light.positions[0]``). An error is blamed on ``--set``
-(``--seed``, ``--workers``) when the key it set is the error's key, a parent of it or a
-child of it (a check across the keys of a section), else on the preset or file.
+allowed, e.g. ``--set: optimizer.crossover_rate = 1.7: must be in [0, 1]``. List items are
+named with their position in brackets (``light.positions[0]``). An error is blamed on
+``--set`` (``--seed``, ``--workers``) when the key it set is the error's key, a parent of it
+or a child of it (a check across the keys of a section), else on the preset or file.
 
 A run directory's ``config.toml`` starts with :func:`run_config_header`, which keeps the
 name of the preset it was made from, so ``evobots run DIR/config.toml`` repeats the run
@@ -20,12 +34,13 @@ under the same preset name.
 
 from __future__ import annotations
 
+import copy
 import re
 import tomllib
 from collections.abc import Iterable, Mapping
 from importlib import resources
 from pathlib import Path
-from typing import Any, cast
+from typing import Any, Literal, cast
 
 import tomli_w
 from annotated_types import Ge, Gt, Le, Lt
@@ -40,57 +55,88 @@ class RunSection(Section):
     """``[run]``: how the run is executed (never changes the results)."""
 
     workers: int = Field(1, ge=1, le=1024)
-    #: "auto": in this process for one worker, a process pool for more.
-    evaluator: str = "auto"
-    #: The Ray cluster of ``evaluator = "ray"`` (HOST:PORT of its head); unset: see
-    #: evaluation/ray.py (EVOBOTS_RAY_ADDRESS, then Ray's own choice).
-    address: str | None = None
-    store: str = "dir"
     #: Render the champion's video (false: its still only; software GL renders a 10 s
     #: video in tens of seconds, too slow for every run of a quick sweep).
     video: bool = True
 
-    @field_validator("evaluator")
+
+class EvaluatorSection(Section):
+    """``[evaluator]``: where genomes are scored (never changes the results)."""
+
+    #: "auto": in this process for one worker, a process pool for more.
+    kind: str = "auto"
+    #: The Ray cluster of ``kind = "ray"`` (HOST:PORT of its head); unset: see
+    #: evaluation/ray.py (EVOBOTS_RAY_ADDRESS, then Ray's own choice).
+    address: str | None = None
+
+    @field_validator("kind")
     @classmethod
-    def _evaluator(cls, v: str) -> str:
+    def _kind(cls, v: str) -> str:
         if v != "auto" and v not in EVALUATORS:
-            raise ValueError(f"run.evaluator = {v!r}: must be one of auto, "
+            raise ValueError(f"evaluator.kind = {v!r}: must be one of auto, "
                              f"{', '.join(EVALUATORS.names())}")
         return v
 
-    @field_validator("store")
+
+class StoreSection(Section):
+    """``[store]``: where the run directory's records are kept."""
+
+    kind: str = "dir"
+
+    @field_validator("kind")
     @classmethod
-    def _store(cls, v: str) -> str:
+    def _kind(cls, v: str) -> str:
         if v not in STORES:
-            raise ValueError(f"run.store = {v!r}: must be one of {', '.join(STORES.names())}")
+            raise ValueError(f"store.kind = {v!r}: must be one of {', '.join(STORES.names())}")
         return v
 
 
+class EnvironmentSection(Section):
+    """``[environment]``: which environment scores the genomes."""
+
+    kind: str
+
+
 class BaseConfig(Section):
-    environment: str
-    optimizer: str = "ga"
+    environment: EnvironmentSection
+    optimizer: Any
     seed: int = Field(0, ge=0, le=2**63 - 1)
     description: str = ""
+    evaluator: EvaluatorSection = Field(default_factory=EvaluatorSection)
+    store: StoreSection = Field(default_factory=StoreSection)
     run: RunSection = Field(default_factory=RunSection)  # type: ignore[arg-type]
-
-    @property
-    def search(self) -> Any:
-        """The optimizer's settings (the section named after it, e.g. ``[ga]``)."""
-        return getattr(self, self.optimizer)
 
     def parts(self) -> dict[str, str]:
         """``{kind: name}`` of the parts this config assembles."""
-        out = {"environment": self.environment, "optimizer": self.optimizer,
-               "store": self.run.store}
-        if self.run.evaluator != "auto":
-            out["evaluator"] = self.run.evaluator
+        out = {"environment": self.environment.kind, "optimizer": self.optimizer.kind,
+               "store": self.store.kind}
+        if self.evaluator.kind != "auto":
+            out["evaluator"] = self.evaluator.kind
         controller = getattr(self, "controller", None)
         if controller is not None:
             out["controller"] = controller.kind
         return out
 
 
+#: The config's own top-level keys: no environment may name a section of its own so.
+CORE_KEYS = frozenset(BaseConfig.model_fields) | {"controller"}
+
+
 _MODELS: dict[tuple[Any, ...], type[BaseConfig]] = {}
+
+
+def _tagged(settings: type[Section], name: str, label: str) -> type[Section]:
+    """``settings`` with the ``kind`` key that names its part (``name``), made once."""
+    key = (settings, name)
+    if key not in _TAGGED:
+        model_name = label + "_" + re.sub(r"\W", "_", name)
+        _TAGGED[key] = cast(type[Section], create_model(
+            model_name, __base__=settings, __module__=__name__,
+            kind=(cast(Any, Literal)[name], name)))
+    return _TAGGED[key]
+
+
+_TAGGED: dict[tuple[type[Section], str], type[Section]] = {}
 
 
 def config_model(environment: str, optimizer: str = "ga",
@@ -106,7 +152,15 @@ def config_model(environment: str, optimizer: str = "ga",
     enc = CONTROLLERS.get(controller) if controller else None
     key = (env, opt, enc)
     if key not in _MODELS:
-        fields: dict[str, Any] = {optimizer: (opt.Settings, Field(default_factory=opt.Settings))}
+        clash = sorted(CORE_KEYS & set(env.Settings.model_fields))
+        if clash:
+            raise UserError(f"environment {environment}: its section {clash[0]!r} has the "
+                            f"name of a core section ({', '.join(sorted(CORE_KEYS))})")
+        fields: dict[str, Any] = {
+            "environment": (_tagged(EnvironmentSection, environment, "Environment"), ...),
+            "optimizer": (opt_model := _tagged(opt.Settings, optimizer, "Optimizer"),
+                          Field(default_factory=opt_model)),
+        }
         if enc is not None:
             fields["controller"] = (enc.Settings, Field(default_factory=enc.Settings))
         name = "Config_" + "_".join(re.sub(r"\W", "_", p or "") for p in
@@ -348,12 +402,15 @@ def build_config(
 ) -> tuple[BaseConfig, str]:
     """Resolve a preset or file plus overrides into a validated config; returns (config, name).
 
-    ``sets`` are ``--set`` strings (``"ga.population=50"``, values read as TOML);
-    ``overrides`` the same as a mapping (``{"ga.population": 50}``, values as they are),
+    ``sets`` are ``--set`` strings (``"optimizer.population=50"``, values read as TOML);
+    ``overrides`` the same as a mapping (``{"optimizer.population": 50}``, values as they are),
     whose errors are blamed on ``overrides_from``.
     ``name`` is the preset name or the file's stem, used for the default run directory.
     """
-    data, source, name = _load_source(spec)
+    raw, source, name = _load_source(spec)
+    # In today's form first, so that ``optimizer.population`` lands in a file of the
+    # earlier form too (``ga.population`` is translated again after the overrides).
+    data, _ = upgrade(raw, source)
     # Each key given on the command line, and the option that gave it (the last one wins).
     set_keys: dict[str, str] = {}
     for item in sets or []:
@@ -374,7 +431,7 @@ def build_config(
     return validate(data, source, set_keys), name
 
 
-#: A dotted key named in a message (``ga.population``, ``light.positions[1]``).
+#: A dotted key named in a message (``optimizer.population``, ``light.positions[1]``).
 _NAMED_KEY = re.compile(r"(?<![\w.])[a-z_][a-z0-9_]*(?:\.[a-z_][a-z0-9_]*)+(?:\[\d+\])*")
 
 
@@ -395,36 +452,162 @@ def blame(keys: Iterable[str], set_keys: Mapping[str, str]) -> str | None:
     return None
 
 
+#: Keys of the earlier form that live elsewhere now: old dotted key -> new.
+_MOVED = {"run.evaluator": "evaluator.kind", "run.address": "evaluator.address",
+          "run.store": "store.kind"}
+
+
+def _rename(keys: dict[str, str], old: str, new: str) -> None:
+    """Rename ``old`` (and the keys below it) to ``new`` in a ``{key: option}`` map."""
+    for k in list(keys):
+        if k == old or k.startswith(old + "."):
+            keys[new + k[len(old):]] = keys.pop(k)
+
+
+def upgrade(data: dict[str, Any], source: str, set_keys: Mapping[str, str] | None = None
+            ) -> tuple[dict[str, Any], dict[str, str]]:
+    """A raw config of the earlier form (or a mix: a file of today's form with ``--set
+    ga.population=...``) in today's form, and ``set_keys`` with its keys renamed alike.
+
+    ``environment = NAME`` becomes ``[environment] kind = NAME``; ``optimizer = NAME`` and
+    the section named after the optimizer (``[ga]``) become ``[optimizer]``; ``run.evaluator``,
+    ``run.address`` and ``run.store`` move to ``[evaluator]`` and ``[store]``; an
+    environment's renamed sections and keys (its ``renamed``) move to their new names.
+    Today's form comes back unchanged (the data is copied, never changed in place).
+    """
+    data = copy.deepcopy(data)
+    keys = dict(set_keys or {})
+
+    def fail(key: str, msg: str) -> UserError:
+        return UserError(f"{blame([key], keys) or source}: {msg}")
+
+    env = data.get("environment")
+    if isinstance(env, str):
+        data["environment"] = {"kind": env}
+        _rename(keys, "environment", "environment.kind")
+    opt = data.get("optimizer", {})
+    if isinstance(opt, str):
+        opt = {"kind": opt}
+        _rename(keys, "optimizer", "optimizer.kind")
+    if isinstance(opt, dict):
+        kind = opt.get("kind")
+        for name in OPTIMIZERS.names():
+            legacy = data.get(name)
+            if not isinstance(legacy, dict):
+                continue
+            if kind is not None and kind != name:
+                mine = [k for k in keys if k.startswith(name + ".")]
+                if "optimizer.kind" in keys and not mine:
+                    # The file's keys for the optimizer the command line has swapped out.
+                    del data[name]
+                    continue
+                bad = mine[0] if mine else f"{name}.{next(iter(legacy), '')}".rstrip(".")
+                raise fail(bad, f"{bad}: the optimizer is {kind} (optimizer.kind); its keys "
+                                f"go in [optimizer]")
+            kind = opt["kind"] = name
+            for k, v in data.pop(name).items():
+                # Today's key wins over the earlier form's, unless that came from --set.
+                if k not in opt or f"{name}.{k}" in keys:
+                    opt[k] = v
+            _rename(keys, name, "optimizer")
+        if opt or "optimizer" in data:
+            data["optimizer"] = opt
+    run = data.get("run")
+    if isinstance(run, dict):
+        for old, new in _MOVED.items():
+            key = old.split(".")[1]
+            section, new_key = new.split(".")
+            if key in run and isinstance(data.setdefault(section, {}), dict):
+                value = run.pop(key)
+                if new_key not in data[section] or old in keys:
+                    data[section][new_key] = value
+                _rename(keys, old, new)
+    env_name = data.get("environment", {}).get("kind") if isinstance(
+        data.get("environment"), dict) else None
+    if isinstance(env_name, str) and env_name in ENVIRONMENTS:
+        for old, new in getattr(ENVIRONMENTS.get(env_name), "renamed", {}).items():
+            _move(data, old, new)
+            _rename(keys, old, new)
+    return data, keys
+
+
+def _move(data: dict[str, Any], old: str, new: str) -> None:
+    """Move the value at dotted key ``old`` to ``new`` (merged into a section there)."""
+    *path, last = old.split(".")
+    node: Any = data
+    for part in path:
+        node = node.get(part) if isinstance(node, dict) else None
+    if not isinstance(node, dict) or last not in node:
+        return
+    value = node.pop(last)
+    *path, last = new.split(".")
+    dest: Any = data
+    for part in path:
+        dest = dest.setdefault(part, {}) if isinstance(dest, dict) else None
+    if not isinstance(dest, dict):
+        return
+    if isinstance(value, dict) and isinstance(dest.get(last), dict):
+        dest[last] = {**value, **dest[last]}
+    else:
+        dest.setdefault(last, value)
+
+
+def _drop_swapped(data: dict[str, Any], keys: Mapping[str, str]) -> None:
+    """After ``--set SECTION.kind=NEW``: drop the keys the file gave SECTION that the new
+    kind does not have (the old kind's tuning); keys from the command line stay, so a wrong
+    one is still an error."""
+    for section, registry in (("optimizer", OPTIMIZERS), ("controller", CONTROLLERS)):
+        part = data.get(section)
+        if f"{section}.kind" not in keys or not isinstance(part, dict):
+            continue
+        kind = part.get("kind")
+        if not isinstance(kind, str) or kind not in registry:
+            continue
+        allowed = set(registry.get(kind).Settings.model_fields) | {"kind"}
+        for k in [k for k in part if k not in allowed and f"{section}.{k}" not in keys]:
+            del part[k]
+
+
 def _parts(data: dict[str, Any], source: str,
            set_keys: Mapping[str, str]) -> tuple[str, str, str | None]:
-    """The (environment, optimizer, controller kind) a raw config names, checked."""
+    """The (environment, optimizer, controller kind) a raw config (today's form) names,
+    checked."""
 
     def fail(key: str, msg: str) -> UserError:
         return UserError(f"{blame([key], set_keys) or source}: {msg}")
 
-    env = data.get("environment")
-    if env is None:
+    names = ", ".join(ENVIRONMENTS.names())
+    section = data.get("environment")
+    if section is None:
         hint = (" (`task` is now `environment`, and the controller its own [controller] "
                 "section)") if "task" in data else ""
-        names = ", ".join(ENVIRONMENTS.names())
-        raise fail("environment", f"environment: required key is missing (one of "
-                                  f"{names}){hint}")
+        raise fail("environment.kind", f"environment.kind: required key is missing (one of "
+                                       f"{names}){hint}")
+    if not isinstance(section, dict):
+        raise fail("environment", f"environment = {_fmt_value(section)}: must be a section")
+    env = section.get("kind")
+    if env is None:
+        raise fail("environment.kind",
+                   f"environment.kind: required key is missing (one of {names})")
     if not isinstance(env, str) or env not in ENVIRONMENTS:
-        raise fail("environment", f"environment = {_fmt_value(env)}: must be one of "
-                                  f"{', '.join(ENVIRONMENTS.names())}")
-    opt = data.get("optimizer", "ga")
+        raise fail("environment.kind", f"environment.kind = {_fmt_value(env)}: must be one "
+                                       f"of {names}")
+    opt_section = data.setdefault("optimizer", {})
+    if not isinstance(opt_section, dict):
+        raise fail("optimizer", f"optimizer = {_fmt_value(opt_section)}: must be a section")
+    opt = opt_section.setdefault("kind", "ga")
     if not isinstance(opt, str) or opt not in OPTIMIZERS:
-        raise fail("optimizer", f"optimizer = {_fmt_value(opt)}: must be one of "
-                                f"{', '.join(OPTIMIZERS.names())}")
+        raise fail("optimizer.kind", f"optimizer.kind = {_fmt_value(opt)}: must be one of "
+                                     f"{', '.join(OPTIMIZERS.names())}")
     env_cls = ENVIRONMENTS.get(env)
     if not env_cls.controllers:
         if "controller" in data:
             raise fail("controller", f"controller: environment {env} drives no controller")
         return env, opt, None
-    section = data.get("controller", {})
-    if not isinstance(section, dict):
-        raise fail("controller", f"controller = {_fmt_value(section)}: must be a section")
-    kind = section.get("kind", env_cls.default_controller)
+    controller = data.get("controller", {})
+    if not isinstance(controller, dict):
+        raise fail("controller", f"controller = {_fmt_value(controller)}: must be a section")
+    kind = controller.get("kind", env_cls.default_controller)
     allowed = CONTROLLERS.names() if "*" in env_cls.controllers else list(env_cls.controllers)
     if not isinstance(kind, str) or kind not in allowed or kind not in CONTROLLERS:
         raise fail("controller.kind", f"controller.kind = {_fmt_value(kind)}: environment "
@@ -435,8 +618,12 @@ def _parts(data: dict[str, Any], source: str,
 def validate(data: dict[str, Any], source: str,
              set_keys: Mapping[str, str] | None = None) -> BaseConfig:
     """Validate a raw config. ``set_keys`` maps keys given on the command line to the option
-    that gave them (``--set``...): errors in them are blamed on it, the rest on ``source``."""
-    model = config_model(*_parts(data, source, set_keys or {}))
+    that gave them (``--set``...): errors in them are blamed on it, the rest on ``source``.
+    A config of the earlier form is translated first (:func:`upgrade`)."""
+    data, keys = upgrade(data, source, set_keys)
+    _drop_swapped(data, keys)
+    set_keys = keys
+    model = config_model(*_parts(data, source, set_keys))
     try:
         return model.model_validate(data)
     except ValidationError as err:
@@ -446,9 +633,17 @@ def validate(data: dict[str, Any], source: str,
         raise UserError(f"{where}: {msg}") from None
 
 
+#: The order of a written config's sections: the parts first, then the environment's own.
+_ORDER = ("seed", "description", "environment", "optimizer", "controller", "evaluator",
+          "store", "run")
+
+
 def to_toml(config: BaseConfig) -> str:
-    """The fully resolved config as TOML (unset optional values are left out)."""
-    return tomli_w.dumps(config.model_dump(mode="json", exclude_none=True))
+    """The fully resolved config as TOML, in today's form (unset optional values are left
+    out)."""
+    data = config.model_dump(mode="json", exclude_none=True)
+    ordered = {k: data.pop(k) for k in _ORDER if k in data}
+    return tomli_w.dumps({**ordered, **data})
 
 
 def load_run_config(path: Path) -> tuple[BaseConfig, str | None]:

@@ -202,7 +202,7 @@ def build_environment(data: dict[str, Any], source: str = "config") -> Environme
 def environment_for(config: Any, data: dict[str, Any] | None = None) -> Environment:
     """The environment a validated config names (``data``: the plain data it was validated
     from, else the config's own)."""
-    env: Environment = ENVIRONMENTS.get(config.environment)(config, config.seed)
+    env: Environment = ENVIRONMENTS.get(config.environment.kind)(config, config.seed)
     env.data = data if data is not None else config.model_dump(mode="json")
     env.parts = config.parts()
     return env

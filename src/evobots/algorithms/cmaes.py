@@ -27,6 +27,7 @@ import cmaes
 import numpy as np
 from pydantic import Field
 
+from ..errors import UserError
 from ..genomes import GenomeSpace
 from .base import Optimizer, OptimizerSettings, as_is
 
@@ -48,11 +49,11 @@ class CMAESSettings(OptimizerSettings):
 
 
 def real_bounds(space: GenomeSpace) -> tuple[np.ndarray, np.ndarray]:
-    """The genes' (low, high) bounds, or a ValueError saying why the space has none."""
+    """The genes' (low, high) bounds, or a one-line UserError saying the space has none."""
     bounds = space.real_bounds()
     if bounds is None:
-        raise ValueError(f"optimizer cma-es needs fixed-length real genes with bounds; "
-                         f"{type(space).__name__} has none")
+        raise UserError(f"optimizer.kind = 'cma-es' needs fixed-length real genes with "
+                        f"bounds; {type(space).__name__} has none")
     lo, hi = (np.asarray(b, dtype=np.float64) for b in bounds)
     return lo, hi
 

@@ -26,7 +26,8 @@ from .selection import beats, rank_values, ties
 
 
 class ESSettings(OptimizerSettings):
-    """The ``[es]`` config section; ``population`` is λ, the children per generation."""
+    """The (1+λ)-ES's keys (``[optimizer] kind = "es"``); ``population`` is λ, the
+    children per generation."""
 
     population: int = Field(4, ge=1, le=1_000_000)
     generations: int = Field(10_000, ge=1, le=100_000_000)
@@ -48,7 +49,7 @@ class ES(Optimizer):
     def __init__(self, space: GenomeSpace, settings: ESSettings, rng: np.random.Generator, *,
                  reevaluate: bool = False, initial: np.ndarray | None = None) -> None:
         if settings.mutation == "single-active" and not isinstance(space, ExpressedGenes):
-            raise ValueError(f"es.mutation = 'single-active' needs CGP genomes, not "
+            raise ValueError(f"optimizer.mutation = 'single-active' needs CGP genomes, not "
                              f"{type(space).__name__}")
         super().__init__(space, settings, rng, reevaluate=reevaluate, initial=initial)
         self.parent: np.ndarray | None = None

@@ -28,7 +28,7 @@ from .selection import ScalingKind, SelectionKind, rank_values, select
 
 
 class GASettings(OptimizerSettings):
-    """The ``[ga]`` config section."""
+    """The GA's keys (``[optimizer] kind = "ga"``)."""
 
     population: int = Field(100, ge=2, le=10_000_000)
     crossover_rate: float = Field(0.7, ge=0.0, le=1.0)
@@ -51,14 +51,14 @@ class GASettings(OptimizerSettings):
     def _consistent(self) -> GASettings:
         if self.elitism >= self.population:
             raise ValueError(
-                f"ga.elitism = {self.elitism}: must be smaller than ga.population "
+                f"optimizer.elitism = {self.elitism}: must be smaller than optimizer.population "
                 f"({self.population})"
             )
         if round(self.generation_gap * self.population) < 1:
             # Otherwise every parent survives and no child is ever bred: a run that stands still.
             raise ValueError(
-                f"ga.generation_gap = {self.generation_gap}: replaces nobody in a population "
-                f"of {self.population}; must be > {0.5 / self.population:.4g}"
+                f"optimizer.generation_gap = {self.generation_gap}: replaces nobody in a "
+                f"population of {self.population}; must be > {0.5 / self.population:.4g}"
             )
         return self
 

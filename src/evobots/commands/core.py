@@ -18,14 +18,14 @@ def register(sub: Any) -> None:
     p = sub.add_parser("run", help="evolve: a preset name or a config .toml")
     p.add_argument("spec", metavar="PRESET|CONFIG.toml")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a config key, e.g. --set ga.population=50 (repeatable)")
+                   help="override a config key, e.g. --set optimizer.population=50 (repeatable)")
     p.add_argument("--seed", type=int, help="run seed (overrides the config's)")
     p.add_argument("--workers", type=whole(1), help="evaluation processes (default 1)")
     p.add_argument("--executor", metavar="NAME",
-                   help="where evaluation runs: auto, serial, pool, ray (sets run.evaluator; "
+                   help="where evaluation runs: auto, serial, pool, ray (sets evaluator.kind; "
                         "ray: on a Ray cluster, see docs/cluster.md)")
     p.add_argument("--address", metavar="HOST:PORT",
-                   help="the Ray cluster's head for --executor ray (sets run.address; "
+                   help="the Ray cluster's head for --executor ray (sets evaluator.address; "
                         "default: EVOBOTS_RAY_ADDRESS, else a local Ray)")
     p.add_argument("--out", help="run directory (default runs/<preset>-<time>)")
     p.add_argument("--force", action="store_true",
@@ -42,7 +42,7 @@ def register(sub: Any) -> None:
     p.add_argument("--workers", type=whole(1))
     p.add_argument("--executor", metavar="NAME",
                    help="where evaluation runs this time: auto, serial, pool, ray (default: "
-                        "the run's run.evaluator; the results are the same)")
+                        "the run's evaluator.kind; the results are the same)")
     p.add_argument("--address", metavar="HOST:PORT",
                    help="the Ray cluster's head for --executor ray")
     p.add_argument("--quiet", action="store_true")
@@ -87,12 +87,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise UserError(f"--out {args.out!r}: give a folder name")
     config, name = build_config(args.spec, args.sets, args.seed, args.workers,
                                 overrides=_executor_overrides(args), overrides_from="--executor")
-    if args.address and config.run.evaluator != "ray":
+    if args.address and config.evaluator.kind != "ray":
         raise UserError(f"--address {args.address}: only for --executor ray")
-    if config.run.evaluator == "ray":
+    if config.evaluator.kind == "ray":
         from ..evaluation.ray import connect
 
-        connect(config.run.address)  # an unreachable cluster is one line before any file
+        connect(config.evaluator.address)  # an unreachable cluster is one line before any file
     out = Path(args.out) if args.out is not None else default_run_dir(name)
     runner = Runner.create(config, out, preset=name, force=args.force, trust=args.trust,
                            hint=f"`evobots run {args.spec} --trust`")
@@ -101,7 +101,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _executor_overrides(args: argparse.Namespace) -> dict[str, Any]:
-    """``--executor`` and ``--address`` as the [run] keys they set."""
+    """``--executor`` and ``--address`` as the [evaluator] keys they set."""
     from ..registry import EVALUATORS
 
     out: dict[str, Any] = {}
@@ -109,27 +109,27 @@ def _executor_overrides(args: argparse.Namespace) -> dict[str, Any]:
         allowed = ["auto", *EVALUATORS.names()]
         if args.executor not in allowed:
             raise UserError(f"--executor {args.executor}: must be one of {', '.join(allowed)}")
-        out["run.evaluator"] = args.executor
+        out["evaluator.kind"] = args.executor
     if args.address:
-        out["run.address"] = args.address
+        out["evaluator.address"] = args.address
     return out
 
 
 def cmd_resume(args: argparse.Namespace) -> int:
     from ..runs import Runner
 
-    run = {k.removeprefix("run."): v for k, v in _executor_overrides(args).items()}
-    if args.address and run.get("evaluator", "ray") != "ray":
+    evaluator = {k.removeprefix("evaluator."): v for k, v in _executor_overrides(args).items()}
+    if args.address and evaluator.get("kind", "ray") != "ray":
         raise UserError(f"--address {args.address}: only for --executor ray")
-    runner = Runner.open(args.run_dir, workers=args.workers, resume=True, run=run,
+    runner = Runner.open(args.run_dir, workers=args.workers, resume=True, evaluator=evaluator,
                          trust=args.trust)
-    if args.address and runner.config.run.evaluator != "ray":
+    if args.address and runner.config.evaluator.kind != "ray":
         raise UserError(f"--address {args.address}: only for --executor ray (the run's "
-                        f"run.evaluator is {runner.config.run.evaluator!r})")
-    if runner.config.run.evaluator == "ray" and not runner.optimizer.done:
+                        f"evaluator.kind is {runner.config.evaluator.kind!r})")
+    if runner.config.evaluator.kind == "ray" and not runner.optimizer.done:
         from ..evaluation.ray import connect
 
-        connect(runner.config.run.address)  # an unreachable cluster is one line, first
+        connect(runner.config.evaluator.address)  # an unreachable cluster is one line, first
     args.active_run = args.run_dir
     if runner.optimizer.done:
         if runner.store.best.exists():
@@ -140,7 +140,7 @@ def cmd_resume(args: argparse.Namespace) -> int:
 
 
 def _execute(runner: Any, quiet: bool) -> int:
-    total = runner.config.search.generations
+    total = runner.config.optimizer.generations
     if quiet:
         result = runner.run()
     elif sys.stderr.isatty() or _force_progress():
@@ -339,7 +339,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     env = runner.environment
     if args.fmt not in env.formats():
         allowed = ", ".join(env.formats()) or "none"
-        raise UserError(f"--format {args.fmt}: environment {runner.config.environment} "
+        raise UserError(f"--format {args.fmt}: environment {runner.config.environment.kind} "
                         f"exports {allowed}")
     print(export_champion(runner, args.fmt, args.out, f"best.{args.fmt}"))
     return 0

@@ -88,8 +88,8 @@ def _dna_overrides(genes: np.ndarray) -> dict[str, Any]:
 
 
 def _check_creature(config: Any, where: str) -> None:
-    if config.environment != "creature":
-        raise UserError(f"{where}: environment {config.environment!r} has no creatures "
+    if config.environment.kind != "creature":
+        raise UserError(f"{where}: environment {config.environment.kind!r} has no creatures "
                         "(use a creature preset: creature-walk, creature-climb, "
                         "creature-climb-compat)")
 
@@ -106,7 +106,7 @@ def cmd_import_dna(args: argparse.Namespace) -> int:
     _check_creature(base, f"--preset {args.preset}")
     over = _dna_overrides(genes) | _overrides(args)
     # Two copies of the DNA for one generation: the smallest GA run, whose champion is it.
-    over |= {"ga.population": 2, "ga.generations": 1, "ga.elitism": 1}
+    over |= {"optimizer.population": 2, "optimizer.generations": 1, "optimizer.elitism": 1}
     config: Any
     config, _ = build_config(args.preset, args.sets, overrides=over,
                              overrides_from=f"{args.csv}")

@@ -38,6 +38,6 @@ def cmd_export_model(args: argparse.Namespace) -> int:
     if args.fmt not in formats:
         runner.environment.close()
         what = f"writes {', '.join(formats)}" if formats else "has no physics model to export"
-        raise UserError(f"--format {args.fmt}: environment {runner.config.environment} {what}")
+        raise UserError(f"--format {args.fmt}: environment {runner.config.environment.kind} {what}")
     print(export_champion(runner, args.fmt, args.out, f"champion{SUFFIX[args.fmt]}"))
     return 0

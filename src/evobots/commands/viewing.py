@@ -45,7 +45,7 @@ def open_replayable(run_dir: Path) -> Any:
     runner = Runner.open(run_dir)
     if not callable(getattr(runner.environment, "replay", None)):
         runner.environment.close()
-        raise UserError(f"{run_dir}: environment {runner.config.environment} is not a physics "
+        raise UserError(f"{run_dir}: environment {runner.config.environment.kind} is not a physics "
                         "simulation; "
                         "it has nothing to replay")
     if runner.optimizer.best_genome is None:

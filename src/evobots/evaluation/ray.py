@@ -15,7 +15,7 @@ An actor that dies mid-batch (its process killed, its node lost) costs only its 
 the actor is replaced and those chunks are submitted again, so no individual is lost or
 counted twice.
 
-Where the cluster is, in this order: ``run.address`` (``evobots run --address``),
+Where the cluster is, in this order: ``evaluator.address`` (``evobots run --address``),
 ``EVOBOTS_RAY_ADDRESS``, then Ray's own choice for ``ray.init()`` (``RAY_ADDRESS``, a
 cluster started on this machine with ``ray start``, else a new local Ray of this machine's
 CPUs). An already connected process (a notebook that called ``ray.init``) is used as it is.
@@ -158,9 +158,9 @@ class RayEvaluator:
             raise ValueError("workers must be >= 1")
         self._config, self._parts = worker_data(environment)
         if address is None:
-            address = (self._config.get("run") or {}).get("address")
-        self._ray = ray = connect(address, "--address" if address else "run.address",
-                                  "run.evaluator = 'ray'")
+            address = (self._config.get("evaluator") or {}).get("address")
+        self._ray = ray = connect(address, "--address" if address else "evaluator.address",
+                                  "evaluator.kind = 'ray'")
         self.workers = workers
         cpus = cluster_cpus(ray)
         if cpus and workers > cpus:

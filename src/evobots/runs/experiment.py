@@ -53,9 +53,9 @@ def build_optimizer(config: BaseConfig, environment: Environment) -> Optimizer:
     """The optimizer a config names, over the environment's genome space."""
     opt_seed, initial_seed = run_seed_sequences(config.seed)
     initial = environment.initial_population(np.random.default_rng(initial_seed),
-                                             config.search.population)
-    optimizer: Optimizer = OPTIMIZERS.get(config.optimizer)(
-        environment.space, config.search, np.random.default_rng(opt_seed),
+                                             config.optimizer.population)
+    optimizer: Optimizer = OPTIMIZERS.get(config.optimizer.kind)(
+        environment.space, config.optimizer, np.random.default_rng(opt_seed),
         reevaluate=environment.dynamic, initial=initial)
     return optimizer
 

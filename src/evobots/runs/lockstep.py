@@ -44,13 +44,14 @@ def lockstep_key(job: RunJob) -> str | None:
 
     register_parts(job.parts)
     try:
-        env_class = ENVIRONMENTS.get(job.config["environment"])
+        env_class = ENVIRONMENTS.get(job.config["environment"]["kind"])
     except Exception:  # noqa: BLE001 - a config the run itself will refuse: alone
         return None
     if getattr(env_class, "seeded", True):
         return None
-    rest = {k: v for k, v in job.config.items() if k not in ("seed", "run", "description")}
-    return json.dumps([rest, job.config.get("run", {}).get("evaluator"), job.preset,
+    rest = {k: v for k, v in job.config.items()
+            if k not in ("seed", "run", "description", "evaluator")}
+    return json.dumps([rest, job.config.get("evaluator", {}).get("kind"), job.preset,
                        job.workers], sort_keys=True, default=str)
 
 
@@ -123,7 +124,7 @@ def _stepped_together(jobs: Sequence[RunJob], done: Done,
         return
     first = next(iter(runners.values()))
     workers = worker_count(first.requested_workers,
-                           sum(r.config.search.population for r in runners.values()),
+                           sum(r.config.optimizer.population for r in runners.values()),
                            warn=False)
     evaluator = None
     try:
@@ -132,7 +133,7 @@ def _stepped_together(jobs: Sequence[RunJob], done: Done,
             try:
                 if evaluator is None:
                     evaluator = make_evaluator(first.environment, workers,
-                                               first.config.run.evaluator)
+                                               first.config.evaluator.kind)
                 rows = step_together([r.experiment for _, r in live], evaluator.evaluate)
                 for (_, r), row in zip(live, rows, strict=True):
                     r.record(row)

@@ -80,8 +80,9 @@ class RunResult:
 
 Progress = Callable[[dict[str, Any]], None]
 
-#: Config keys that never change a run's results, so an edit to them is no edit of the run.
-UNRESULTED_KEYS = {"run", "description"}
+#: Config keys that never change a run's results (where and how it executes), so an edit
+#: to them is no edit of the run.
+UNRESULTED_KEYS = {"run", "description", "evaluator", "store"}
 
 
 def config_record(config: BaseConfig) -> tuple[dict[str, Any], str]:
@@ -130,9 +131,9 @@ class Runner:
                             f"which runs when loaded; only if you trust where the run came "
                             f"from, use {how}")
         self.config = config
-        self.store: RunStore = STORES.get(config.run.store)(run_dir)
+        self.store: RunStore = STORES.get(config.store.kind)(run_dir)
         self.requested_workers = workers or config.run.workers
-        self.preset = preset or config.environment
+        self.preset = preset or config.environment.kind
         # ``environment``: one built for another run of the same settings, shared (runs
         # stepped together, see evobots.runs.lockstep); the optimizer is always this run's.
         self.experiment = (Experiment.assemble(config) if environment is None else
@@ -162,7 +163,7 @@ class Runner:
 
     @property
     def workers(self) -> int:
-        return worker_count(self.requested_workers, self.config.search.population, warn=False)
+        return worker_count(self.requested_workers, self.config.optimizer.population, warn=False)
 
     # ---------------------------------------------------------------- lifecycle
     @classmethod
@@ -203,14 +204,14 @@ class Runner:
 
     @classmethod
     def open(cls, run_dir: Path, workers: int | None = None, *, resume: bool = False,
-             run: dict[str, Any] | None = None,
+             evaluator: dict[str, Any] | None = None,
              environment: Environment | None = None, trust: bool = False,
              hint: str | None = None) -> Runner:
         """Load a run from its directory. ``resume=True`` also repairs the append-only files
         to match the checkpoint (needed before continuing; read-only commands skip it).
-        ``run``: ``[run]`` keys to use instead of config.toml's this time (where evaluation
-        runs, e.g. ``{"evaluator": "ray", "address": "10.0.0.5:6379"}``); they never change
-        the results, so config.toml is left as it is.
+        ``evaluator``: ``[evaluator]`` keys to use instead of config.toml's this time (where
+        evaluation runs, e.g. ``{"kind": "ray", "address": "10.0.0.5:6379"}``); they never
+        change the results, so config.toml is left as it is.
 
         Refused in one line, before anything is written: a config.toml edited since the
         run started (for every caller: the champion would be re-scored under other
@@ -223,13 +224,14 @@ class Runner:
         if not run_dir.is_dir():
             raise UserError(f"{run_dir}: no such run directory")
         config, preset = load_run_config(store.config)
-        if run:
-            config = config.model_copy(update={"run": config.run.model_copy(update=run)})
-        address = config.run.address
-        if (resume and not trust and address and config.run.evaluator == "ray"
-                and "address" not in (run or {})):
+        if evaluator:
+            config = config.model_copy(update={
+                "evaluator": config.evaluator.model_copy(update=evaluator)})
+        address = config.evaluator.address
+        if (resume and not trust and address and config.evaluator.kind == "ray"
+                and "address" not in (evaluator or {})):
             how = hint or f"`evobots resume {run_dir} --trust`"
-            raise UserError(f"{store.config}: run.address = {address!r} would send this run "
+            raise UserError(f"{store.config}: evaluator.address = {address!r} would send this run "
                             "to that Ray cluster, whose replies are pickles (code); give "
                             f"`--address {address}` yourself, evaluate here with `--executor "
                             f"auto`, or use {how}")
@@ -260,7 +262,7 @@ class Runner:
             except (KeyError, TypeError, ValueError, AttributeError, IndexError) as e:
                 what = f"no {e}" if isinstance(e, KeyError) else str(e).splitlines()[0]
                 raise store.damaged(f"{store.checkpoint}: not the state of this run's "
-                                    f"{runner.config.optimizer} ({what})") from None
+                                    f"{runner.config.optimizer.kind} ({what})") from None
             if resume:
                 store.restore_appends(n_bytes, digest, n_rows, int(sum(runner.sizes)))
             runner.rows = store.read_history()[:n_rows]
@@ -292,9 +294,9 @@ class Runner:
         if not self.optimizer.done:  # a finished run only rewrites its outputs
             self.environment.require()
             # Ray's workers are the cluster's CPUs, not this machine's: it warns itself.
-            workers = worker_count(self.requested_workers, self.config.search.population,
-                                   warn=self.config.run.evaluator != "ray")
-            evaluator = make_evaluator(self.environment, workers, self.config.run.evaluator)
+            workers = worker_count(self.requested_workers, self.config.optimizer.population,
+                                   warn=self.config.evaluator.kind != "ray")
+            evaluator = make_evaluator(self.environment, workers, self.config.evaluator.kind)
             try:
                 while not self.optimizer.done:
                     self.step(evaluator.evaluate)
@@ -357,7 +359,7 @@ class Runner:
         environment."""
         section = getattr(self.config, "function", None)
         name = getattr(section, "name", None)
-        return str(name) if name else f"environment {self.config.environment}"
+        return str(name) if name else f"environment {self.config.environment.kind}"
 
     def _logged(self, data: bytes) -> None:
         self._history_bytes += len(data)
@@ -383,7 +385,7 @@ class Runner:
     def evaluations_to_success(self) -> int | None:
         """Evaluations until the best fitness first reached ``target_fitness`` (the
         literature's measure of a CGP benchmark); None without a target or success."""
-        target = self.config.search.target_fitness
+        target = self.config.optimizer.target_fitness
         if target is None:
             return None
         return next((int(r["evaluations"]) for r in self.rows if r["best_ever"] >= target),
@@ -396,7 +398,7 @@ class Runner:
         champ = self.champion()
         space = self.optimizer.space
         best = {
-            "environment": self.config.environment,
+            "environment": self.config.environment.kind,
             "preset": self.preset,
             "seed": self.config.seed,
             "fitness": _jsonable(champ.fitness),

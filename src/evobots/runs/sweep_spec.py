@@ -14,7 +14,7 @@ A sweep is a TOML file (the named ones ship in ``evobots/sweeps/``)::
     Basic = { "controller.functions" = "basic" }
     SineCos = { "controller.functions" = "sincos" }
     [quick]                            # --quick: small runs that finish in minutes
-    "ga.population" = 6
+    "optimizer.population" = 6
 
 Axes can also be written as plain value lists: ``[grid]`` crosses every listed key's values
 with everything else, ``[zip]`` pairs its keys' values position by position (seed 001's
@@ -25,15 +25,15 @@ with the rest::
     table = "cells"                    # one row per cell: mean best fitness over seeds
     metrics = ["best", "evaluations_to_success"]   # what reports compare (METRICS)
     [grid]
-    "ga.crossover_rate" = [0.5, 0.7]
+    "optimizer.crossover_rate" = [0.5, 0.7]
     [zip]
-    "ga.population" = [10, 20, 30, 40]
-    "ga.mutation_rate" = [0.1, 0.2, 0.3, 0.4]
+    "optimizer.population" = [10, 20, 30, 40]
+    "optimizer.mutation_rate" = [0.1, 0.2, 0.3, 0.4]
     [columns]                          # table headings -> the key each shows
-    "Population Size" = "ga.population"
+    "Population Size" = "optimizer.population"
     [[plots]]                          # mean best fitness (95% CI) against x, a line per value
-    x = "ga.population"
-    lines = "ga.mutation_rate"
+    x = "optimizer.population"
+    lines = "optimizer.mutation_rate"
 
 A listed key's value is named in ``name`` by the key's last part (``population``). A cell
 (every seed of one grid point) is named by :attr:`Cell.cell_label`.

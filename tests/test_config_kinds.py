@@ -1,0 +1,118 @@
+"""Every part is picked the same way, by a ``kind`` in its own section; configs of the
+earlier form still load, and a part can be swapped on any preset."""
+
+from __future__ import annotations
+
+import tomllib
+from typing import ClassVar
+
+import numpy as np
+import pytest
+from pydantic import Field
+
+from evobots.config import build_config, load_run_config, to_toml, upgrade, validate
+from evobots.errors import UserError
+from evobots.problem import Environment, EvalResult
+from evobots.registry import ENVIRONMENTS
+from evobots.settings import Section
+
+OLD = """environment = "onemax"
+optimizer = "es"
+seed = 3
+[es]
+population = 5
+generations = 7
+[onemax]
+bits = 16
+[run]
+evaluator = "serial"
+store = "dir"
+workers = 1
+"""
+
+
+def test_a_config_of_the_earlier_form_is_today_s_and_written_so(tmp_path):
+    old = validate(tomllib.loads(OLD), "old.toml")
+    new = validate({"seed": 3, "environment": {"kind": "onemax"},
+                    "optimizer": {"kind": "es", "population": 5, "generations": 7},
+                    "onemax": {"bits": 16}, "evaluator": {"kind": "serial"},
+                    "store": {"kind": "dir"}, "run": {"workers": 1}}, "new")
+    assert old == new
+    assert (old.environment.kind, old.optimizer.kind, old.evaluator.kind) == (
+        "onemax", "es", "serial")
+    written = tomllib.loads(to_toml(old))
+    assert written["optimizer"] == {"kind": "es", **{k: v for k, v in written["optimizer"].items()
+                                                     if k != "kind"}}
+    assert "es" not in written and "evaluator" not in written["run"]
+    assert written["environment"] == {"kind": "onemax"}
+    # A run directory of the earlier form opens as today's.
+    (tmp_path / "config.toml").write_text("# evobots run config (fully resolved); preset: "
+                                          "onemax\n" + OLD)
+    config, preset = load_run_config(tmp_path / "config.toml")
+    assert config == old and preset == "onemax"
+
+
+def test_old_keys_on_the_command_line_reach_today_s_sections():
+    config, _ = build_config("quadruped-sine", ["ga.population=7", "run.evaluator=pool"])
+    assert (config.optimizer.population, config.evaluator.kind) == (7, "pool")
+    with pytest.raises(UserError, match=r"^--set: optimizer.population = 1: must be in"):
+        build_config("quadruped-sine", ["ga.population=1"])
+    with pytest.raises(UserError, match=r"es.population: the optimizer is ga \(optimizer.kind\)"):
+        build_config("quadruped-sine", ["es.population=3"])
+
+
+def test_set_kind_swaps_the_optimizer_of_any_preset_and_keeps_only_its_keys():
+    config, _ = build_config("quadruped-sine", ["optimizer.kind=cma-es"])
+    preset, _ = build_config("quadruped-sine")
+    assert config.optimizer.kind == "cma-es"
+    # Keys both have stay (population, generations); the GA's own tuning goes.
+    assert (config.optimizer.population, config.optimizer.generations) == (
+        preset.optimizer.population, preset.optimizer.generations)
+    assert config.optimizer.sigma == 0.3 and "crossover_rate" not in to_toml(config)
+    # A key given with the swap is checked against the new kind.
+    with pytest.raises(UserError, match=r"^--set: optimizer.crossover_rate = 0.5: unknown key"):
+        build_config("quadruped-sine", ["optimizer.kind=cma-es", "optimizer.crossover_rate=0.5"])
+    es, _ = build_config("cgp-parity3", ["optimizer.kind=ga"])
+    assert es.optimizer.kind == "ga" and es.optimizer.population == 4
+    # A file of the earlier form swaps as well: its [es] keys were the old kind's.
+    old = tomllib.loads(OLD)
+    swapped = validate(old | {"optimizer": "ga"}, "old.toml", {"optimizer": "--set"})
+    assert swapped.optimizer.kind == "ga" and swapped.optimizer.population == 100
+    with pytest.raises(UserError, match="optimizer.kind = 'nope': must be one of cma-es, es, ga"):
+        build_config("quadruped-sine", ["optimizer.kind=nope"])
+
+
+def test_cma_es_on_genes_that_are_not_real_is_one_line():
+    config, _ = build_config("cgp-parity3", ["optimizer.kind=cma-es"])
+    from evobots.runs.experiment import Experiment
+
+    with pytest.raises(UserError, match="optimizer.kind = 'cma-es' needs fixed-length real "
+                                        "genes with bounds; CGPSpace has none"):
+        Experiment.assemble(config)
+
+
+def test_upgrade_leaves_today_s_form_alone():
+    data = {"environment": {"kind": "onemax"}, "optimizer": {"kind": "ga", "population": 9}}
+    again, keys = upgrade(data, "x", {"optimizer.population": "--set"})
+    assert again == data and again is not data and keys == {"optimizer.population": "--set"}
+
+
+class _RunSection(Section):
+    fast: bool = True
+
+
+class _Clashing(Environment):
+    class Settings(Section):
+        run: _RunSection = Field(default_factory=_RunSection)  # type: ignore[arg-type]
+
+    dynamic: ClassVar[bool] = False
+
+    def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
+        return EvalResult(np.zeros(len(genomes)))
+
+
+def test_an_environment_section_named_like_a_core_one_is_refused():
+    ENVIRONMENTS.register("test-clashing", _Clashing)
+    with pytest.raises(UserError, match="environment test-clashing: its section 'run' has "
+                                        "the name of a core section"):
+        validate({"environment": {"kind": "test-clashing"}}, "t")
