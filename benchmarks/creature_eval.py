@@ -22,7 +22,7 @@ every side builds the same bodies:
 builds every creature anew) and warm (MuJoCo's worlds cached, as elites are in later
 generations; PyBullet's compat runs rebuild every creature, as the framework does). Those
 cases run on one thread; on a machine of several cores more cases use them all, as a run
-does by default for MuJoCo (``sim.threads = 0``: a simulation thread per core, each world
+does by default for MuJoCo (``physics.threads = 0``: a simulation thread per core, each world
 rolled out as soon as it is compiled) and with ``--workers N`` for PyBullet (a pool of
 worker processes; PyBullet steps holding the GIL). The framework's loop has no way to use
 a second core. Each figure is the best of ``--repeats`` rounds, the cases interleaved so
@@ -73,8 +73,8 @@ def _task(engine: str, seconds: float, mode: str = "compat", threads: int = 1) -
     from evobots.runs.experiment import build_environment
 
     config, _ = build_config("creature-walk", [
-        f"sim.engine={engine}", f"sim.mode={mode}", f"sim.seconds={seconds}",
-        f"sim.threads={threads}", "terrain.kind='flat'", f"dna.gene_spec='{SPEC}'"])
+        f"physics.engine={engine}", f"physics.mode={mode}", f"physics.seconds={seconds}",
+        f"physics.threads={threads}", "terrain.kind='flat'", f"dna.gene_spec='{SPEC}'"])
     return build_environment(config)
 
 

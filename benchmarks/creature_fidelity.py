@@ -185,7 +185,7 @@ def ours(dna: np.ndarray, spec: str, ground: str, z: float | None = None
     from evobots.runs.experiment import build_environment
     from evobots.sim.pybullet.framework import FrameworkWorld
 
-    sets = ["sim.engine='pybullet'", "sim.mode='compat'", f"dna.gene_spec='{spec}'",
+    sets = ["physics.engine='pybullet'", "physics.mode='compat'", f"dna.gene_spec='{spec}'",
             f"terrain.kind='{'flat' if ground == 'flat' else 'framework-mountain'}'",
             f"dna.max_genes={max(12, len(dna))}", f"dna.max_links={MAX_LINKS}"]
     if z is not None:
@@ -195,7 +195,7 @@ def ours(dna: np.ndarray, spec: str, ground: str, z: float | None = None
     genome = env.space.from_genes(dna)
     world = env.framework_world(genome, np.array([0, 0, 0]))
     assert isinstance(world, FrameworkWorld)
-    run = world.run(config.sim.seconds)
+    run = world.run(config.physics.seconds)
     figure = run.distance if ground == "flat" else float(run.positions[-1, 2])
     links = len(world.plan.links)
     env.close()

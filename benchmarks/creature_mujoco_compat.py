@@ -1,7 +1,7 @@
 """How far MuJoCo's ``compat`` creatures are from PyBullet's: MuJoCo-compat ÷ PyBullet-compat.
 
 Seed 001 (``001_e0ca6cfaada6d886.txt``, 4.1-4.4) evolves its creatures in PyBullet with a
-public coursework framework. On PyBullet, ``sim.mode = "compat"`` runs that framework's
+public coursework framework. On PyBullet, ``physics.mode = "compat"`` runs that framework's
 procedure call for call (``evobots.sim.pybullet.framework``); on MuJoCo, compat compiles the
 engine-neutral body plan of ``creature_plan(..., mode="compat")`` with the framework's
 numbers wherever MuJoCo can carry them (sizes and masses as written, PyBullet's inertia of
@@ -109,9 +109,10 @@ def environment(engine: str, ground: str) -> Any:
     from evobots.config import build_config
     from evobots.runs.experiment import build_environment
 
-    sets = [f"sim.engine='{engine}'", "sim.mode='compat'", f"terrain.kind='{TERRAIN[ground]}'",
-            f"fitness.measure='{MEASURE[ground]}'", "dna.max_genes=12",
-            f"dna.max_links={MAX_LINKS}", "sim.threads=1"]
+    sets = [f"physics.engine='{engine}'", "physics.mode='compat'",
+            f"terrain.kind='{TERRAIN[ground]}'", f"fitness.measure='{MEASURE[ground]}'",
+            "dna.max_genes=12",
+            f"dna.max_links={MAX_LINKS}", "physics.threads=1"]
     config, _ = build_config("creature-climb", sets)
     return build_environment(config)
 
@@ -130,7 +131,7 @@ def mujoco_value(env: Any, dna: np.ndarray, ground: str, variant: str
     plan = variant_plan(plan, variant)
     key = np.zeros(3, dtype=np.uint64)
     world = env.backend.compile(plan, env.terrain(key), env.physics)
-    traj = env.backend.simulate(world, env.motors([motors]), env.settings.sim.seconds)[0]
+    traj = env.backend.simulate(world, env.motors([motors]), env.settings.physics.seconds)[0]
     info = env.score(traj, world, notes)[1]
     return float(info[INFO_KEY[MEASURE[ground]]]), list(info.get("labels") or [])
 

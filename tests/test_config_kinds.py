@@ -116,3 +116,15 @@ def test_an_environment_section_named_like_a_core_one_is_refused():
     with pytest.raises(UserError, match="environment test-clashing: its section 'run' has "
                                         "the name of a core section"):
         validate({"environment": {"kind": "test-clashing"}}, "t")
+
+
+def test_physics_has_one_name_in_every_environment():
+    quad, _ = build_config("quadruped-sine", ["physics.backend=pybullet"])
+    assert quad.physics.engine == "pybullet"  # the quadruped's earlier key
+    creature, _ = build_config("creature-walk", ["sim.seconds=1.5", "sim.engine=pybullet"])
+    assert (creature.physics.seconds, creature.physics.engine) == (1.5, "pybullet")
+    old = validate({"environment": "creature", "sim": {"mode": "compat"}}, "old.toml")
+    assert old.physics.mode == "compat" and "[physics]" in to_toml(old)
+    with pytest.raises(UserError, match=r"physics.engine = 'ode': must be one of mujoco, "
+                                        r"pybullet"):
+        build_config("quadruped-sine", ["physics.engine=ode"])

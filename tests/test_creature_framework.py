@@ -38,7 +38,7 @@ def _fixture(path: Path) -> tuple[np.ndarray, str, str, np.ndarray, float]:
 
 def _env(spec: str, ground: str, *sets: str):
     config, _ = build_config("creature-climb", [
-        "sim.engine='pybullet'", "sim.mode='compat'", f"dna.gene_spec='{spec}'",
+        "physics.engine='pybullet'", "physics.mode='compat'", f"dna.gene_spec='{spec}'",
         f"terrain.kind='{'flat' if ground == 'flat' else 'framework-mountain'}'", *sets])
     return build_environment(config)
 
@@ -55,7 +55,7 @@ def test_compat_on_pybullet_repeats_the_frameworks_trajectory(case):
     dna, spec, ground, theirs, figure = _fixture(case)
     env = _env(spec, ground)
     world = env.framework_world(env.space.from_genes(dna), np.zeros(3, np.int64))
-    run = world.run(env.settings.sim.seconds)
+    run = world.run(env.settings.physics.seconds)
     env.close()
     assert run.positions.shape == theirs.shape == (2400, 3)
     np.testing.assert_allclose(run.positions, theirs, rtol=0, atol=1e-9)
@@ -90,9 +90,9 @@ def test_evaluate_of_an_imported_file_prints_run_creatures_distance(tmp_path, ca
     dna, spec, _, _, figure = _fixture(FIXTURES / "flat-jieoi-0_elite.csv.npz")
     csv = write_dna_csv(dna, tmp_path / "0_elite.csv")
     assert main(["import-dna", str(csv), "--gene-spec", spec, "--out", str(tmp_path / "d"),
-                 "--set", "sim.seconds=0.5"]) == 0
+                 "--set", "physics.seconds=0.5"]) == 0
     assert main(["evaluate", str(tmp_path / "d"), "--engine", "pybullet", "--mode", "compat",
-                 "--set", "sim.seconds=10"]) == 0
+                 "--set", "physics.seconds=10"]) == 0
     out = capsys.readouterr().out
     line = next(ln for ln in out.splitlines() if ln.strip().startswith("run_creature"))
     assert float(line.split()[1]) == figure
@@ -101,17 +101,17 @@ def test_evaluate_of_an_imported_file_prints_run_creatures_distance(tmp_path, ca
 
 def test_a_csv_without_a_spec_says_which_spec_it_assumed(tmp_path, capsys):
     csv = write_dna_csv(np.full((2, 17), 0.3), tmp_path / "elite_3.csv")
-    assert main(["evaluate", str(csv), "--set", "sim.seconds=0.3"]) == 0
+    assert main(["evaluate", str(csv), "--set", "physics.seconds=0.3"]) == 0
     first = capsys.readouterr().out.splitlines()[0]
     assert "assuming gene spec 1/4" in first and "does not record" in first
     # A spec given with --set is no assumption either.
-    assert main(["evaluate", str(csv), "--set", "sim.seconds=0.3", "--set",
+    assert main(["evaluate", str(csv), "--set", "physics.seconds=0.3", "--set",
                  'dna.gene_spec="2/2"']) == 0
     out = capsys.readouterr().out
     assert "assuming" not in out and "gene spec 2/2" in out
     # A spec beside the file (as an evobots export writes it) is read instead.
     write_dna_csv(np.full((2, 17), 0.3), csv, "2/3")
-    assert main(["evaluate", str(csv), "--set", "sim.seconds=0.3"]) == 0
+    assert main(["evaluate", str(csv), "--set", "physics.seconds=0.3"]) == 0
     out = capsys.readouterr().out
     assert "assuming" not in out and "gene spec 2/3" in out
 
@@ -188,8 +188,8 @@ def test_the_framework_mountain_terrain_holds_the_hull():
 def test_compat_on_pybullet_refuses_settings_the_framework_has_no_room_for():
     from evobots.errors import UserError
 
-    env = _env("1/4", "flat", "sim.timestep=0.002")
-    with pytest.raises(UserError, match="sim.timestep"):
+    env = _env("1/4", "flat", "physics.timestep=0.002")
+    with pytest.raises(UserError, match="physics.timestep"):
         env.physics  # noqa: B018
     env.close()
 
@@ -215,7 +215,7 @@ def test_a_body_whose_framework_names_repeat_still_runs_and_says_so():
     dna = _dna_with_repeated_framework_names()
     body = framework_body(dna)
     assert body.duplicate_names and len(set(body.names)) == len(body.names)
-    env = _env("1/4", "flat", "sim.seconds=0.5", "dna.max_genes=12")
+    env = _env("1/4", "flat", "physics.seconds=0.5", "dna.max_genes=12")
     result = env.evaluate(env.space.from_genes(dna)[None], np.zeros((1, 3), np.int64))
     env.close()
     info = result.info[0]

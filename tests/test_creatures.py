@@ -22,7 +22,7 @@ from evobots.runs.experiment import build_environment
 pytest.importorskip("pybullet")
 
 ELITE = Path(__file__).parent / "fixtures" / "elite_3genes.csv"
-SMALL = ["--set", "ga.population=4", "--set", "ga.generations=2", "--set", "sim.seconds=1",
+SMALL = ["--set", "ga.population=4", "--set", "ga.generations=2", "--set", "physics.seconds=1",
          "--set", "fitness.settle=0.5"]
 
 
@@ -48,7 +48,7 @@ def test_an_evolved_climber_writes_its_outputs_on_either_engine(engine, climb_ru
     if engine != "mujoco":  # the shared run is MuJoCo's
         out = tmp_path / engine
         _run(capsys, "run", "creature-climb", "--seed", "1", "--out", str(out), "--quiet",
-             *SMALL, "--set", f"sim.engine={engine}")
+             *SMALL, "--set", f"physics.engine={engine}")
     best = json.loads((out / "best.json").read_text())
     assert best["fitness"] >= 0 and isinstance(best["info"]["labels"], list)
     for name in ("fitness.png", "champion.png", "replay.npz", "robot.json", "dna.csv"):
@@ -81,7 +81,7 @@ def test_climb_is_the_ground_height_touched_after_the_settle(climb_run):
 
 def test_import_dna_makes_a_run_that_evaluate_scores_on_pybullet_compat(tmp_path, capsys):
     imp = tmp_path / "imp"
-    text = _run(capsys, "import-dna", str(ELITE), "--out", str(imp), "--set", "sim.seconds=1")
+    text = _run(capsys, "import-dna", str(ELITE), "--out", str(imp), "--set", "physics.seconds=1")
     assert "imported 3 genes" in text
     genes = np.loadtxt(ELITE, delimiter=",", usecols=range(17))
     best = json.loads((imp / "best.json").read_text())
@@ -95,7 +95,7 @@ def test_import_dna_makes_a_run_that_evaluate_scores_on_pybullet_compat(tmp_path
                   "--terrain", "flat")
     assert first == second
     # The DNA file itself can be evaluated, and scores as its imported run does.
-    direct = _run(capsys, "evaluate", str(ELITE), "--set", "sim.seconds=1")
+    direct = _run(capsys, "evaluate", str(ELITE), "--set", "physics.seconds=1")
     again = _run(capsys, "evaluate", str(imp))
     # A CSV does not record its gene spec: evaluating one says which spec it assumed.
     assumed, *direct_lines = direct.splitlines()
@@ -165,7 +165,7 @@ def test_the_table1_study_writes_eight_rows_and_both_plots(tmp_path, capsys):
 
 
 def test_damaged_dna_is_repaired_with_a_reason_and_scored():
-    config, _ = build_config("creature-walk", ["sim.seconds=0.5"])
+    config, _ = build_config("creature-walk", ["physics.seconds=0.5"])
     env = build_environment(config)
     genome = env.initial_population(np.random.default_rng(0), 2)
     genome[0, :3] = [1.5, -0.2, 7.0]  # out of [0, 1): a hand-edited or corrupted DNA
@@ -184,7 +184,7 @@ def test_damaged_dna_is_repaired_with_a_reason_and_scored():
 def test_compat_creatures_are_dropped_where_the_framework_drops_them(mode, kind, start_z):
     # run_creature resets every creature to (0, 0, 2.5) on its plane; the mountain runs
     # start it at (5, -4, 1). Default mode puts it just above the ground instead.
-    config, _ = build_config("creature-walk", [f"sim.mode={mode}", "sim.seconds=0.2",
+    config, _ = build_config("creature-walk", [f"physics.mode={mode}", "physics.seconds=0.2",
                                                f"terrain.kind='{kind}'"])
     env = build_environment(config)
     assert env.terrain().start_z == start_z

@@ -24,7 +24,7 @@ PYBULLET_LINE = ("evobots: error: {what} needs the pybullet extra: "
 SMALL_QUADRUPED = ["--set", "ga.population=6", "--set", "ga.generations=2",
                    "--set", "physics.seconds=0.5"]
 SMALL_CREATURE = ["--set", "ga.population=4", "--set", "ga.generations=1",
-                  "--set", "sim.seconds=0.5"]
+                  "--set", "physics.seconds=0.5"]
 
 
 @pytest.fixture(scope="module")
@@ -77,14 +77,15 @@ def test_a_creature_on_mujoco_needs_no_pybullet_and_crosscheck_names_the_extra(
 
 
 @pytest.mark.parametrize("args", [
-    ["creature-walk", "--set", "sim.engine=pybullet", "--workers", "2"],
+    ["creature-walk", "--set", "physics.engine=pybullet", "--workers", "2"],
     ["creature-climb-compat"],  # PyBullet is that preset's engine
-], ids=["sim.engine", "compat-preset"])
+    ["quadruped-cgp", "--set", "physics.engine=pybullet"],
+], ids=["physics.engine", "compat-preset", "quadruped"])
 def test_a_pybullet_run_is_one_line_before_any_file(blocked, tmp_path, args):
     out = tmp_path / "p"
     proc = without_pybullet(blocked, "run", *args, *SMALL_CREATURE, "--out", str(out))
     assert proc.returncode == 2
-    assert proc.stderr.splitlines() == [PYBULLET_LINE.format(what="sim.engine = 'pybullet'")]
+    assert proc.stderr.splitlines() == [PYBULLET_LINE.format(what="physics.engine = 'pybullet'")]
     assert not out.exists()
 
 
@@ -95,13 +96,5 @@ def test_evaluating_a_dna_file_on_pybullet_is_one_line(blocked, mode):
                                                      "elite_3genes.csv"),
                             "--engine", "pybullet", "--mode", mode, "--terrain", "flat")
     assert proc.returncode == 2
-    assert proc.stderr.splitlines() == [PYBULLET_LINE.format(what="sim.engine = 'pybullet'")]
+    assert proc.stderr.splitlines() == [PYBULLET_LINE.format(what="physics.engine = 'pybullet'")]
 
-
-def test_an_engine_the_quadruped_lacks_is_one_line(blocked, tmp_path):
-    # The quadruped runs on MuJoCo only: PyBullet or not, the key is refused in one line.
-    proc = without_pybullet(blocked, "run", "quadruped-cgp", "--set", "physics.engine=pybullet",
-                            "--out", str(tmp_path / "q"))
-    assert proc.returncode == 2
-    lines = proc.stderr.splitlines()
-    assert len(lines) == 1 and lines[0].startswith("evobots: error: --set: physics.engine")

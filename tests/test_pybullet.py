@@ -382,3 +382,19 @@ def test_an_exploding_settle_makes_every_individual_unstable_without_raising(bac
     trs = backend.simulate(w, gait(2), 0.3)
     assert all(t.diverged for t in trs)
     assert all(np.isfinite(t.root_pos).all() for t in trs)
+
+
+def test_a_quadruped_preset_evolves_on_pybullet_and_repeats(tmp_path):
+    """``physics.engine = "pybullet"`` on a quadruped preset: the same run twice is the same
+    history, and its gaits score as the backend scores them."""
+    from evobots.config import build_config
+    from evobots.runs.experiment import Experiment
+
+    sets = ["physics.engine=pybullet", "optimizer.population=4", "optimizer.generations=2",
+            "physics.seconds=0.5"]
+    config, _ = build_config("quadruped-cgp-sensors", sets, seed=2)
+    runs = [Experiment.assemble(config).evolve() for _ in range(2)]
+    strip = [[{k: v for k, v in row.items() if k != "wall_s"} for row in r] for r in runs]
+    assert strip[0] == strip[1] and len(strip[0]) == 2
+    exp = Experiment.assemble(config)
+    assert type(exp.environment.backend).__name__ == "PybulletBackend"

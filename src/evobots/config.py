@@ -526,13 +526,14 @@ def upgrade(data: dict[str, Any], source: str, set_keys: Mapping[str, str] | Non
         data.get("environment"), dict) else None
     if isinstance(env_name, str) and env_name in ENVIRONMENTS:
         for old, new in getattr(ENVIRONMENTS.get(env_name), "renamed", {}).items():
-            _move(data, old, new)
+            _move(data, old, new, keys)
             _rename(keys, old, new)
     return data, keys
 
 
-def _move(data: dict[str, Any], old: str, new: str) -> None:
-    """Move the value at dotted key ``old`` to ``new`` (merged into a section there)."""
+def _move(data: dict[str, Any], old: str, new: str, keys: Mapping[str, str]) -> None:
+    """Move the value at dotted key ``old`` to ``new`` (merged into a section there: today's
+    keys win over the earlier form's, unless those came from the command line, ``keys``)."""
     *path, last = old.split(".")
     node: Any = data
     for part in path:
@@ -547,9 +548,11 @@ def _move(data: dict[str, Any], old: str, new: str) -> None:
     if not isinstance(dest, dict):
         return
     if isinstance(value, dict) and isinstance(dest.get(last), dict):
-        dest[last] = {**value, **dest[last]}
-    else:
-        dest.setdefault(last, value)
+        for k, v in value.items():
+            if k not in dest[last] or f"{old}.{k}" in keys:
+                dest[last][k] = v
+    elif last not in dest or old in keys:
+        dest[last] = value
 
 
 def _drop_swapped(data: dict[str, Any], keys: Mapping[str, str]) -> None:

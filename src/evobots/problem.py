@@ -88,6 +88,9 @@ class Environment(ABC):
     controllers: ClassVar[tuple[str, ...]] = ()
     #: The controller kind used when the config names none.
     default_controller: ClassVar[str | None] = None
+    #: Sections and keys of this environment renamed since (old dotted key -> new): a
+    #: config of the earlier form is translated on read (:func:`evobots.config.upgrade`).
+    renamed: ClassVar[dict[str, str]] = {}
     #: True when a genome's fitness may change between generations (a moving light): the
     #: optimizer then re-evaluates survivors instead of trusting their old fitness.
     dynamic: ClassVar[bool] = False

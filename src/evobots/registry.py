@@ -130,6 +130,12 @@ EVALUATORS: Registry[Any] = Registry("evaluator", {
 STORES: Registry[Any] = Registry("store", {
     "dir": "evobots.runs.store:RunStore",
 })
+#: Physics engines (``physics.engine``): :class:`evobots.sim.backend.Backend` classes, made
+#: as ``cls(threads=...)``.
+ENGINES: Registry[Any] = Registry("engine", {
+    "mujoco": "evobots.sim.mujoco:MujocoBackend",
+    "pybullet": "evobots.sim.pybullet:PybulletBackend",
+})
 #: Where a sweep's runs execute (``evobots sweep --executor``), made as
 #: ``cls(address=..., workers=...)``; see ``runs/executors.py``.
 EXECUTORS: Registry[Any] = Registry("executor", {
@@ -139,7 +145,7 @@ EXECUTORS: Registry[Any] = Registry("executor", {
 
 REGISTRIES: dict[str, Registry[Any]] = {r.kind: r for r in
                                         (OPTIMIZERS, ENVIRONMENTS, CONTROLLERS, EVALUATORS,
-                                         STORES, EXECUTORS)}
+                                         STORES, EXECUTORS, ENGINES)}
 
 
 def parts_of(names: dict[str, str]) -> dict[str, dict[str, Any]]:

@@ -73,7 +73,7 @@ def _sim_flags(p: argparse.ArgumentParser) -> None:
 
 def _overrides(args: argparse.Namespace) -> dict[str, Any]:
     out: dict[str, Any] = {}
-    for flag, key in (("engine", "sim.engine"), ("mode", "sim.mode"),
+    for flag, key in (("engine", "physics.engine"), ("mode", "physics.mode"),
                       ("terrain", "terrain.kind"), ("fitness", "fitness.measure"),
                       ("gene_spec", "dna.gene_spec")):
         if getattr(args, flag, None) is not None:
@@ -196,15 +196,15 @@ def _source(args: argparse.Namespace) -> tuple[Any, np.ndarray, np.ndarray, str]
 def cmd_evaluate(args: argparse.Namespace) -> int:
     config, genome, key, name = _source(args)
     fitness, info = score_genome(config, genome, key)
-    sim, fit = config.sim, config.fitness
-    print(f"{name}: {sim.engine}, {sim.mode} mode, {config.terrain.kind} terrain, gene spec "
-          f"{info.get('gene_spec', '1/4')}")
+    physics, fit = config.physics, config.fitness
+    print(f"{name}: {physics.engine}, {physics.mode} mode, {config.terrain.kind} terrain, "
+          f"gene spec {info.get('gene_spec', '1/4')}")
     print(f"  fitness   {fitness:.6g} ({fit.measure})")
     print(f"  distance  {info.get('distance', 0.0):.4f} m (horizontal, start to end)")
     if "framework_distance" in info:
         print(f"  framework {info['framework_distance']!r} m (the framework's distance "
               "travelled: 3-D, first to last step)")
-    if sim.engine == "pybullet" and sim.mode == "compat" and config.terrain.kind != "flat":
+    if physics.engine == "pybullet" and physics.mode == "compat" and config.terrain.kind != "flat":
         # The figure the framework's run_creature prints for this DNA is on its plane.
         from ..config import build_config
 
@@ -260,15 +260,15 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
             picks = [(opt.population[i], keys[i]) for i in order]
     finally:
         runner.environment.close()
-    here = run_config.sim.engine
+    here = run_config.physics.engine
     there = other_engine(here)
     # Before the first line of the table: both engines score every creature.
     require_engine(there, f"crosscheck on {there}")
     config_here = run_config
-    config_there, _ = build_config(str(runner.store.config), overrides={"sim.engine": there},
+    config_there, _ = build_config(str(runner.store.config), overrides={"physics.engine": there},
                                    overrides_from="crosscheck")
     rows = []
-    print(f"{args.run_dir}: {here} (evolved) vs {there}, {run_config.sim.mode} mode, "
+    print(f"{args.run_dir}: {here} (evolved) vs {there}, {run_config.physics.mode} mode, "
           f"fitness {run_config.fitness.measure}")
     print(f"{'#':>3} {here:>10} {there:>10} {'ratio':>7}  labels")
     for i, (genome, key) in enumerate(picks, 1):

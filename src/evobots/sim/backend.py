@@ -10,7 +10,8 @@ which one renderer draws whichever engine recorded it.
 
 Backends: MuJoCo (:mod:`evobots.sim.mujoco`, the reference) and PyBullet
 (:mod:`evobots.sim.pybullet`, which exports URDF); another engine plugs in by implementing
-:class:`Backend` and registering in :data:`BACKENDS`.
+:class:`Backend` and registering in :data:`evobots.registry.ENGINES` (or the entry-point
+group ``evobots.engines``).
 
 Controllers are the one interface of every simulator,
 :class:`evobots.controllers.base.Controller`: a *batch* of ``n`` controllers, one row per
@@ -26,12 +27,12 @@ import os
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from importlib import import_module
 from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 import numpy as np
 
-from ..errors import require_extra
+from ..errors import UserError, require_extra
+from ..registry import ENGINES
 from .plan import BodyPlan
 from .replay import Poses
 from .terrain import Terrain
@@ -175,10 +176,6 @@ def available_cores() -> int:
         return os.cpu_count() or 1
 
 
-BACKENDS: dict[str, str] = {
-    "mujoco": "evobots.sim.mujoco:MujocoBackend",
-    "pybullet": "evobots.sim.pybullet:PybulletBackend",
-}
 #: Engines that come with an extra of evobots, not with every install: name -> (the module
 #: the engine imports, the extra that installs it).
 ENGINE_EXTRAS: dict[str, tuple[str, str]] = {"pybullet": ("pybullet", "pybullet")}
@@ -192,12 +189,19 @@ def require_engine(name: str, what: str | None = None) -> None:
         require_extra(module, extra, what or f"physics engine {name!r}")
 
 
+def check_engine(name: str, key: str = "physics.engine") -> str:
+    """``name`` when it is a registered engine, else a ValueError naming ``key`` and the
+    choices (a config validator's message)."""
+    if name not in ENGINES:
+        raise ValueError(f"{key} = {name!r}: must be one of {', '.join(ENGINES.names())}")
+    return name
+
+
 def get_backend(name: str = "mujoco", **kwargs: Any) -> Backend:
-    try:
-        target = BACKENDS[name]
-    except KeyError:
-        raise ValueError(f"physics backend {name!r}: must be one of "
-                         f"{', '.join(BACKENDS)}") from None
+    """A backend of the registered engine ``name``, made with ``kwargs`` (``threads``)."""
+    if name not in ENGINES:
+        raise UserError(f"physics engine {name!r}: must be one of "
+                        f"{', '.join(ENGINES.names())}")
     require_engine(name)
-    module, cls = target.split(":")
-    return getattr(import_module(module), cls)(**kwargs)
+    backend: Backend = ENGINES.get(name)(**kwargs)
+    return backend

@@ -8,13 +8,13 @@ engine-neutral body plan plus one wave motor per joint
 body, so each gets its own compiled world (kept in a small cache, since elites come back
 every generation); the whole batch is still simulated in one backend call.
 
-``sim.mode`` picks the physics: ``compat`` is the framework. On PyBullet, on flat ground or
+``physics.mode`` picks the physics: ``compat`` is the framework. On PyBullet, on flat ground or
 the framework's mountain (``terrain.kind = "framework-mountain"``), each creature is run as
 the framework's ``Simulation.run_creature`` runs it, call for call
 (:mod:`evobots.sim.pybullet.framework`: its URDF text, ``loadURDF``, the drop to (0, 0, 2.5)
 or (5, -4, 1), 2400 steps of 1/240 s, velocity motors of force 5 set every 24 steps, gravity
 10); on MuJoCo it is a body plan as close to that as MuJoCo allows. ``default`` fixes what
-is physically wrong in it (see docs/creatures.md). ``sim.engine`` picks MuJoCo (the default)
+is physically wrong in it (see docs/creatures.md). ``physics.engine`` picks MuJoCo (the default)
 or PyBullet. ``dna.gene_spec`` says how genes decode (public copies of the framework differ).
 
 Fitness (``fitness.measure``), each named for what it measures:
@@ -57,6 +57,7 @@ from ..sim.backend import (
     Trajectory,
     World,
     available_cores,
+    check_engine,
     get_backend,
     require_engine,
 )
@@ -161,12 +162,13 @@ class DnaSection(Section):
         return self
 
 
-class SimSection(Section):
-    """``[sim]``: engine, fidelity mode and evaluation timing. Unset timing keys take the
+class CreaturePhysics(Section):
+    """``[physics]``: engine, fidelity mode and evaluation timing. Unset timing keys take the
     mode's values (compat: the framework's 240 Hz, 24-step motor updates, 10 s, gravity 10,
     no settle; default: 200 Hz, the same motor rate, 10 s, gravity 9.81, 0.5 s settle)."""
 
-    engine: Literal["mujoco", "pybullet"] = "mujoco"
+    #: The physics engine (a registered one: ``mujoco``, ``pybullet``...).
+    engine: str = "mujoco"
     mode: Mode = "default"
     seconds: float = Field(10.0, gt=0, le=600)
     timestep: float | None = Field(None, gt=0, le=0.02)
@@ -177,22 +179,27 @@ class SimSection(Section):
     #: Simulation threads per worker process; 0 = the CPU cores divided by run.workers.
     threads: int = Field(0, ge=0, le=256)
 
+    @field_validator("engine")
+    @classmethod
+    def _engine(cls, v: str) -> str:
+        return check_engine(v)
+
     def options(self) -> PhysicsOptions:
         compat = self.mode == "compat"
         timestep = self.timestep or (1 / 240 if compat else 1 / 200)
         control_dt = 1.0 / self.control_hz
         k = control_dt / timestep
         if k < 1 - 1e-9 or abs(k - round(k)) > 1e-6:
-            raise UserError(f"sim.control_hz = {self.control_hz:g}: the control period must "
+            raise UserError(f"physics.control_hz = {self.control_hz:g}: the control period must "
                             f"be a whole number of physics steps of {timestep:g} s")
         if compat and self.engine == "pybullet" and self.timestep not in (None, 1 / 240):
-            raise UserError(f"sim.timestep = {self.timestep:g}: compat mode on PyBullet "
+            raise UserError(f"physics.timestep = {self.timestep:g}: compat mode on PyBullet "
                             "steps as the framework does, at PyBullet's 1/240 s; unset it "
-                            "or use sim.mode = \"default\"")
+                            "or use physics.mode = \"default\"")
         if compat and self.engine == "pybullet" and self.settle:
-            raise UserError(f"sim.settle = {self.settle:g}: compat mode on PyBullet starts "
+            raise UserError(f"physics.settle = {self.settle:g}: compat mode on PyBullet starts "
                             "the clock as the framework does, at the drop; unset it or use "
-                            "sim.mode = \"default\"")
+                            "physics.mode = \"default\"")
         settle = self.settle if self.settle is not None else (0.0 if compat else 0.5)
         gravity = self.gravity if self.gravity is not None else (10.0 if compat else 9.81)
         return PhysicsOptions(timestep=timestep, control_dt=round(k) * timestep,
@@ -267,13 +274,15 @@ class FitnessSection(Section):
 
 class CreatureSettings(Section):
     dna: DnaSection = Field(default_factory=DnaSection)  # type: ignore[arg-type]
-    sim: SimSection = Field(default_factory=SimSection)  # type: ignore[arg-type]
+    physics: CreaturePhysics = Field(default_factory=CreaturePhysics)  # type: ignore[arg-type]
     terrain: ArenaSection = Field(default_factory=ArenaSection)  # type: ignore[arg-type]
     fitness: FitnessSection = Field(default_factory=FitnessSection)  # type: ignore[arg-type]
 
 
 class Creature(Environment):
     """Evolve seed 001's creatures: DNA in, fitness, labels and a replayable champion out."""
+
+    renamed: ClassVar[dict[str, str]] = {"sim": "physics"}
 
     Settings: ClassVar[type[Section]] = CreatureSettings
     export_formats: ClassVar[tuple[str, ...]] = ("dna-csv", "urdf", "mjcf")
@@ -311,7 +320,7 @@ class Creature(Environment):
 
     @property
     def mode(self) -> Mode:
-        mode: Mode = self.settings.sim.mode
+        mode: Mode = self.settings.physics.mode
         return mode
 
     def body(self, genome: np.ndarray) -> tuple[BodyPlan, Any, list[str]]:
@@ -338,7 +347,7 @@ class Creature(Environment):
     def framework(self) -> bool:
         """Run as the coursework framework does (compat mode on PyBullet, on flat ground
         or the framework's mountain): :mod:`evobots.sim.pybullet.framework`."""
-        return (self.mode == "compat" and self.settings.sim.engine == "pybullet"
+        return (self.mode == "compat" and self.settings.physics.engine == "pybullet"
                 and self.settings.terrain.kind in ("flat", "framework-mountain"))
 
     def framework_world(self, genome: np.ndarray, key: np.ndarray) -> World:
@@ -364,20 +373,21 @@ class Creature(Environment):
 
     # ------------------------------------------------------------------ engine
     def require(self) -> None:
-        engine = self.settings.sim.engine
-        require_engine(engine, f"sim.engine = {engine!r}")
+        engine = self.settings.physics.engine
+        require_engine(engine, f"physics.engine = {engine!r}")
 
     @property
     def physics(self) -> PhysicsOptions:
-        return self.settings.sim.options()
+        return self.settings.physics.options()
 
     @property
     def backend(self) -> Backend:
         if self._backend is None:
             self.require()
-            sim = self.settings.sim
-            threads = sim.threads or max(1, available_cores() // max(1, self.settings.run.workers))
-            self._backend = get_backend(sim.engine, threads=threads)
+            physics = self.settings.physics
+            threads = physics.threads or max(1, available_cores()
+                                             // max(1, self.settings.run.workers))
+            self._backend = get_backend(physics.engine, threads=threads)
         return self._backend
 
     def terrain(self, key: np.ndarray | None = None) -> Terrain:
@@ -449,7 +459,7 @@ class Creature(Environment):
         builders = [partial(self.world, plan, self.terrain(k), g)
                     for _, plan, _, k, g in decoded]
         ctrl = self.motors([motors for _, _, motors, _, _ in decoded])
-        results = self.backend.build_and_simulate(builders, ctrl, self.settings.sim.seconds)
+        results = self.backend.build_and_simulate(builders, ctrl, self.settings.physics.seconds)
         for (i, _, _, _, _), r in zip(decoded, results, strict=True):
             if isinstance(r, ValueError):
                 out[i] = (None, None, [f"invalid: {r}"])
@@ -467,7 +477,7 @@ class Creature(Environment):
             world = self.framework_world(genome, key)
             _, _, notes = self.body(genome)
             assert isinstance(world, FrameworkWorld)
-            run = world.run(self.settings.sim.seconds)
+            run = world.run(self.settings.physics.seconds)
         except (ValueError, p.error) as e:  # a body PyBullet cannot load: scored 0
             return None, None, [f"invalid: {e}"]
         if world.duplicate_names:
@@ -521,7 +531,7 @@ class Creature(Environment):
 
     def replay(self, champion: Champion, seconds: float | None = None, fps: int = 30) -> Replay:
         """Re-simulate the champion as it was evaluated, recording poses at ``fps``."""
-        secs = self.settings.sim.seconds if seconds is None else seconds
+        secs = self.settings.physics.seconds if seconds is None else seconds
         if self.framework:
             from ..sim.pybullet.framework import FrameworkWorld
 
@@ -533,12 +543,12 @@ class Creature(Environment):
         else:
             world, ctrl = self.champion_world(champion)
             poses, traj = self.backend.record(world, ctrl, secs, fps)
-        info = self.score(traj, world, [])[1] if secs == self.settings.sim.seconds else {}
+        info = self.score(traj, world, [])[1] if secs == self.settings.physics.seconds else {}
         return Replay.of(world.plan, world.terrain, poses, fps, track_body=world.plan.root.name,
                          meta={"fitness": champion.fitness,
                                "labels": champion.info.get("labels"),
                                "distance": champion.info.get("distance"), "replayed": info,
-                               "engine": self.settings.sim.engine})
+                               "engine": self.settings.physics.engine})
 
     def write_outputs(self, run_dir: Path, champion: Champion,
                       quiet: bool = False) -> list[Output]:

@@ -37,6 +37,7 @@ from ..sim.backend import (
     Trajectory,
     World,
     available_cores,
+    check_engine,
     get_backend,
     require_engine,
 )
@@ -63,7 +64,9 @@ _PHYSICS, _ROBOT, _TERRAIN = PhysicsOptions(), QuadrupedOptions(), TerrainSpec()
 class PhysicsSection(Section):
     """``[physics]``: engine and evaluation timing."""
 
-    backend: Literal["mujoco"] = "mujoco"
+    #: The physics engine: MuJoCo, or PyBullet (the ``pybullet`` extra) to check that a
+    #: gait is no artefact of one engine.
+    engine: str = "mujoco"
     timestep: float = Field(_PHYSICS.timestep, gt=0, le=0.02)
     control_hz: float = Field(50.0, gt=0, le=1000)
     seconds: float = Field(7.0, gt=0, le=600)
@@ -77,6 +80,11 @@ class PhysicsSection(Section):
     threads: int = Field(0, ge=0, le=256)
     #: The robot's parts collide with each other (a shin folding onto the body stops there).
     self_collision: bool = True
+
+    @field_validator("engine")
+    @classmethod
+    def _engine(cls, v: str) -> str:
+        return check_engine(v)
 
     @model_validator(mode="after")
     def _whole_substeps(self) -> PhysicsSection:
@@ -231,6 +239,7 @@ class Quadruped(Environment):
     Settings: ClassVar[type[Section]] = QuadrupedSettings
     controllers: ClassVar[tuple[str, ...]] = ("*",)
     default_controller: ClassVar[str | None] = "sine"
+    renamed: ClassVar[dict[str, str]] = {"physics.backend": "physics.engine"}
     export_formats: ClassVar[tuple[str, ...]] = ("mjcf",)
     thresholds: ClassVar[LabelThresholds] = LabelThresholds()
 
@@ -287,15 +296,15 @@ class Quadruped(Environment):
         return self._plan
 
     def require(self) -> None:
-        backend = self.settings.physics.backend
-        require_engine(backend, f"physics.backend = {backend!r}")
+        engine = self.settings.physics.engine
+        require_engine(engine, f"physics.engine = {engine!r}")
 
     @property
     def backend(self) -> Backend:
         if self._backend is None:
             threads = self.settings.physics.threads or max(
                 1, available_cores() // max(1, self.settings.run.workers))
-            self._backend = get_backend(self.settings.physics.backend, threads=threads)
+            self._backend = get_backend(self.settings.physics.engine, threads=threads)
         return self._backend
 
     def terrain(self, key: np.ndarray | None = None) -> Terrain:

@@ -1,6 +1,6 @@
 """The PyBullet backend: the same body plans, terrains, controllers and trajectories in Bullet.
 
-``get_backend("pybullet")`` (or ``physics.backend = "pybullet"``) gives a
+``get_backend("pybullet")`` (or ``physics.engine = "pybullet"``) gives a
 :class:`PybulletBackend`. Each compiled :class:`PybulletWorld` owns one PyBullet physics
 client in ``DIRECT`` mode (no GUI, no renderer, no visual shapes, no files: bodies are built
 in memory by :mod:`evobots.sim.pybullet.build`; a closed world's client is reset and reused
