@@ -85,8 +85,8 @@ ROWS: list[tuple[str, Callable[[Path], Any], str]] = [
     ("box-sigma", _space(lambda: evobots.RealSpace.box(0, 1, 2, sigma=0)),
      "RealSpace.box(low=0, high=1, n=2): sigma = 0: must be > 0 (a fraction of the range)"),
     ("run-none", lambda root: evobots.run(None, out=root / "x"),  # type: ignore[arg-type]
-     "run(): preset = None: give a preset name (`evobots presets` lists them) or the path of "
-     "a config .toml"),
+     "run(): preset = None: give a preset name (`evobots presets` lists them), the path of "
+     "a config .toml or a config dict"),
     ("run-overrides-list",
      lambda root: evobots.run("onemax", overrides=["ga.population=5"],  # type: ignore[arg-type]
                               out=root / "x"),

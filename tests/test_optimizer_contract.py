@@ -28,10 +28,7 @@ class RandomSearch(Optimizer):
         return self.space.sample(self.rng, self.s.population)
 
     def _tell(self, fitness: np.ndarray, proposal: dict[str, Any]) -> None:
-        self.population = proposal["asked"]
-        self.fitness = fitness
-        self.origin = np.stack([np.full(fitness.size, self.generation),
-                                np.arange(fitness.size)], axis=1)
+        # The population, its fitness and origins are the base's: what was asked.
         self.last_mean = float(fitness.mean())
         self.history = [*self.history, self.last_mean]
 

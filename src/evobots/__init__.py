@@ -15,17 +15,30 @@ is chosen just before MuJoCo is first imported (see :mod:`evobots._gl`).
 
 from __future__ import annotations
 
-from .api import Best, Run, evolve, open_run, run
+from .algorithms import Optimizer, OptimizerSettings
+from .api import Best, Run, evolve, make, open_run, report, run, sweep
+from .controllers.base import Controller, ControllerIO, Encoding
 from .errors import UserError
-from .genomes import BitSpace, GenomeSpace, IntSpace, RealSpace
+from .evaluation.base import Evaluator, Serial
+from .evaluation.pool import ProcessPool
+from .evaluation.ray import RayEvaluator
+from .genomes import BitSpace, ExpressedGenes, GenomeSpace, IntSpace, RealSpace
+from .genomes.cgp import CGPSpace
+from .problem import Champion, Environment, EvalResult
 from .registry import (
     CONTROLLERS,
+    ENGINES,
     ENVIRONMENTS,
     EVALUATORS,
+    EXECUTORS,
     OPTIMIZERS,
     STORES,
     decorator,
 )
+from .runs.executors import LocalExecutor
+from .runs.experiment import Experiment
+from .runs.ray_executor import RayExecutor
+from .settings import Section as Settings
 
 __version__ = "0.1.0"
 
@@ -36,10 +49,16 @@ register_controller = decorator("controller")
 register_optimizer = decorator("optimizer")
 register_evaluator = decorator("evaluator")
 register_store = decorator("store")
+register_engine = decorator("engine")
+register_executor = decorator("executor")
 
 __all__ = [
-    "CONTROLLERS", "ENVIRONMENTS", "EVALUATORS", "OPTIMIZERS", "STORES", "Best", "BitSpace",
-    "GenomeSpace", "IntSpace", "RealSpace", "Run", "UserError", "evolve", "open_run",
-    "register_controller", "register_environment", "register_evaluator", "register_optimizer",
-    "register_store", "run",
+    "CONTROLLERS", "ENGINES", "ENVIRONMENTS", "EVALUATORS", "EXECUTORS", "OPTIMIZERS", "STORES",
+    "Best", "BitSpace", "CGPSpace", "Champion", "Controller", "ControllerIO", "Encoding",
+    "Environment", "EvalResult", "Evaluator", "Experiment", "ExpressedGenes", "GenomeSpace",
+    "IntSpace", "LocalExecutor", "Optimizer", "OptimizerSettings", "ProcessPool",
+    "RayEvaluator", "RayExecutor", "RealSpace", "Run", "Serial", "Settings", "UserError",
+    "evolve", "make", "open_run", "register_controller", "register_engine",
+    "register_environment", "register_evaluator", "register_executor", "register_optimizer",
+    "register_store", "report", "run", "sweep",
 ]

@@ -1,9 +1,18 @@
-"""The Python API: evolve a function, run a preset, open a finished run.
+"""The Python API: assemble an experiment in memory, evolve a function, run a preset or a
+config, run a sweep, open a finished run, write a report.
 
 Everything the CLI does is here too, with the same run directories: a run started from
 Python is shown, plotted and resumed by ``evobots show|plot|resume``, and the other way
 round. Conventions follow scikit-learn and pyribs: plain functions with keyword arguments,
 numpy arrays in and out, results as small objects with attributes.
+
+- :func:`make`: an :class:`~evobots.runs.experiment.Experiment` that steps without I/O
+  (``ask``/``tell``/``step``, ``best``, ``history``);
+- :func:`run`, :func:`evolve`: a run directory, returned as a :class:`Run`;
+- :func:`sweep`: a grid of runs and its tables; :func:`report`: the HTML report of a run or
+  sweep folder.
+
+A run's best individual is a :class:`~evobots.problem.Champion` everywhere.
 """
 
 from __future__ import annotations
@@ -12,7 +21,6 @@ import contextlib
 import os
 import re
 from collections.abc import Callable, Iterator, Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +29,7 @@ import numpy as np
 from .artifacts import install_renderer
 from .errors import UserError
 from .genomes import GenomeSpace
+from .problem import Champion
 from .report.render import render
 
 # Runs hand back artifacts (a fitness history, a replay, a program) and never import
@@ -29,25 +38,16 @@ from .report.render import render
 install_renderer(render)
 
 
-@dataclass(frozen=True)
-class Best:
-    """A run's champion: its fitness, genome (numpy) and phenotype."""
-
-    fitness: float
-    genome: np.ndarray
-    generation: int
-    index: int
-    phenotype: dict[str, Any] = field(default_factory=dict)
-    #: Details of its evaluation: distance, cheat labels...
-    info: dict[str, Any] = field(default_factory=dict)
+#: The earlier name of a run's :class:`~evobots.problem.Champion` in this API.
+Best = Champion
 
 
 class Run:
     """A run directory, opened for reading (and resuming).
 
     ``history`` holds the columns of ``history.csv`` as numpy arrays; ``individuals`` the
-    fitness of every individual of every generation; ``best`` the champion once the run has
-    finished (None before).
+    fitness of every individual of every generation; ``champion`` (also ``best``) the best
+    individual once the run has finished (None before).
     """
 
     def __init__(self, path: str | Path) -> None:
@@ -59,7 +59,7 @@ class Run:
         self.store = RunStore(self.path)
 
     def __repr__(self) -> str:
-        best = self.best
+        best = self.champion
         done = f"best {best.fitness:g}" if best else "unfinished"
         return f"Run({str(self.path)!r}, {len(self)} generations, {done})"
 
@@ -90,18 +90,43 @@ class Run:
         return self.store.best.exists()
 
     @property
-    def best(self) -> Best | None:
+    def champion(self) -> Champion | None:
+        """The run's best individual as its best.json keeps it (None until it finishes)."""
         if not self.finished:
             return None
         from .runs.experiment import build_environment
         from .runs.store import fitness_value
 
         data = self.store.read_best()
-        space = build_environment(self.config).space
-        return Best(fitness_value(data.get("fitness")),
-                    space.from_json(data.get("genome") or []), int(data.get("generation", -1)),
-                    int(data.get("index", -1)), data.get("phenotype") or {},
-                    data.get("info") or {})
+        config = self.config
+        space = build_environment(config).space
+        gen, idx = int(data.get("generation", -1)), int(data.get("index", -1))
+        return Champion(space.from_json(data.get("genome") or []),
+                        fitness_value(data.get("fitness")), gen, idx,
+                        np.array([config.seed, gen, idx], dtype=np.int64),
+                        data.get("info") or {}, data.get("phenotype") or {})
+
+    @property
+    def best(self) -> Champion | None:
+        """:attr:`champion` (its earlier name)."""
+        return self.champion
+
+    def export(self, fmt: str, out: str | Path | None = None) -> Path:
+        """Write the champion in ``fmt``, a format its environment exports (``c`` and
+        ``python`` for a CGP controller, ``lasm`` for seed 000's Scout, ``mjcf`` or ``urdf``
+        for a body...), to ``out`` (default ``RUN_DIR/best.FMT``); returns the file."""
+        from .runs import Runner
+
+        with _api_words("Run.export()", self.path, "Run.resume()"):
+            runner = Runner.open(self.path, hint="Run.resume(trust=True)")
+            formats = runner.environment.formats()
+            if fmt not in formats:
+                runner.environment.close()
+                raise UserError(f"Run.export(): fmt = {fmt!r}: environment "
+                                f"{runner.config.environment.kind} exports "
+                                f"{', '.join(formats) or 'nothing'}")
+            return export_champion(runner, fmt, Path(out) if out is not None else None,
+                                   f"best.{fmt}", "Run.export(out=...)")
 
     def replay(self, seconds: float | None = None, fps: int = 30) -> Any:
         """The champion re-simulated (:class:`~evobots.sim.replay.Replay`) for physics
@@ -170,30 +195,39 @@ class Run:
         return target
 
 
-def run(preset: str, *, overrides: Mapping[str, Any] | None = None, seed: int | None = None,
+def run(preset: Any, *, overrides: Mapping[str, Any] | None = None, seed: int | None = None,
         out: str | Path | None = None, workers: int | None = None, force: bool = False,
         quiet: bool = True) -> Run:
-    """Run a preset (or a config ``.toml``) with ``overrides`` such as
-    ``{"optimizer.population": 50}``; returns the finished :class:`Run`."""
-    from .config import build_config
+    """Run a preset, a config ``.toml``, a config dict (as TOML would give it) or a
+    validated config, with ``overrides`` such as ``{"optimizer.population": 50}``; returns
+    the finished :class:`Run`."""
+    from .config import BaseConfig, build_config
     from .runs import Runner, default_run_dir
 
+    if isinstance(preset, Mapping | BaseConfig):
+        config = _config("run()", preset, overrides, seed, workers)
+        name = config.environment.kind
+        folder = Path(out) if out is not None else default_run_dir(name)
+        with _api_words("run()", folder, "evobots.open_run({out}).resume()"):
+            Runner.create(config, folder, preset=name, force=force).run(quiet=quiet)
+        return Run(folder)
     if not isinstance(preset, str | os.PathLike):
         raise UserError(f"run(): preset = {_short(preset)}: give a preset name "
-                        "(`evobots presets` lists them) or the path of a config .toml")
+                        "(`evobots presets` lists them), the path of a config .toml or a "
+                        "config dict")
     if overrides is not None and not isinstance(overrides, Mapping):
         raise UserError(f"run(): overrides = {_short(overrides)}: must be a dict of dotted "
                         "keys to values, e.g. {'optimizer.population': 50}")
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
         raise UserError(f"run(): seed = {_short(seed)}: must be an int >= 0 (or None: the "
                         "preset's seed)")
-    path = Path(out) if out is not None else None
-    with _api_words("run()", path, "evobots.open_run({out}).resume()"):
+    given = Path(out) if out is not None else None
+    with _api_words("run()", given, "evobots.open_run({out}).resume()"):
         config, name = build_config(os.fspath(preset), seed=seed, workers=workers,
                                     overrides=overrides)
-        path = path if path is not None else default_run_dir(name)
-        Runner.create(config, path, preset=name, force=force).run(quiet=quiet)
-    return Run(path)
+        target = given if given is not None else default_run_dir(name)
+        Runner.create(config, target, preset=name, force=force).run(quiet=quiet)
+    return Run(target)
 
 
 def evolve(fitness: Callable[[np.ndarray], Any], space: GenomeSpace, *, population: int = 100,
@@ -297,3 +331,118 @@ def _api_words(call: str, path: Path | None, resume: str) -> Iterator[None]:
         if text != str(e):
             e.args = (text, *e.args[1:])
         raise
+
+
+def export_champion(runner: Any, fmt: str, out: Path | None, default_name: str,
+                    flag: str = "--out") -> Path:
+    """Write the champion of an opened run in ``fmt`` (a format its environment exports) to
+    ``out`` (default ``RUN_DIR/default_name``); returns the file written. ``flag``: how a
+    bad ``out`` is named in the message."""
+    from .files import writable_file
+    from .report.render import export
+
+    try:
+        if runner.optimizer.best_genome is None:
+            raise UserError(f"{runner.store.root}: the run has no champion yet")
+        out = writable_file(out, flag) if out else runner.store.root / default_name
+        try:
+            made = runner.environment.export(runner.champion(), fmt, out)
+            # A model file is written by the environment; a program is an artifact that
+            # report/ writes.
+            return made if isinstance(made, Path) else export(made, fmt, out)
+        except OSError as e:
+            raise UserError(f"{flag} {out}: cannot write ({e.strerror})") from None
+    finally:
+        runner.environment.close()
+
+
+def make(config: Any, *, overrides: Mapping[str, Any] | None = None,
+         seed: int | None = None) -> Any:
+    """An experiment assembled in memory, stepped without any I/O: ``ask()`` / ``tell()``,
+    ``step()``, ``evolve()``, ``best``, ``history`` (the rows ``history.csv`` would get).
+
+    ``config``: a dict (a config as TOML would give it, either form), a preset name, the
+    path of a config ``.toml``, or a validated config; ``overrides``: dotted keys to values
+    (``{"optimizer.kind": "cma-es"}``); ``seed``: the run's seed."""
+    from .runs.experiment import Experiment
+
+    validated = _config("make()", config, overrides, seed)
+    with _api_words("make()", None, ""):
+        return Experiment.assemble(validated, history=True)
+
+
+def _config(call: str, config: Any, overrides: Mapping[str, Any] | None,
+            seed: int | None, workers: int | None = None) -> Any:
+    """A validated config from what :func:`make` and :func:`run` accept."""
+    from .config import BaseConfig, apply_set, build_config, upgrade, validate
+
+    if overrides is not None and not isinstance(overrides, Mapping):
+        raise UserError(f"{call}: overrides = {_short(overrides)}: must be a dict of dotted "
+                        "keys to values, e.g. {'optimizer.population': 50}")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
+        raise UserError(f"{call}: seed = {_short(seed)}: must be an int >= 0 (or None: the "
+                        "config's seed)")
+    with _api_words(call, None, ""):
+        if isinstance(config, BaseConfig):
+            if not overrides and seed is None and workers is None:
+                return config
+            config = config.model_dump(mode="json", exclude_none=True)
+        if isinstance(config, Mapping):
+            data, _ = upgrade(dict(config), call)
+            keys: dict[str, str] = {}
+            for key, value in (overrides or {}).items():
+                if not isinstance(key, str) or not key or any(not p for p in key.split(".")):
+                    raise UserError(f"{call}: overrides: bad key {key!r}")
+                apply_set(data, key.split("."), value)
+                keys[key] = f"{call}: overrides"
+            if seed is not None:
+                data["seed"], keys["seed"] = seed, "--seed"
+            if workers is not None:
+                data.setdefault("run", {})["workers"] = workers
+                keys["run.workers"] = "--workers"
+            return validate(data, call, keys)
+        if isinstance(config, str | os.PathLike):
+            return build_config(os.fspath(config), seed=seed, workers=workers,
+                                overrides=overrides, overrides_from=f"{call}: overrides")[0]
+    raise UserError(f"{call}: config = {_short(config)}: give a dict, a preset name "
+                    "(`evobots presets` lists them), the path of a config .toml or a "
+                    "validated config")
+
+
+def sweep(spec: str | os.PathLike[str], *, out: str | Path | None = None,
+          seeds: int | None = None, quick: bool = False, workers: int | None = None,
+          executor: str = "local", address: str | None = None, db: str | None = None,
+          force: bool = False, trust: bool = False, quiet: bool = True) -> Any:
+    """Run a sweep (a name from ``evobots sweeps`` or a sweep ``.toml``) as ``evobots
+    sweep`` does: finished runs are kept, unfinished ones resumed, the tables and plots
+    written. Returns its :class:`~evobots.runs.sweep_driver.SweepResult`: ``out``,
+    ``outputs`` (the files written), ``runs``, ``failed`` (run -> one-line error), ``db``."""
+    import sys
+
+    from .runs.sweep import default_out, execute_sweep, load_sweep
+
+    if not isinstance(spec, str | os.PathLike):
+        raise UserError(f"sweep(): spec = {_short(spec)}: give a sweep's name (`evobots "
+                        "sweeps` lists them) or the path of a sweep .toml")
+    with _api_words("sweep()", Path(out) if out is not None else None, "sweep()"):
+        loaded = load_sweep(os.fspath(spec))
+        folder = Path(out) if out is not None else default_out(loaded.label, quick)
+
+        def say(text: str) -> None:
+            print(text, file=sys.stderr, flush=True)
+
+        return execute_sweep(loaded, folder, seeds=seeds, quick=quick, workers=workers,
+                             report=None if quiet else say, executor=executor,
+                             address=address, db=db, force=force, trust=trust,
+                             hint="sweep(..., trust=True)")
+
+
+def report(folder: str | Path, out: str | Path | None = None, *,
+           force: bool = False) -> list[Path]:
+    """Write the HTML report of a run or sweep folder (default ``FOLDER/report.html``, as
+    ``evobots report``); returns the files written."""
+    from .report.html import write_report
+
+    with _api_words("report()", None, ""):
+        return list(write_report(Path(folder), Path(out) if out is not None else None,
+                                 force=force))

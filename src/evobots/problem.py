@@ -60,7 +60,10 @@ class EvalResult:
 
 @dataclass
 class Champion:
-    """The best individual of a run, as handed to an environment to write its outputs."""
+    """The best individual of a run: its genome, fitness, where it was measured (generation,
+    index in that batch) and its evaluation key; ``info``: details of its evaluation
+    (distance, cheat labels...); ``phenotype``: what its genome decodes to, as a finished
+    run's best.json keeps it."""
 
     genome: np.ndarray
     fitness: float
@@ -68,6 +71,7 @@ class Champion:
     index: int
     key: np.ndarray
     info: dict[str, Any] = field(default_factory=dict)
+    phenotype: dict[str, Any] = field(default_factory=dict)
 
 
 class Environment(ABC):

@@ -16,9 +16,11 @@ subclass writes:
 
 - ``_ask()``: the genomes to score next (an array), or a dict of arrays and plain values
   whose ``"asked"`` entry is that array (what it needs again in ``_tell``);
-- ``_tell(fitness, proposal)``: update itself from the fitness of ``proposal["asked"]``,
-  setting :attr:`~Optimizer.population`, :attr:`~Optimizer.fitness` and
-  :attr:`~Optimizer.origin` (the generation being told is :attr:`~Optimizer.generation`);
+- ``_tell(fitness, proposal)``: update itself from the fitness of ``proposal["asked"]``
+  (the generation being told is :attr:`~Optimizer.generation`). The base has already set
+  :attr:`~Optimizer.population` to the genomes asked, :attr:`~Optimizer.fitness` to theirs
+  and :attr:`~Optimizer.origin` to where they were measured; an optimizer that keeps
+  others (survivors, a parent) sets them to its whole population;
 - ``state_fields``: the names of its own attributes to checkpoint, each with the function
   that turns a value read back from data into the attribute (``float``, :func:`origin_of`,
   :func:`as_is`);
@@ -140,7 +142,8 @@ class Optimizer(ABC):
     @abstractmethod
     def _tell(self, fitness: np.ndarray, proposal: dict[str, Any]) -> None:
         """Learn from ``fitness`` (float64, one per row of ``proposal["asked"]``, kept as
-        measured: NaN and ±inf included) and set ``population``, ``fitness`` and ``origin``."""
+        measured: NaN and ±inf included); set ``population``, ``fitness`` and ``origin``
+        where the population is more than the genomes asked."""
 
     def _incumbent(self) -> tuple[np.ndarray, float, tuple[int, int]] | None:
         """This optimizer's best individual after a tell: (genome, fitness, origin). By
@@ -175,6 +178,8 @@ class Optimizer(ABC):
         self.generation += 1
         self.evaluations += f.size
         self._pending = None
+        self.population, self.fitness = proposal["asked"], f
+        self.origin = np.stack([np.full(f.size, self.generation), np.arange(f.size)], axis=1)
         self._tell(f, proposal)
         best = self._incumbent()
         if best is None:

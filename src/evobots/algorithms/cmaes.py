@@ -128,11 +128,7 @@ class CMAES(Optimizer):
 
     def _tell(self, fitness: np.ndarray, proposal: dict[str, Any]) -> None:
         assert self._cma is not None
-        asked = proposal["asked"]
-        self.population, self.fitness = asked, fitness
-        self.origin = np.stack([np.full(fitness.size, self.generation),
-                                np.arange(fitness.size)], axis=1)
-        unit = self._unit(asked)
+        unit = self._unit(proposal["asked"])
         self._cma.tell(list(zip(unit, _loss(fitness).tolist(), strict=True)))
         if self._cma.should_stop() and self.restart < self.s.restarts:
             self.restart += 1

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UserError
-from ..files import picture_file, writable_file
+from ..files import picture_file
 from .argtypes import whole
 
 
@@ -333,6 +333,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
+    from ..api import export_champion
     from ..runs import Runner
 
     runner = Runner.open(args.run_dir)
@@ -343,23 +344,3 @@ def cmd_export(args: argparse.Namespace) -> int:
                         f"exports {allowed}")
     print(export_champion(runner, args.fmt, args.out, f"best.{args.fmt}"))
     return 0
-
-
-def export_champion(runner: Any, fmt: str, out: Path | None, default_name: str) -> Path:
-    """Write the champion of an opened run in ``fmt`` (a format its environment exports) to ``out``
-    (default ``RUN_DIR/default_name``); returns the file written."""
-    from ..report.render import export
-
-    try:
-        if runner.optimizer.best_genome is None:
-            raise UserError(f"{runner.store.root}: the run has no champion yet")
-        out = writable_file(out, "--out") if out else runner.store.root / default_name
-        try:
-            made = runner.environment.export(runner.champion(), fmt, out)
-            # A model file is written by the environment; a program is an artifact that
-            # report/ writes.
-            return made if isinstance(made, Path) else export(made, fmt, out)
-        except OSError as e:
-            raise UserError(f"--out {out}: cannot write ({e.strerror})") from None
-    finally:
-        runner.environment.close()

@@ -30,8 +30,8 @@ def register(sub: Any) -> None:
 
 
 def cmd_export_model(args: argparse.Namespace) -> int:
+    from ..api import export_champion
     from ..runs import Runner
-    from .core import export_champion
 
     runner = Runner.open(args.run_dir)
     formats = [f for f in runner.environment.export_formats if f in SUFFIX]

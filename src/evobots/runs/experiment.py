@@ -120,16 +120,30 @@ def history_row(optimizer: Optimizer, wall: float) -> dict[str, Any]:
 
 @dataclass
 class Experiment:
-    """The assembled parts of one config."""
+    """The assembled parts of one config. ``history``: a list to which every generation's
+    history row is added (None: rows are only returned; a run directory keeps its own)."""
 
     config: BaseConfig
     environment: Environment
     optimizer: Optimizer
+    history: list[dict[str, Any]] | None = None
 
     @classmethod
-    def assemble(cls, config: BaseConfig) -> Experiment:
+    def assemble(cls, config: BaseConfig, history: bool = False) -> Experiment:
         environment = build_environment(config)
-        return cls(config, environment, build_optimizer(config, environment))
+        return cls(config, environment, build_optimizer(config, environment),
+                   [] if history else None)
+
+    @property
+    def best(self) -> Champion | None:
+        """The best so far as the optimizer holds it (not re-scored; see :meth:`champion`),
+        None before the first generation."""
+        opt = self.optimizer
+        if opt.best_genome is None:
+            return None
+        gen, idx = opt.best_origin
+        return Champion(opt.best_genome, float(opt.best_fitness), gen, idx,
+                        np.array([self.config.seed, gen, idx], dtype=np.int64))
 
     @property
     def done(self) -> bool:
@@ -155,7 +169,10 @@ class Experiment:
         """Tell the optimizer the fitness of what it asked for; returns the history row
         (``wall``: the generation's seconds)."""
         self.optimizer.tell(fitness)
-        return history_row(self.optimizer, wall)
+        row = history_row(self.optimizer, wall)
+        if self.history is not None:
+            self.history.append(row)
+        return row
 
     def evolve(self, evaluate: Evaluate | None = None) -> list[dict[str, Any]]:
         """Step until the optimizer stops; returns the history rows."""
