@@ -1,10 +1,16 @@
-"""Timing helpers shared by the benchmarks: a case as a function returning its seconds, and
-the best time of each case over interleaved repeats."""
+"""Timing helpers shared by the benchmarks: a case as a function returning its seconds, the
+best time of each case over interleaved repeats, and the machine the numbers came from."""
 
 from __future__ import annotations
 
+import os
+import platform
 import time
 from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 
 def timed(fn: Callable[[], object]) -> Callable[[], float]:
@@ -25,3 +31,21 @@ def best_of(cases: dict[str, Callable[[], float]], repeats: int) -> dict[str, fl
         for name, run in cases.items():
             times[name].append(run())
     return {name: min(v) for name, v in times.items()}
+
+
+def machine(load: bool = True) -> dict[str, Any]:
+    """The machine a benchmark ran on: cores, CPU model, Python and numpy, and (``load``)
+    the load average when asked, which says how quiet it was."""
+    cpu = platform.processor() or "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    out: dict[str, Any] = {"nproc": os.cpu_count(), "cpu": cpu,
+                           "python": platform.python_version(), "numpy": np.__version__}
+    if load:
+        out["loadavg"] = [round(x, 2) for x in os.getloadavg()]
+    return out

@@ -44,7 +44,6 @@ import argparse
 import json
 import math
 import os
-import platform
 import subprocess
 import sys
 import time
@@ -55,6 +54,7 @@ from typing import Any
 
 import numpy as np
 
+from _timing import machine as shared_machine
 from evobots.algorithms.selection import ranks
 from evobots.config import BaseConfig, build_config
 from evobots.runs import Experiment
@@ -293,16 +293,7 @@ def compare(evo: Side, peer: Side) -> dict[str, Any]:
 
 # ---------------------------------------------------------------------------- driver
 def machine(peer: dict[str, Any] | None = None) -> dict[str, Any]:
-    cpu = platform.processor() or "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    out = {"nproc": os.cpu_count(), "cpu": cpu, "python": platform.python_version(),
-           "numpy": np.__version__, "loadavg": [round(x, 2) for x in os.getloadavg()]}
+    out = shared_machine()
     if peer:
         out |= {"hal_cgp": peer.get("hal_cgp"), "peer_numpy": peer.get("numpy")}
     return out

@@ -29,7 +29,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -39,6 +38,7 @@ from typing import Any
 import numpy as np
 from scipy.stats import mannwhitneyu
 
+from _timing import machine
 from evobots.algorithms import GA, GASettings, Optimizer
 from evobots.algorithms.cmaes import CMAES, CMAESSettings
 from evobots.config import build_config
@@ -133,18 +133,6 @@ def summarise(runs: list[dict[str, Any]], problem: str) -> dict[str, Any]:
     out["winner"] = max(SIDES, key=lambda s: out[s]["median"])
     return out
 
-
-def machine() -> dict[str, Any]:
-    cpu = platform.processor() or "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"nproc": os.cpu_count(), "cpu": cpu, "python": platform.python_version(),
-            "numpy": np.__version__, "loadavg": [round(x, 2) for x in os.getloadavg()]}
 
 
 def main(argv: list[str] | None = None) -> int:

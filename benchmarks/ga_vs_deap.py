@@ -32,8 +32,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import platform
 import random
 import sys
 import tempfile
@@ -44,6 +42,7 @@ from typing import Any
 
 import numpy as np
 
+from _timing import machine as shared_machine
 from evobots.algorithms.selection import ranks
 from evobots.config import BaseConfig, build_config
 from evobots.evaluation import Serial
@@ -313,21 +312,7 @@ def summarise(name: str, sides: dict[str, Side], cap: int, seeds: int) -> dict[s
 def machine() -> dict[str, Any]:
     import deap
 
-    cpu = platform.processor() or "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {
-        "nproc": os.cpu_count(),
-        "cpu": cpu,
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "deap": deap.__version__,
-    }
+    return {**shared_machine(load=False), "deap": deap.__version__}
 
 
 def run_setting(name: str, generations: int, seeds: int, with_runner: bool,

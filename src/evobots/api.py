@@ -215,12 +215,7 @@ def run(preset: Any, *, overrides: Mapping[str, Any] | None = None, seed: int | 
         raise UserError(f"run(): preset = {_short(preset)}: give a preset name "
                         "(`evobots presets` lists them), the path of a config .toml or a "
                         "config dict")
-    if overrides is not None and not isinstance(overrides, Mapping):
-        raise UserError(f"run(): overrides = {_short(overrides)}: must be a dict of dotted "
-                        "keys to values, e.g. {'optimizer.population': 50}")
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
-        raise UserError(f"run(): seed = {_short(seed)}: must be an int >= 0 (or None: the "
-                        "preset's seed)")
+    _check_arguments("run()", overrides, seed)
     given = Path(out) if out is not None else None
     with _api_words("run()", given, "evobots.open_run({out}).resume()"):
         config, name = build_config(os.fspath(preset), seed=seed, workers=workers,
@@ -376,12 +371,7 @@ def _config(call: str, config: Any, overrides: Mapping[str, Any] | None,
     """A validated config from what :func:`make` and :func:`run` accept."""
     from .config import BaseConfig, apply_set, build_config, upgrade, validate
 
-    if overrides is not None and not isinstance(overrides, Mapping):
-        raise UserError(f"{call}: overrides = {_short(overrides)}: must be a dict of dotted "
-                        "keys to values, e.g. {'optimizer.population': 50}")
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
-        raise UserError(f"{call}: seed = {_short(seed)}: must be an int >= 0 (or None: the "
-                        "config's seed)")
+    _check_arguments(call, overrides, seed)
     with _api_words(call, None, ""):
         if isinstance(config, BaseConfig):
             if not overrides and seed is None and workers is None:
@@ -407,6 +397,17 @@ def _config(call: str, config: Any, overrides: Mapping[str, Any] | None,
     raise UserError(f"{call}: config = {_short(config)}: give a dict, a preset name "
                     "(`evobots presets` lists them), the path of a config .toml or a "
                     "validated config")
+
+
+def _check_arguments(call: str, overrides: Any, seed: Any) -> None:
+    """One-line UserErrors for ``overrides`` that are no mapping and a ``seed`` that is no
+    int >= 0 (None is fine for both)."""
+    if overrides is not None and not isinstance(overrides, Mapping):
+        raise UserError(f"{call}: overrides = {_short(overrides)}: must be a dict of dotted "
+                        "keys to values, e.g. {'optimizer.population': 50}")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
+        raise UserError(f"{call}: seed = {_short(seed)}: must be an int >= 0 (or None: the "
+                        "preset's seed)")
 
 
 def sweep(spec: str | os.PathLike[str], *, out: str | Path | None = None,
