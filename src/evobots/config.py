@@ -646,7 +646,10 @@ def to_toml(config: BaseConfig) -> str:
     out)."""
     data = config.model_dump(mode="json", exclude_none=True)
     ordered = {k: data.pop(k) for k in _ORDER if k in data}
-    return tomli_w.dumps({**ordered, **data})
+    # A part's section starts with the kind that names it.
+    parts = {k: ({"kind": v["kind"], **v} if isinstance(v, dict) and "kind" in v else v)
+             for k, v in {**ordered, **data}.items()}
+    return tomli_w.dumps(parts)
 
 
 def load_run_config(path: Path) -> tuple[BaseConfig, str | None]:
