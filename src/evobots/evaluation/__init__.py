@@ -1,5 +1,5 @@
-"""Evaluators: score batches in this process, in a process pool (Ray next); same results for
-the same seed, whatever the evaluator or the worker count."""
+"""Evaluators: score batches in this process, in a process pool or on a Ray cluster; the same
+results for the same seed, whatever the evaluator or the worker count."""
 
 from __future__ import annotations
 

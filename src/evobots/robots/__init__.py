@@ -1,1 +1,2 @@
-"""Robot body plans: the thesis quadruped now, evolved creatures (seed 001) later."""
+"""Robot body plans: the thesis quadruped (seed 002), seed 001's creatures decoded from their
+DNA, and the coursework framework's own URDF text for a DNA."""
