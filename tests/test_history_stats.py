@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from evobots.runs.experiment import SMALL_STATS, fitness_stats
+from evobots.runs.generation_stats import SMALL_STATS, fitness_stats, reference_stats
 
 
 def _bits(values) -> list[bytes]:
@@ -28,4 +28,5 @@ def test_small_populations_give_numpys_statistics_to_the_last_bit():
         with np.errstate(all="ignore"):
             want = (fit.max(), fit.mean(), fit.min(), fit.std())
             got = fitness_stats(fit)
-        assert _bits(got) == _bits(want), (fit.tolist(), got, want)
+        assert _bits(got) == _bits(want) == _bits(reference_stats(fit)), (fit.tolist(), got,
+                                                                         want)

@@ -24,6 +24,7 @@ from ..algorithms import Optimizer, rank_values
 from ..config import BaseConfig
 from ..problem import Champion, Environment, EvalResult, environment_for, eval_keys
 from ..registry import OPTIMIZERS
+from .generation_stats import fitness_stats, nan_count
 
 #: Separates the optimizer's random stream from anything else seeded by the run.
 GA_STREAM = 0x6A
@@ -58,42 +59,6 @@ def build_optimizer(config: BaseConfig, environment: Environment) -> Optimizer:
         environment.space, config.optimizer, np.random.default_rng(opt_seed),
         reevaluate=environment.dynamic, initial=initial)
     return optimizer
-
-
-#: Populations up to this size get their statistics in plain Python (see fitness_stats).
-SMALL_STATS = 7
-
-
-def fitness_stats(fit: np.ndarray) -> tuple[float, float, float, float]:
-    """(max, mean, min, std) of a generation's fitness, equal to numpy's to the last bit.
-
-    A (1+4)-ES generation lasts about a quarter of a millisecond, and four numpy reductions
-    of five values took a fifth of it. Below eight values numpy adds them one by one from
-    0, which plain floats repeat exactly; zeros (whose sign numpy's max and min may pick
-    otherwise on ties), NaN and larger populations go to numpy
-    (``tests/test_history_stats.py`` checks the two agree bit for bit)."""
-    xs = fit.tolist()
-    n = len(xs)
-    if 0 < n <= SMALL_STATS and all(x == x and x != 0.0 for x in xs):
-        total = 0.0
-        for x in xs:
-            total += x
-        mean = total / n
-        var = 0.0
-        for x in xs:
-            d = x - mean
-            var += d * d
-        return max(xs), mean, min(xs), math.sqrt(var / n)
-    with np.errstate(invalid="ignore", over="ignore"):  # inf - inf: NaN, said no more
-        return float(fit.max()), float(fit.mean()), float(fit.min()), float(fit.std())
-
-
-def nan_count(fit: np.ndarray) -> int:
-    """How many of a generation's fitness values are NaN (a few values: counted in plain
-    Python, which is quicker than numpy's calls on them)."""
-    if fit.size <= SMALL_STATS:
-        return sum(x != x for x in fit.tolist())
-    return int(np.count_nonzero(np.isnan(fit)))
 
 
 def history_row(optimizer: Optimizer, wall: float) -> dict[str, Any]:

@@ -38,7 +38,8 @@ from ..problem import Champion, Environment
 from ..registry import STORES
 from ..sim.backend import available_cores
 from ..tasks.function import code_by_value
-from .experiment import Evaluate, Experiment, build_optimizer, nan_count
+from .experiment import Evaluate, Experiment, build_optimizer
+from .generation_stats import nan_count
 from .store import RunStore, atomic_write_text, compress_sizes, expand_sizes
 
 #: Seconds between two checkpoints: a run of many short generations (a (1+4)-ES) spends
