@@ -369,7 +369,7 @@ def make(config: Any, *, overrides: Mapping[str, Any] | None = None,
 def _config(call: str, config: Any, overrides: Mapping[str, Any] | None,
             seed: int | None, workers: int | None = None) -> Any:
     """A validated config from what :func:`make` and :func:`run` accept."""
-    from .config import BaseConfig, apply_set, build_config, upgrade, validate
+    from .config import BaseConfig, build_config, resolve
 
     _check_arguments(call, overrides, seed)
     with _api_words(call, None, ""):
@@ -378,19 +378,8 @@ def _config(call: str, config: Any, overrides: Mapping[str, Any] | None,
                 return config
             config = config.model_dump(mode="json", exclude_none=True)
         if isinstance(config, Mapping):
-            data, _ = upgrade(dict(config), call)
-            keys: dict[str, str] = {}
-            for key, value in (overrides or {}).items():
-                if not isinstance(key, str) or not key or any(not p for p in key.split(".")):
-                    raise UserError(f"{call}: overrides: bad key {key!r}")
-                apply_set(data, key.split("."), value)
-                keys[key] = f"{call}: overrides"
-            if seed is not None:
-                data["seed"], keys["seed"] = seed, "--seed"
-            if workers is not None:
-                data.setdefault("run", {})["workers"] = workers
-                keys["run.workers"] = "--workers"
-            return validate(data, call, keys)
+            return resolve(config, call, seed=seed, workers=workers, overrides=overrides,
+                           overrides_from=f"{call}: overrides")
         if isinstance(config, str | os.PathLike):
             return build_config(os.fspath(config), seed=seed, workers=workers,
                                 overrides=overrides, overrides_from=f"{call}: overrides")[0]

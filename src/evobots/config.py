@@ -408,9 +408,18 @@ def build_config(
     ``name`` is the preset name or the file's stem, used for the default run directory.
     """
     raw, source, name = _load_source(spec)
+    return resolve(raw, source, sets, seed, workers, overrides, overrides_from), name
+
+
+def resolve(raw: Mapping[str, Any], source: str, sets: list[str] | None = None,
+            seed: int | None = None, workers: int | None = None,
+            overrides: Mapping[str, Any] | None = None,
+            overrides_from: str = "overrides") -> BaseConfig:
+    """A raw config (either form) plus ``--set`` strings, ``overrides``, ``seed`` and
+    ``workers``, validated; errors in what was set are blamed on the option that set it."""
     # In today's form first, so that ``optimizer.population`` lands in a file of the
     # earlier form too (``ga.population`` is translated again after the overrides).
-    data, _ = upgrade(raw, source)
+    data, _ = upgrade(dict(raw), source)
     # Each key given on the command line, and the option that gave it (the last one wins).
     set_keys: dict[str, str] = {}
     for item in sets or []:
@@ -419,7 +428,7 @@ def build_config(
         set_keys[".".join(path)] = "--set"
     for key, value in (overrides or {}).items():
         if not isinstance(key, str) or not key or any(not p for p in key.split(".")):
-            raise UserError(f"overrides: bad key {key!r}")
+            raise UserError(f"{overrides_from}: bad key {key!r}")
         apply_set(data, key.split("."), value)
         set_keys[key] = overrides_from
     if seed is not None:
@@ -428,7 +437,7 @@ def build_config(
     if workers is not None:
         data.setdefault("run", {})["workers"] = workers
         set_keys["run.workers"] = "--workers"
-    return validate(data, source, set_keys), name
+    return validate(data, source, set_keys)
 
 
 #: A dotted key named in a message (``optimizer.population``, ``light.positions[1]``).
@@ -512,16 +521,9 @@ def upgrade(data: dict[str, Any], source: str, set_keys: Mapping[str, str] | Non
             _rename(keys, name, "optimizer")
         if opt or "optimizer" in data:
             data["optimizer"] = opt
-    run = data.get("run")
-    if isinstance(run, dict):
-        for old, new in _MOVED.items():
-            key = old.split(".")[1]
-            section, new_key = new.split(".")
-            if key in run and isinstance(data.setdefault(section, {}), dict):
-                value = run.pop(key)
-                if new_key not in data[section] or old in keys:
-                    data[section][new_key] = value
-                _rename(keys, old, new)
+    for old, new in _MOVED.items():
+        _move(data, old, new, keys)
+        _rename(keys, old, new)
     env_name = data.get("environment", {}).get("kind") if isinstance(
         data.get("environment"), dict) else None
     if isinstance(env_name, str) and env_name in ENVIRONMENTS:
