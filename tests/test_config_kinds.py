@@ -128,3 +128,42 @@ def test_physics_has_one_name_in_every_environment():
     with pytest.raises(UserError, match=r"physics.engine = 'ode': must be one of mujoco, "
                                         r"pybullet"):
         build_config("quadruped-sine", ["physics.engine=ode"])
+
+
+def test_a_checkpoint_recording_the_earlier_form_resumes_and_still_catches_edits(run_cli,
+                                                                                tmp_path):
+    """A run checkpointed by an earlier evobots records its config in the earlier form
+    (``environment = "onemax"``, ``[es]``), hashed so: resuming it with today's evobots
+    translates the record first, and a real edit is still named."""
+    import hashlib
+    import json
+
+    from evobots.runs.runner import config_record
+    from evobots.runs.store import RunStore
+
+    run = tmp_path / "r"
+    (tmp_path / "old.toml").write_text(OLD)
+    assert run_cli("run", str(tmp_path / "old.toml"), "--out", str(run),
+                   "--quiet").returncode == 0
+    store = RunStore(run)
+    state = store.load_checkpoint()
+    assert state is not None
+    state.pop("format")
+    today = config_record(load_run_config(store.config)[0])[0]
+    earlier = {k: v for k, v in today.items() if k not in ("environment", "optimizer")}
+    earlier |= {"environment": "onemax", "optimizer": "es",
+                "es": {k: v for k, v in today["optimizer"].items() if k != "kind"}}
+
+    def record(data):
+        text = json.dumps(data, sort_keys=True, separators=(",", ":"))
+        state["config"], state["config_sha256"] = data, hashlib.sha256(text.encode()).hexdigest()
+        store.save_checkpoint(state)
+
+    record(earlier)
+    assert state["config_sha256"] != config_record(load_run_config(store.config)[0])[1]
+    r = run_cli("resume", str(run), "--quiet")
+    assert r.returncode == 0, r.stderr
+    record(earlier | {"onemax": {"bits": 17}})
+    r = run_cli("resume", str(run), "--quiet")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1
+    assert "onemax.bits changed from 17 to 16 since the run started" in r.stderr

@@ -15,6 +15,7 @@ one history, and re-scoring the champion under other settings would describe ano
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 import math
@@ -30,7 +31,7 @@ import numpy as np
 
 from ..algorithms import Optimizer
 from ..artifacts import FitnessHistory, Output, render
-from ..config import BaseConfig, load_run_config, run_config_header, to_toml
+from ..config import BaseConfig, load_run_config, run_config_header, to_toml, validate
 from ..errors import UserError
 from ..evaluation import make_evaluator
 from ..files import writable_folder
@@ -279,7 +280,18 @@ class Runner:
         if state.get("config_sha256") in (None, self.config_sha256):
             return
         where = self.store.config
-        change = first_change(state.get("config") or {}, self.config_data)
+        recorded = state.get("config") or {}
+        if recorded:
+            # A checkpoint of an earlier evobots records its config in the earlier form
+            # (``environment = "quadruped"``, ``[ga]``...): translated, it may be this one.
+            try:
+                translated, sha = config_record(validate(copy.deepcopy(recorded), str(where)))
+            except UserError:
+                translated, sha = recorded, ""
+            if sha == self.config_sha256:
+                return
+            recorded = translated
+        change = first_change(recorded, self.config_data)
         if change is None and state.get("config"):
             # Only keys added since the checkpoint was written, each unset (a run from an
             # earlier evobots): the same config.
