@@ -119,9 +119,9 @@ def two_peak_runs(seeds: Sequence[int], sets: Sequence[str] = ()) -> list[bool]:
     """For each seed: does the ``x-squared-two-peaks`` run end with most of its final
     population on the right peak? (With elitism 2 its best is there too.)"""
     from evobots.config import build_config
+    from evobots.environments.x_squared import on_right_peak
     from evobots.genomes import bits_to_int
     from evobots.runs.experiment import Experiment
-    from evobots.tasks.x_squared import on_right_peak
 
     out = []
     for s in seeds:

@@ -53,9 +53,9 @@ TARGETS = {"open": 0.9, "closed": 0.7, "cgp_open": 0.8, "cgp_closed": 0.8}
 
 def _quadruped(preset: str, seconds: float) -> Any:
     from evobots.config import build_config
+    from evobots.environments.quadruped import Quadruped
     from evobots.runs.experiment import build_environment
     from evobots.sim.mujoco import MujocoWorld
-    from evobots.tasks.quadruped import Quadruped
 
     config, _ = build_config(preset, [f"physics.seconds={seconds}", "physics.threads=1"])
     task = build_environment(config)

@@ -9,7 +9,7 @@ import types
 import numpy as np
 import pytest
 
-from evobots.tasks.function import function_keys, load_by_value
+from evobots.environments.function import function_keys, load_by_value
 
 SCRIPT = '''\
 def fitness(x):

@@ -14,13 +14,13 @@ import pytest
 
 from evobots.config import build_config
 from evobots.controllers.blocks import EXAMPLE, LIGHT_GA, SCOUT_ROM, expand, parse_behaviour
+from evobots.environments.light_field import UNSEEN_POSITION, run_strings
 from evobots.problem import Champion, eval_keys
 from evobots.report.lasm import lasm_program
 from evobots.report.render import render
 from evobots.runs.experiment import step_together
 from evobots.runs.runner import Runner
 from evobots.sim.field2d import EGA_RGB, PATH_CODE, Arena, World, path_fitness
-from evobots.tasks.light_seeker import UNSEEN_POSITION, run_strings
 
 from .conftest import make_task, read_history
 

@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 
 from evobots.config import build_config
+from evobots.environments.symbolic import Symbolic
 from evobots.runs import Runner
 from evobots.runs.executors import RunJob
 from evobots.runs.lockstep import groups, lockstep_key
 from evobots.runs.sweep import execute_sweep, load_sweep
-from evobots.tasks.symbolic import Symbolic
 
 SWEEP = """
 description = "even-3 parity at two mutation rates"

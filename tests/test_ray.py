@@ -29,11 +29,11 @@ import numpy as np
 import pytest
 
 from evobots.config import build_config
+from evobots.environments.onemax import OneMax
 from evobots.problem import EvalResult, eval_keys
 from evobots.registry import ENVIRONMENTS
 from evobots.runs.experiment import build_environment
 from evobots.runs.runner import Runner
-from evobots.tasks.onemax import OneMax
 
 from .conftest import read_history
 
@@ -232,7 +232,7 @@ def test_workers_waiting_for_cpus_are_said_and_start_once_freed(cluster, capsys,
 def only_here(tmp_path, monkeypatch):
     """The config of an environment whose module this process imports and no worker can."""
     (tmp_path / "only_here.py").write_text(
-        "from evobots.tasks.onemax import OneMax\n\n\nclass OnlyHere(OneMax):\n    pass\n")
+        "from evobots.environments.onemax import OneMax\n\n\nclass OnlyHere(OneMax):\n    pass\n")
     monkeypatch.syspath_prepend(str(tmp_path))  # this process's path, not the workers'
     from only_here import OnlyHere  # type: ignore[import-not-found]
 

@@ -334,7 +334,7 @@ def _cut_back(run: Path, generations: int, fn: Any = None) -> None:
     run's fitness function, when the config cannot import it."""
     import contextlib
 
-    from evobots.tasks.function import live_function
+    from evobots.environments.function import live_function
 
     config, preset = load_run_config(run / "config.toml")
     scratch = run.with_name(run.name + "-cut")

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from evobots.tasks.x_squared import on_right_peak, two_peaks
+from evobots.environments.x_squared import on_right_peak, two_peaks
 
 SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "seed000.py"
 

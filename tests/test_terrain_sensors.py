@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from evobots.config import build_config
+from evobots.environments.quadruped import Quadruped
 from evobots.robots.quadruped import quadruped_plan
 from evobots.runs.experiment import build_environment
 from evobots.sim.backend import PhysicsOptions
@@ -16,7 +17,6 @@ from evobots.sim.mujoco import compile_world
 from evobots.sim.mujoco.world import settled_data
 from evobots.sim.plan import axis_angle_quat
 from evobots.sim.terrain import Box, Terrain, TerrainSpec
-from evobots.tasks.quadruped import Quadruped
 
 PLAN = quadruped_plan()
 PHYS = PhysicsOptions(settle=0.3)

@@ -244,8 +244,8 @@ def evolve(fitness: Callable[[np.ndarray], Any], space: GenomeSpace, *, populati
     lets ``resume`` read a pickled checkpoint written by an earlier evobots.
     """
     from .config import validate
+    from .environments.function import function_keys, live_function, space_keys
     from .runs import Runner, default_run_dir
-    from .tasks.function import function_keys, live_function, space_keys
 
     name = getattr(fitness, "__name__", "function")
     if not callable(fitness):

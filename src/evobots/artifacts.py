@@ -9,7 +9,7 @@ installs :func:`evobots.report.render.render` on import), so dependencies keep p
 down while every run writes the same files wherever it runs (a sweep's worker, a Ray task).
 
 The artifact classes of one part live with that part (``controllers/cgp.py``'s graph,
-``tasks/light_seeker.py``'s paths and program); the ones any part may return live here.
+``environments/light_field.py``'s paths and program); the ones any part may return live here.
 """
 
 from __future__ import annotations

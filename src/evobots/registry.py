@@ -109,13 +109,13 @@ OPTIMIZERS: Registry[Any] = Registry("optimizer", {
     "cma-es": "evobots.algorithms.cmaes:CMAES",
 })
 ENVIRONMENTS: Registry[Any] = Registry("environment", {
-    "x-squared": "evobots.tasks.x_squared:XSquared",
-    "onemax": "evobots.tasks.onemax:OneMax",
-    "function": "evobots.tasks.function:FunctionEnvironment",
-    "light-field": "evobots.tasks.light_seeker:LightField",
-    "quadruped": "evobots.tasks.quadruped:Quadruped",
-    "creature": "evobots.tasks.creature:Creature",
-    "symbolic": "evobots.tasks.symbolic:Symbolic",
+    "x-squared": "evobots.environments.x_squared:XSquared",
+    "onemax": "evobots.environments.onemax:OneMax",
+    "function": "evobots.environments.function:FunctionEnvironment",
+    "light-field": "evobots.environments.light_field:LightField",
+    "quadruped": "evobots.environments.quadruped:Quadruped",
+    "creature": "evobots.environments.creature:Creature",
+    "symbolic": "evobots.environments.symbolic:Symbolic",
 })
 CONTROLLERS: Registry[Any] = Registry("controller", {
     "sine": "evobots.controllers.sine:SineEncoding",

@@ -12,4 +12,4 @@ class Section(BaseModel):
 
 
 class NoSettings(Section):
-    """A task without settings of its own."""
+    """An environment without settings of its own."""

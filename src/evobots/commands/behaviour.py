@@ -67,15 +67,15 @@ def cmd_behaviour(args: argparse.Namespace) -> int:
     from ..controllers.block_program import RANDOM_BLOCKS_STREAM
     from ..controllers.blocks import expand, format_behaviour, format_sequence, get_block_set
     from ..controllers.blocks import parse_behaviour as parse
-    from ..problem import rng_for
-    from ..sim.field2d import Arena
-    from ..tasks.light_seeker import (
+    from ..environments.light_field import (
         DEFAULT_POSITIONS,
         FieldSection,
         LightSection,
         make_world,
         run_strings,
     )
+    from ..problem import rng_for
+    from ..sim.field2d import Arena
 
     blocks = get_block_set(args.blocks)
     tree = parse(args.string, blocks)

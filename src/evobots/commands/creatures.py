@@ -25,7 +25,7 @@ from .argtypes import whole
 
 #: The preset an imported DNA is evaluated under unless --preset names another.
 IMPORT_PRESET = "creature-climb"
-#: ``--fitness`` choices: every measure (see :mod:`evobots.tasks.creature`).
+#: ``--fitness`` choices: every measure (see :mod:`evobots.environments.creature`).
 MEASURE_CHOICES = ("distance", "framework-distance", "max-distance", "final-height",
                    "max-height", "climb", "height-naive")
 #: Fitness ratios between engines beyond which a creature is engine-dependent.

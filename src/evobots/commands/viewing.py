@@ -1,8 +1,8 @@
 """Seeing a run's champion: ``evobots replay`` (a video file) and ``evobots view`` (a window).
 
-Both re-simulate the champion with the task's ``replay(champion, seconds, fps)``, which
-physics tasks provide. Both check what they can (the run, the output file, the display)
-before simulating. Exit status: 0 done; 2 bad input, a task that cannot replay, or ``view``
+Both re-simulate the champion with the environment's ``replay(champion, seconds, fps)``, which
+physics environments provide. Both check what they can (the run, the output file, the display)
+before simulating. Exit status: 0 done; 2 bad input, an environment that cannot replay, or ``view``
 without a display GLFW can open (nothing was shown, so it is not a success); 1 when
 ``replay`` found no OpenGL to render with (its one line says what to install).
 """
@@ -25,7 +25,7 @@ def register(sub: Any) -> None:
     p.add_argument("--video", type=Path, metavar="FILE",
                    help="video file, .mp4 or .gif (default RUN_DIR/replay.mp4)")
     p.add_argument("--seconds", type=seconds(3600), metavar="S",
-                   help="simulated seconds (default: the task's evaluation time)")
+                   help="simulated seconds (default: the environment's evaluation time)")
     p.add_argument("--width", type=whole(16, 4096), default=640)
     p.add_argument("--height", type=whole(16, 4096), default=480)
     p.set_defaults(func=cmd_replay)
@@ -33,13 +33,13 @@ def register(sub: Any) -> None:
     p = sub.add_parser("view", help="play a run's champion in MuJoCo's viewer (needs a display)")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
     p.add_argument("--seconds", type=seconds(3600), metavar="S",
-                   help="simulated seconds (default: the task's evaluation time)")
+                   help="simulated seconds (default: the environment's evaluation time)")
     p.set_defaults(func=cmd_view)
 
 
 def open_replayable(run_dir: Path) -> Any:
     """The :class:`~evobots.runs.Runner` of a run whose champion can be replayed; checks
-    only files and the task, so it is quick and fails before any simulation."""
+    only files and the environment, so it is quick and fails before any simulation."""
     from ..runs import Runner
 
     runner = Runner.open(run_dir)

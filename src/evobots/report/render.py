@@ -40,7 +40,7 @@ def render_artifact(artifact: Artifact, run_dir: Path, *, quiet: bool = True,
                     video: bool = True) -> list[Path]:
     """The files one artifact becomes in ``run_dir``."""
     from ..controllers.cgp import CGPProgram
-    from ..tasks.light_seeker import FieldPaths, LasmProgram
+    from ..environments.light_field import FieldPaths, LasmProgram
 
     if isinstance(artifact, FitnessHistory):
         from .plots import plot_fitness
@@ -77,7 +77,7 @@ def export(artifact: Artifact, fmt: str, out: Path) -> Path:
     """Write ``artifact`` in ``fmt`` (one of its ``formats``: a program's language) to
     ``out``; returns ``out``."""
     from ..controllers.cgp import CGPProgram
-    from ..tasks.light_seeker import LasmProgram
+    from ..environments.light_field import LasmProgram
 
     if fmt not in artifact.formats:
         raise NotImplementedError(fmt)

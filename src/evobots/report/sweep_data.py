@@ -62,7 +62,7 @@ class RunData:
     fitness: float
     generations: int
     evaluations: int
-    #: The champion's cheat labels; None where the task labels nothing (OneMax).
+    #: The champion's cheat labels; None where the environment labels nothing (OneMax).
     labels: tuple[str, ...] | None = None
     target: float | None = None
     evaluations_to_success: int | None = None
@@ -136,7 +136,7 @@ class CellSummary:
     best: float
     ci_low: float
     ci_high: float
-    #: Successful runs / finished runs, where the task has a target fitness.
+    #: Successful runs / finished runs, where the environment has a target fitness.
     success_rate: float | None
     #: The median evaluations to success over the successful runs.
     evaluations_to_success: float | None

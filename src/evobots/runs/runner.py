@@ -32,13 +32,13 @@ import numpy as np
 from ..algorithms import Optimizer
 from ..artifacts import FitnessHistory, Output, render
 from ..config import BaseConfig, load_run_config, run_config_header, to_toml, validate
+from ..environments.function import code_by_value
 from ..errors import UserError
 from ..evaluation import make_evaluator
 from ..files import writable_folder
 from ..problem import Champion, Environment
 from ..registry import STORES
 from ..sim.backend import available_cores
-from ..tasks.function import code_by_value
 from .experiment import Evaluate, Experiment, build_optimizer
 from .generation_stats import nan_count
 from .store import RunStore, atomic_write_text, compress_sizes, expand_sizes

@@ -4,7 +4,7 @@ A backend turns the engine-neutral :class:`~evobots.sim.plan.BodyPlan` and
 :class:`~evobots.sim.terrain.Terrain` into its own compiled world once (per worker, per
 terrain, per morphology) and then runs many controllers on it. Everything that leaves a
 backend is engine-neutral too: a :class:`Trajectory` per individual, sampled at the control
-rate, from which tasks compute fitness and :mod:`evobots.sim.labels` the cheat labels, and
+rate, from which environments compute fitness and :mod:`evobots.sim.labels` the cheat labels, and
 for replays the world pose of every link per frame (:class:`~evobots.sim.replay.Poses`),
 which one renderer draws whichever engine recorded it.
 

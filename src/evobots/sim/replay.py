@@ -3,8 +3,8 @@
 A :class:`Replay` holds the :class:`~evobots.sim.plan.BodyPlan` and the
 :class:`~evobots.sim.terrain.Terrain` it ran on and, for every frame (``fps`` a second), the
 position and orientation of each of the plan's links in the world: what any engine can
-record and what it takes to draw the run again. Physics tasks make one with
-``task.replay(champion, seconds, fps)`` from :meth:`Backend.record
+record and what it takes to draw the run again. Physics environments make one with
+``environment.replay(champion, seconds, fps)`` from :meth:`Backend.record
 <evobots.sim.backend.Backend.record>`'s :class:`Poses`; :mod:`evobots.report.video` draws
 it (stills, videos) and ``evobots view`` plays it back, whichever engine recorded it.
 

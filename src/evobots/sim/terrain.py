@@ -3,7 +3,7 @@
 A :class:`TerrainSpec` (kind and parameters, a frozen dataclass) is turned into a concrete
 :class:`Terrain` (the list of boxes) by :meth:`TerrainSpec.build`, which takes a numpy RNG for
 the random kinds. Whether a random terrain is laid out once per run or anew per individual is
-the caller's choice of RNG (the task seeds it from the run seed or from the evaluation key).
+the caller's choice of RNG (the environment seeds it from the run seed or from the evaluation key).
 
 Kinds (thesis section 3.2.1):
 

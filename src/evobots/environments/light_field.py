@@ -89,13 +89,13 @@ class OutputSection(Section):
     gif: bool = False
 
 
-class LightSeekerSettings(Section):
+class LightFieldSettings(Section):
     light: LightSection = Field(default_factory=LightSection)  # type: ignore[arg-type]
     field: FieldSection = Field(default_factory=FieldSection)  # type: ignore[arg-type]
     output: OutputSection = Field(default_factory=OutputSection)
 
     @model_validator(mode="after")
-    def _lights_inside(self) -> LightSeekerSettings:
+    def _lights_inside(self) -> LightFieldSettings:
         check_inside(self.field, self.light.positions, "light.positions")
         return self
 
@@ -135,7 +135,7 @@ def run_programs(arena: Arena, programs: BlockProgram, light_index: np.ndarray,
 class LightField(Environment):
     """Seed 000's 2-D field with one light, scored by the colours a robot drives over."""
 
-    Settings = LightSeekerSettings
+    Settings = LightFieldSettings
     controllers: ClassVar[tuple[str, ...]] = ("blocks",)
     default_controller: ClassVar[str | None] = "blocks"
     dynamic: ClassVar[bool] = False

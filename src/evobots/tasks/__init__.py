@@ -1,2 +1,0 @@
-"""Environments to evolve in (x², OneMax, a Python function, the light field, the quadruped),
-one module each; :data:`evobots.registry.ENVIRONMENTS` names them."""
