@@ -132,8 +132,8 @@ def test_a_model_without_visuals_simulates_as_one_with_them():
 
 def test_velocity_motors_set_at_once_move_the_body_as_one_by_one():
     pb = pytest.importorskip("pybullet")
-    from evobots.sim.pybullet import _apply
     from evobots.sim.pybullet import compile_world as pb_compile
+    from evobots.sim.pybullet.motors import apply_targets as _apply
 
     (plan, motors), = creatures(1, seed=11)
     targets = WaveMotors.batch([motors], COMPAT.control_dt).open_loop(

@@ -16,7 +16,7 @@ import pytest
 
 pb = pytest.importorskip("pybullet", reason="needs the pybullet extra")
 
-import evobots.sim.pybullet as pbmod  # noqa: E402
+import evobots.sim.pybullet.clients as pbmod  # noqa: E402
 from evobots.controllers.base import Constant, Controller, Schedule  # noqa: E402
 from evobots.robots.quadruped import QuadrupedOptions, quadruped_plan  # noqa: E402
 from evobots.sim.backend import PhysicsOptions, Trajectory, get_backend  # noqa: E402
