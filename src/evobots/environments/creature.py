@@ -49,17 +49,12 @@ from pydantic import Field, field_validator, model_validator
 from ..artifacts import Output, ReplayMedia
 from ..controllers.base import Controller
 from ..errors import UserError
-from ..problem import Champion, Environment, EvalResult, rng_for
+from ..problem import Champion, EvalResult, rng_for
 from ..settings import Section
 from ..sim.backend import (
-    Backend,
     PhysicsOptions,
     Trajectory,
     World,
-    available_cores,
-    check_engine,
-    get_backend,
-    require_engine,
 )
 from ..sim.labels import (
     CREATURE_LABELS,
@@ -71,6 +66,7 @@ from ..sim.labels import (
 from ..sim.plan import BodyPlan
 from ..sim.replay import Replay
 from ..sim.terrain import Terrain, TerrainSpec
+from .physics import EngineSection, PhysicsEnvironment
 
 if TYPE_CHECKING:
     from ..genomes.creature import CreatureSpace
@@ -162,13 +158,11 @@ class DnaSection(Section):
         return self
 
 
-class CreaturePhysics(Section):
+class CreaturePhysics(EngineSection):
     """``[physics]``: engine, fidelity mode and evaluation timing. Unset timing keys take the
     mode's values (compat: the framework's 240 Hz, 24-step motor updates, 10 s, gravity 10,
     no settle; default: 200 Hz, the same motor rate, 10 s, gravity 9.81, 0.5 s settle)."""
 
-    #: The physics engine (a registered one: ``mujoco``, ``pybullet``...).
-    engine: str = "mujoco"
     mode: Mode = "default"
     seconds: float = Field(10.0, gt=0, le=600)
     timestep: float | None = Field(None, gt=0, le=0.02)
@@ -176,13 +170,6 @@ class CreaturePhysics(Section):
     settle: float | None = Field(None, ge=0, le=10)
     gravity: float | None = Field(None, ge=0, le=100)
     self_collision: bool = False
-    #: Simulation threads per worker process; 0 = the CPU cores divided by run.workers.
-    threads: int = Field(0, ge=0, le=256)
-
-    @field_validator("engine")
-    @classmethod
-    def _engine(cls, v: str) -> str:
-        return check_engine(v)
 
     def options(self) -> PhysicsOptions:
         compat = self.mode == "compat"
@@ -279,7 +266,7 @@ class CreatureSettings(Section):
     fitness: FitnessSection = Field(default_factory=FitnessSection)  # type: ignore[arg-type]
 
 
-class Creature(Environment):
+class Creature(PhysicsEnvironment):
     """Evolve seed 001's creatures: DNA in, fitness, labels and a replayable champion out."""
 
     renamed: ClassVar[dict[str, str]] = {"sim": "physics"}
@@ -289,15 +276,12 @@ class Creature(Environment):
     thresholds: ClassVar[CreatureThresholds] = CreatureThresholds()
 
     def __init__(self, settings: Any, seed: int) -> None:
+        self._worlds: OrderedDict[str, World]
+        self._terrain: Terrain | None
         super().__init__(settings, seed)
-        self._backend: Backend | None = None
-        self._worlds: OrderedDict[str, World] = OrderedDict()
-        self._terrain: Terrain | None = None
 
-    def __getstate__(self) -> dict[str, Any]:
-        state = self.__dict__.copy()
-        state.update(_backend=None, _worlds=OrderedDict(), _terrain=None)
-        return state
+    def engine_state(self) -> dict[str, Any]:
+        return {**super().engine_state(), "_worlds": OrderedDict(), "_terrain": None}
 
     # ------------------------------------------------------------------ genome
     @property
@@ -372,24 +356,6 @@ class Creature(Environment):
                               start=(x, y, 2.5 if z is None else z), arena=t.arena)
 
     # ------------------------------------------------------------------ engine
-    def require(self) -> None:
-        engine = self.settings.physics.engine
-        require_engine(engine, f"physics.engine = {engine!r}")
-
-    @property
-    def physics(self) -> PhysicsOptions:
-        return self.settings.physics.options()
-
-    @property
-    def backend(self) -> Backend:
-        if self._backend is None:
-            self.require()
-            physics = self.settings.physics
-            threads = physics.threads or max(1, available_cores()
-                                             // max(1, self.settings.run.workers))
-            self._backend = get_backend(physics.engine, threads=threads)
-        return self._backend
-
     def terrain(self, key: np.ndarray | None = None) -> Terrain:
         spec = self.settings.terrain.spec(self.mode == "compat")
         if not spec.random:
@@ -544,11 +510,7 @@ class Creature(Environment):
             world, ctrl = self.champion_world(champion)
             poses, traj = self.backend.record(world, ctrl, secs, fps)
         info = self.score(traj, world, [])[1] if secs == self.settings.physics.seconds else {}
-        return Replay.of(world.plan, world.terrain, poses, fps, track_body=world.plan.root.name,
-                         meta={"fitness": champion.fitness,
-                               "labels": champion.info.get("labels"),
-                               "distance": champion.info.get("distance"), "replayed": info,
-                               "engine": self.settings.physics.engine})
+        return self.replay_of(world, poses, champion, fps, info)
 
     def write_outputs(self, run_dir: Path, champion: Champion,
                       quiet: bool = False) -> list[Output]:
@@ -557,11 +519,9 @@ class Creature(Environment):
         from ..sim.dna_csv import write_dna_csv
 
         plan, _, _ = self.body(champion.genome)
-        robot = run_dir / "robot.json"
-        robot.write_text(plan.to_json() + "\n")
         dna = write_dna_csv(self.space.genes(champion.genome), run_dir / "dna.csv",
                             self.settings.dna.gene_spec)
-        saved = self.replay(champion).save(run_dir / "replay.npz")
+        robot, saved = self.write_body_and_replay(run_dir, plan, champion)
         return [robot, Path(dna), saved, ReplayMedia(saved)]
 
     def export(self, champion: Champion, fmt: str, out: Path) -> Path:
@@ -584,9 +544,3 @@ class Creature(Environment):
                 plan, self.terrain(np.asarray(champion.key)), self.physics, "mjcf"))
             return out
         raise NotImplementedError(fmt)
-
-    def close(self) -> None:
-        if self._backend is not None:
-            self._backend.close()
-            self._backend = None
-        self._worlds.clear()

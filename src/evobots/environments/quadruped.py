@@ -27,19 +27,14 @@ from pydantic import Field, ValidationInfo, field_validator, model_validator
 from ..artifacts import Artifact, Output, ReplayMedia
 from ..controllers.base import Controller, ControllerIO
 from ..errors import UserError
-from ..problem import Champion, Environment, EvalResult, rng_for
+from ..problem import Champion, EvalResult, rng_for
 from ..robots.quadruped import QuadrupedOptions, quadruped_plan
 from ..settings import Section
 from ..sim.backend import (
-    Backend,
     Integrator,
     PhysicsOptions,
     Trajectory,
     World,
-    available_cores,
-    check_engine,
-    get_backend,
-    require_engine,
 )
 from ..sim.labels import (
     LABELS,
@@ -53,6 +48,7 @@ from ..sim.plan import BodyPlan
 from ..sim.replay import Replay
 from ..sim.sensors import SENSOR_GROUPS, SensorLayout
 from ..sim.terrain import Terrain, TerrainSpec
+from .physics import EngineSection, PhysicsEnvironment
 
 #: Random stream of terrain layouts (apart from anything else seeded by a key or the run).
 TERRAIN_STREAM = 0x7E22
@@ -61,12 +57,9 @@ TERRAIN_STREAM = 0x7E22
 _PHYSICS, _ROBOT, _TERRAIN = PhysicsOptions(), QuadrupedOptions(), TerrainSpec()
 
 
-class PhysicsSection(Section):
+class PhysicsSection(EngineSection):
     """``[physics]``: engine and evaluation timing."""
 
-    #: The physics engine: MuJoCo, or PyBullet (the ``pybullet`` extra) to check that a
-    #: gait is no artefact of one engine.
-    engine: str = "mujoco"
     timestep: float = Field(_PHYSICS.timestep, gt=0, le=0.02)
     control_hz: float = Field(50.0, gt=0, le=1000)
     seconds: float = Field(7.0, gt=0, le=600)
@@ -76,15 +69,8 @@ class PhysicsSection(Section):
     iterations: int = Field(_PHYSICS.iterations, ge=1, le=1000)
     #: false lets targets outside the joint range reach the servos (for stress tests).
     clamp_ctrl: bool = _PHYSICS.clamp_ctrl
-    #: Simulation threads per worker process; 0 = the CPU cores divided by run.workers.
-    threads: int = Field(0, ge=0, le=256)
     #: The robot's parts collide with each other (a shin folding onto the body stops there).
     self_collision: bool = True
-
-    @field_validator("engine")
-    @classmethod
-    def _engine(cls, v: str) -> str:
-        return check_engine(v)
 
     @model_validator(mode="after")
     def _whole_substeps(self) -> PhysicsSection:
@@ -233,7 +219,7 @@ class SelectedSensors(Controller):
         return SelectedSensors(self.inner.take(rows), self.columns)
 
 
-class Quadruped(Environment):
+class Quadruped(PhysicsEnvironment):
     """The physics, fitness and outputs of quadruped walking, for any controller kind."""
 
     Settings: ClassVar[type[Section]] = QuadrupedSettings
@@ -244,11 +230,13 @@ class Quadruped(Environment):
     thresholds: ClassVar[LabelThresholds] = LabelThresholds()
 
     def __init__(self, settings: Any, seed: int) -> None:
+        self._world: World | None
+        self._plan: BodyPlan | None
         super().__init__(settings, seed)
-        self._backend: Backend | None = None
-        self._world: World | None = None
-        self._plan: BodyPlan | None = None
         self.check_terrain()
+
+    def engine_state(self) -> dict[str, Any]:
+        return {**super().engine_state(), "_world": None, "_plan": None}
 
     # ------------------------------------------------------------------ controller
     def sensor_columns(self) -> np.ndarray | None:
@@ -278,34 +266,12 @@ class Quadruped(Environment):
         columns = self.sensor_columns()
         return ctrl if columns is None else SelectedSensors(ctrl, columns)
 
-    # ------------------------------------------------------------------ pickling
-    def __getstate__(self) -> dict[str, Any]:
-        state = self.__dict__.copy()
-        state.update(_backend=None, _world=None, _plan=None, _encoding=None)
-        return state
-
-    # ------------------------------------------------------------------ engine
-    @property
-    def physics(self) -> PhysicsOptions:
-        return self.settings.physics.options()
-
+    # ------------------------------------------------------------------ body
     @property
     def plan(self) -> BodyPlan:
         if self._plan is None:
             self._plan = quadruped_plan(self.settings.robot.options())
         return self._plan
-
-    def require(self) -> None:
-        engine = self.settings.physics.engine
-        require_engine(engine, f"physics.engine = {engine!r}")
-
-    @property
-    def backend(self) -> Backend:
-        if self._backend is None:
-            threads = self.settings.physics.threads or max(
-                1, available_cores() // max(1, self.settings.run.workers))
-            self._backend = get_backend(self.settings.physics.engine, threads=threads)
-        return self._backend
 
     def terrain(self, key: np.ndarray | None = None) -> Terrain:
         """The terrain an individual with ``key`` is evaluated on."""
@@ -413,19 +379,13 @@ class Quadruped(Environment):
         poses, traj = self.backend.record(world, ctrl, secs, fps)
         # Over the evaluation's length the replay scores exactly as the evaluation did.
         info = self.score(traj)[1] if secs == self.settings.physics.seconds else {}
-        return Replay.of(world.plan, world.terrain, poses, fps, track_body=world.plan.root.name,
-                         meta={"fitness": champion.fitness,
-                               "labels": champion.info.get("labels"),
-                               "distance": champion.info.get("distance"), "replayed": info})
+        return self.replay_of(world, poses, champion, fps, info)
 
     def write_outputs(self, run_dir: Path, champion: Champion,
                       quiet: bool = False) -> list[Output]:
         """``robot.json`` and ``replay.npz``, and the replay to film (``champion.png``,
         ``champion.mp4``)."""
-        robot = run_dir / "robot.json"
-        robot.write_text(self.plan.to_json() + "\n")
-        # The video is drawn from the saved replay data, as any later viewer would draw it.
-        saved = self.replay(champion).save(run_dir / "replay.npz")
+        robot, saved = self.write_body_and_replay(run_dir, self.plan, champion)
         return [robot, saved, ReplayMedia(saved)]
 
     def model_text(self, champion: Champion, fmt: str) -> str:
@@ -442,9 +402,3 @@ class Quadruped(Environment):
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(self.model_text(champion, fmt))
         return out
-
-    def close(self) -> None:
-        if self._backend is not None:
-            self._backend.close()
-            self._backend = None
-        self._world = None
