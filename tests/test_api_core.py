@@ -102,3 +102,20 @@ def test_the_docs_plugin_is_short_and_runs_on_two_workers(tmp_path):
     assert 1 <= int(generations) <= 10
     history = evobots.open_run(run_dir).history
     assert np.all(np.diff(history["best_ever"]) >= 0)
+
+
+def test_replay_of_a_finished_run_reads_best_json_and_matches_its_replay(tmp_path):
+    """A finished run replays from best.json and its config alone (a checkpoint pickled by
+    an earlier evobots need not be trusted to watch the champion), exactly as the run's
+    own replay.npz recorded it."""
+    from evobots.sim.replay import Replay
+
+    run = evobots.run("quadruped-sine", out=tmp_path / "q", seed=2,
+                      overrides={"optimizer.population": 4, "optimizer.generations": 1,
+                                 "physics.seconds": 0.5, "run.video": False})
+    saved = Replay.load(tmp_path / "q" / "replay.npz")
+    (tmp_path / "q" / "checkpoint").write_bytes(b"not a checkpoint")
+    again = evobots.open_run(tmp_path / "q").replay()
+    assert np.array_equal(again.pos, saved.pos) and np.array_equal(again.quat, saved.quat)
+    longer = run.replay(seconds=1.0)
+    assert len(longer.pos) > len(saved.pos)

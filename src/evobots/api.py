@@ -130,18 +130,28 @@ class Run:
 
     def replay(self, seconds: float | None = None, fps: int = 30) -> Any:
         """The champion re-simulated (:class:`~evobots.sim.replay.Replay`) for physics
-        environments: render it with :func:`evobots.report.video.render_video`."""
+        environments: render it with :func:`evobots.report.video.render_video`. A finished
+        run's champion is read from ``best.json`` (its checkpoint is not needed); an
+        unfinished run's best so far from its checkpoint."""
         from .runs import Runner
+        from .runs.experiment import build_environment
 
-        runner = Runner.open(self.path, hint="Run.resume(trust=True)")
-        env = runner.environment
+        champion = self.champion
+        if champion is not None:
+            config = self.config
+            env = build_environment(config)
+        else:
+            runner = Runner.open(self.path, hint="Run.resume(trust=True)")
+            config, env = runner.config, runner.environment
         try:
             if not callable(getattr(env, "replay", None)):
-                raise UserError(f"{self.path}: environment {runner.config.environment.kind} is not "
+                raise UserError(f"{self.path}: environment {config.environment.kind} is not "
                                 "a physics simulation; it has nothing to replay")
-            if runner.optimizer.best_genome is None:
-                raise UserError(f"{self.path}: the run has no champion yet")
-            return env.replay(runner.champion(), seconds=seconds, fps=fps)  # type: ignore[attr-defined]
+            if champion is None:
+                if runner.optimizer.best_genome is None:
+                    raise UserError(f"{self.path}: the run has no champion yet")
+                champion = runner.champion()
+            return env.replay(champion, seconds=seconds, fps=fps)  # type: ignore[attr-defined]
         finally:
             env.close()
 
