@@ -12,7 +12,7 @@ the evaluation's length.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from pydantic import Field, field_validator
 
@@ -27,6 +27,7 @@ from ..sim.backend import (
     get_backend,
     require_engine,
 )
+from ..sim.labels import known_labels
 from ..sim.plan import BodyPlan
 from ..sim.replay import Replay
 
@@ -47,6 +48,20 @@ class EngineSection(Section):
 
     def options(self) -> PhysicsOptions:
         raise NotImplementedError
+
+
+class ZeroOnSection(Section):
+    """A ``[fitness]`` section whose ``zero_on`` names the cheat labels that set a fitness
+    to 0, each one of the environment's ``labels`` ("unstable" always zeroes)."""
+
+    labels: ClassVar[tuple[str, ...]] = ()
+    #: Labels that set the fitness to 0 ("unstable" always does).
+    zero_on: list[str] = Field(default_factory=lambda: ["unstable"])
+
+    @field_validator("zero_on")
+    @classmethod
+    def _known(cls, v: list[str]) -> list[str]:
+        return known_labels(v, cls.labels)
 
 
 class PhysicsEnvironment(Environment):

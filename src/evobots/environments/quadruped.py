@@ -40,7 +40,6 @@ from ..sim.labels import (
     LABELS,
     LabelThresholds,
     displacement,
-    known_labels,
     labels_from,
     measure,
 )
@@ -48,7 +47,7 @@ from ..sim.plan import BodyPlan
 from ..sim.replay import Replay
 from ..sim.sensors import SENSOR_GROUPS, SensorLayout
 from ..sim.terrain import Terrain, TerrainSpec
-from .physics import EngineSection, PhysicsEnvironment
+from .physics import EngineSection, PhysicsEnvironment, ZeroOnSection
 
 #: Random stream of terrain layouts (apart from anything else seeded by a key or the run).
 TERRAIN_STREAM = 0x7E22
@@ -155,7 +154,7 @@ class TerrainSection(Section):
                            length=self.corridor_length)
 
 
-class FitnessSection(Section):
+class FitnessSection(ZeroOnSection):
     """``[fitness]``: what counts as walking well."""
 
     #: "distance": metres from start to end; "speed": cm/s (the thesis's later scoring).
@@ -168,13 +167,9 @@ class FitnessSection(Section):
     @classmethod
     def _any(cls, v: Any) -> Any:
         return None if isinstance(v, str) and v.strip().lower() == "any" else v
-    #: Labels that set the fitness to 0 ("unstable" always does).
+    #: The labels ``zero_on`` may name; the anti-cheat sensor's by default (4.4).
+    labels: ClassVar[tuple[str, ...]] = LABELS
     zero_on: list[str] = Field(default_factory=lambda: ["back-contact", "unstable"])
-
-    @field_validator("zero_on")
-    @classmethod
-    def _known(cls, v: list[str]) -> list[str]:
-        return known_labels(v, LABELS)
 
 
 class QuadrupedSettings(Section):
