@@ -12,8 +12,7 @@ error. The page's pieces are :mod:`.html_blocks`, what a large sweep leaves out
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import replace
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 from ..errors import UserError
@@ -126,31 +125,7 @@ def markdown(data: SweepData, rows: list[CellSummary], pairs: list[stats.Compari
              plan: Plan, metric_tests: Mapping[str, list[stats.Comparison]]) -> str:
     """summary.md: :func:`summary_markdown`'s tables, with the plan's pairwise tests of
     the other metrics and its note on what was left out."""
-    text = summary_markdown(replace(data, metrics=("best",)), rows, pairs)
-    if plan.tests_note and pairs:
-        head = "\n## Pairwise Mann-Whitney U"
-        text = text.replace(head, f"\n{plan.tests_note}\n{head}", 1)
-    extra: list[str] = []
-    for metric in extra_metrics(data):
-        extra += ["", f"## {metric}", ""]
-        extra += _md_table(METRIC_HEADS, [metric_cells(summarise_metric(c, metric))
-                                          for c in data.cells])
-        tests = metric_tests.get(metric) or []
-        if tests:
-            extra += [""] + _md_table(COMPARISON_HEADS, [comparison_cells(c) for c in tests])
-    if not extra:
-        return text
-    block = "\n".join(extra) + "\n"
-    missing = "\n## Runs that did not finish\n"
-    at = text.find(missing)
-    return text + block if at < 0 else text[:at] + block + text[at:]
-
-
-def _md_table(heads: Sequence[str], body: Iterable[Sequence[str]]) -> list[str]:
-    def esc(x: str) -> str:
-        return x.replace("|", "\\|")
-    return ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads),
-            *("| " + " | ".join(map(esc, r)) + " |" for r in body)]
+    return summary_markdown(data, rows, pairs, metric_tests, plan.tests_note)
 
 
 def _runs_table(cells: Sequence[CellData]) -> str:

@@ -14,8 +14,8 @@ import csv
 import io
 import json
 import math
-from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +26,7 @@ from ..runs.results import find_runs
 from ..runs.store import RunStore
 from ..runs.summary import read_run_summary
 from . import stats
+from .sweep_db import db_status
 
 #: A run's media, first found wins: stills, videos, CGP diagrams, exported code.
 STILLS = ("champion.png", "path.png")
@@ -216,34 +217,6 @@ def load_run(run_dir: Path, name: str | None = None, root: Path | None = None,
         curve=curve, media=_media(run_dir), metrics=metrics)
 
 
-def db_status(folder: Path) -> dict[str, tuple[str, str]]:
-    """Run name -> (status, error's first line) of the sweep in ``folder``, from the
-    results database the sweep recorded in its sweep-id.json (as ``evobots sweep --status``
-    finds it: a PostgreSQL ``--db`` too), through the database layer.
-
-    Read leniently: a folder without that record, a database that cannot be opened (a
-    server out of reach, a password the record hides, a newer evobots's schema) or that
-    holds no record of this sweep gives nothing, and the run directories alone say which
-    runs finished.
-    """
-    from ..runs.db import ResultsDB
-    from ..runs.sweep_folder import sweep_database
-
-    try:
-        where = sweep_database(Path(folder), flag="report")
-        results = ResultsDB(where.url, origin=where.origin)
-    except UserError:
-        return {}
-    try:
-        sweep_id = results.sweep_id(where.ident)
-        states = [] if sweep_id is None else results.states(sweep_id)
-    except UserError:
-        return {}
-    finally:
-        results.close()
-    return {s.name: (s.status, s.error.splitlines()[0] if s.error else "") for s in states}
-
-
 def load_sweep_dir(path: Path) -> SweepData:
     """A sweep folder: from its sweep.json, or its runs grouped by config."""
     path = Path(path)
@@ -266,10 +239,11 @@ def load_sweep_dir(path: Path) -> SweepData:
             raise UserError(f"{index}: cells[{i}].run = {run!r}: not a folder name")
         labels = entry.get("labels")
         labels = labels if isinstance(labels, dict) else {}
-        cell = str(entry.get("cell") or _label_of(labels) or meta.get("label") or path.name)
+        cell = str(entry.get("cell") or ", ".join(f"{v}" for v in labels.values())
+                   or meta.get("label") or path.name)
         data = load_run(path / run, run, path, db)
         if data.seed is None and isinstance(entry.get("seed"), int):
-            data = _with_seed(data, entry["seed"])
+            data = replace(data, seed=entry["seed"])
         cells.setdefault(cell, ({str(k): str(v) for k, v in labels.items()}, []))[1].append(
             data)
     metrics = meta.get("metrics")
@@ -278,16 +252,6 @@ def load_sweep_dir(path: Path) -> SweepData:
                      str(meta.get("description") or ""), str(meta.get("base") or ""),
                      tuple(CellData(k, lab, tuple(runs)) for k, (lab, runs) in cells.items()),
                      names)
-
-
-def _with_seed(run: RunData, seed: int) -> RunData:
-    from dataclasses import replace
-
-    return replace(run, seed=seed)
-
-
-def _label_of(labels: Mapping[str, Any]) -> str:
-    return ", ".join(f"{v}" for v in labels.values())
 
 
 def _flat(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -382,21 +346,14 @@ def number(x: float | None, digits: int = 4) -> str:
     return f"{x:.{digits}g}"
 
 
-def ci_text(s: CellSummary) -> str:
-    return f"[{number(s.ci_low)}, {number(s.ci_high)}]"
-
-
-def percent(x: float | None) -> str:
-    return "-" if x is None else f"{100 * x:.0f}%"
-
-
 SUMMARY_HEADS = ["Cell", "Runs", "Mean", "Median", "Best", "95% CI (mean)", "Success",
                  "Evals to success (median)", "Champion"]
 
 
 def summary_cells(s: CellSummary) -> list[str]:
     return [s.label, f"{s.finished}/{s.runs}", number(s.mean), number(s.median),
-            number(s.best), ci_text(s), percent(s.success_rate),
+            number(s.best), f"[{number(s.ci_low)}, {number(s.ci_high)}]",
+            "-" if s.success_rate is None else f"{100 * s.success_rate:.0f}%",
             number(s.evaluations_to_success, 6), s.champion or "-"]
 
 
@@ -408,34 +365,38 @@ def comparison_cells(c: stats.Comparison) -> list[str]:
             c.magnitude]
 
 
-def summary_markdown(data: SweepData, rows: list[CellSummary],
-                     pairs: list[stats.Comparison]) -> str:
-    """The summary table, the pairwise tests, the other metrics' tables and tests, and the
-    runs that did not finish."""
-    def table(heads: list[str], body: list[list[str]]) -> list[str]:
-        def esc(x: str) -> str:
-            return x.replace("|", "\\|")
-        return ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads),
-                *("| " + " | ".join(map(esc, r)) + " |" for r in body)]
+def md_table(heads: Sequence[str], body: Iterable[Sequence[str]]) -> list[str]:
+    """A markdown table's lines, a "|" in a cell escaped."""
+    return ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads),
+            *("| " + " | ".join(x.replace("|", "\\|") for x in r) + " |" for r in body)]
 
+
+def summary_markdown(data: SweepData, rows: list[CellSummary], pairs: list[stats.Comparison],
+                     metric_tests: Mapping[str, list[stats.Comparison]] | None = None,
+                     tests_note: str = "") -> str:
+    """The summary table, the pairwise tests (after ``tests_note``, what a large sweep left
+    out), the other metrics' tables and tests (``metric_tests``, else every pair), and the
+    runs that did not finish."""
     lines = [f"# {data.description or data.label}", ""]
-    lines += table(SUMMARY_HEADS, [summary_cells(s) for s in rows])
+    lines += md_table(SUMMARY_HEADS, [summary_cells(s) for s in rows])
     if pairs:
+        lines += ["", tests_note] if tests_note else []
         lines += ["", "## Pairwise Mann-Whitney U (two-sided, Holm-corrected), "
                   "Vargha-Delaney A12", ""]
-        lines += table(COMPARISON_HEADS, [comparison_cells(c) for c in pairs])
+        lines += md_table(COMPARISON_HEADS, [comparison_cells(c) for c in pairs])
     for metric in extra_metrics(data):
         lines += ["", f"## {metric}", ""]
-        lines += table(METRIC_HEADS, [metric_cells(summarise_metric(c, metric))
-                                      for c in data.cells])
-        tests = comparisons(data.cells, metric)
+        lines += md_table(METRIC_HEADS, [metric_cells(summarise_metric(c, metric))
+                                         for c in data.cells])
+        tests = (comparisons(data.cells, metric) if metric_tests is None
+                 else metric_tests.get(metric) or [])
         if tests:
-            lines += [""] + table(COMPARISON_HEADS, [comparison_cells(c) for c in tests])
+            lines += [""] + md_table(COMPARISON_HEADS, [comparison_cells(c) for c in tests])
     missing = data.not_finished()
     if missing:
         lines += ["", "## Runs that did not finish", ""]
-        lines += table(["Run", "Cell", "Status", "Error"],
-                       [[r.name, c.label, r.status, r.error] for c, r in missing])
+        lines += md_table(["Run", "Cell", "Status", "Error"],
+                          [[r.name, c.label, r.status, r.error] for c, r in missing])
     return "\n".join(lines) + "\n"
 
 
