@@ -19,14 +19,13 @@ half length of the straight part), a box's ``size`` is its half extents, a spher
 
 from __future__ import annotations
 
-import functools
-import json
 import math
 from dataclasses import dataclass, field
-from typing import Any, Literal, cast
+from typing import Any, Literal
 
 import numpy as np
-from pydantic import TypeAdapter
+
+from .jsonable import JsonDataclass
 
 GeomKind = Literal["box", "capsule", "cylinder", "sphere"]
 SensorKind = Literal["joint_angle", "touch", "range"]
@@ -305,7 +304,7 @@ class Sensor:
 
 
 @dataclass(frozen=True)
-class BodyPlan:
+class BodyPlan(JsonDataclass):
     """A whole robot: links (root first, parents before children), servos and sensors."""
 
     name: str
@@ -419,25 +418,3 @@ class BodyPlan:
                 d = float(np.hypot(c[0], c[1])) if axis is None else abs(float(c[axis]))
                 reach = max(reach, d + g.bounding_radius)
         return reach
-
-    # ------------------------------------------------------------------ JSON
-    def to_dict(self) -> dict[str, Any]:
-        return cast(dict[str, Any], _adapter().dump_python(self, mode="json"))
-
-    def to_json(self, indent: int | None = 1) -> str:
-        return json.dumps(self.to_dict(), indent=indent)
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> BodyPlan:
-        """A plan from :meth:`to_dict` output; pydantic rebuilds the nested dataclasses and
-        their checks run (a ``pydantic.ValidationError``, a ``ValueError``, names the part)."""
-        return _adapter().validate_python(data)
-
-    @classmethod
-    def from_json(cls, text: str) -> BodyPlan:
-        return cls.from_dict(json.loads(text))
-
-
-@functools.cache
-def _adapter() -> TypeAdapter[BodyPlan]:
-    return TypeAdapter(BodyPlan)

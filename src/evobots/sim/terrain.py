@@ -30,14 +30,13 @@ A built :class:`Terrain` round-trips through JSON (:meth:`Terrain.to_json`,
 
 from __future__ import annotations
 
-import functools
-import json
 import math
 from dataclasses import dataclass
-from typing import Any, Literal, cast
+from typing import Literal
 
 import numpy as np
-from pydantic import TypeAdapter
+
+from .jsonable import JsonDataclass
 
 TerrainKind = Literal["flat", "stairs", "room", "corridor", "pile", "mountain",
                       "framework-mountain"]
@@ -119,7 +118,7 @@ class Heightfield:
 
 
 @dataclass(frozen=True)
-class Terrain:
+class Terrain(JsonDataclass):
     """A concrete world: a ground plane (friction given by the robot's geoms), boxes, an
     optional height field, and where the robot starts: above ``start`` (x, y), its lowest
     point just clear of the ground there, or with its root at ``start_z`` when that is set
@@ -148,27 +147,6 @@ class Terrain:
             on = (np.abs(c * dx + s * dy) <= b.size[0]) & (np.abs(-s * dx + c * dy) <= b.size[1])
             h = np.where(on, np.maximum(h, b.top), h)
         return h
-
-    def to_dict(self) -> dict[str, Any]:
-        return cast(dict[str, Any], _adapter().dump_python(self, mode="json"))
-
-    def to_json(self, indent: int | None = 1) -> str:
-        return json.dumps(self.to_dict(), indent=indent)
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> Terrain:
-        """A terrain from :meth:`to_dict` output (a ``pydantic.ValidationError`` names a bad
-        field)."""
-        return _adapter().validate_python(data)
-
-    @classmethod
-    def from_json(cls, text: str) -> Terrain:
-        return cls.from_dict(json.loads(text))
-
-
-@functools.cache
-def _adapter() -> TypeAdapter[Terrain]:
-    return TypeAdapter(Terrain)
 
 
 @dataclass(frozen=True)

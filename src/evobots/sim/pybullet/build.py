@@ -52,7 +52,7 @@ import sys
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from importlib import import_module
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -159,37 +159,34 @@ def start_pos(plan: BodyPlan, terrain: Terrain) -> list[float]:
 
 
 # --------------------------------------------------------------------------- shapes
-def _shape_args(geoms: list[Geom]) -> dict[str, Any]:
-    """``createCollisionShapeArray`` / ``createVisualShapeArray`` arguments of some geoms."""
+def _shape_args(geoms: list[Geom], frame: Literal["collision", "visual"]) -> dict[str, Any]:
+    """The keyword arguments of ``createCollisionShapeArray`` (``frame="collision"``) or
+    ``createVisualShapeArray`` (``frame="visual"``) for some geoms: the two take the same
+    lists and differ only in the names of the frame offsets."""
     kinds = {"box": p.GEOM_BOX, "sphere": p.GEOM_SPHERE, "capsule": p.GEOM_CAPSULE,
              "cylinder": p.GEOM_CYLINDER}
     args: dict[str, list[Any]] = {"shapeTypes": [], "radii": [], "halfExtents": [],
-                                  "lengths": [], "pos": [], "orn": []}
+                                  "lengths": []}
+    pos: list[list[float]] = []
+    orn: list[list[float]] = []
     for g in geoms:
         s = g.size
         args["shapeTypes"].append(kinds[g.kind])
         args["radii"].append(float(s[0]) if g.kind != "box" else 0.0)
         args["halfExtents"].append([float(v) for v in s] if g.kind == "box" else [0.0] * 3)
         args["lengths"].append(2.0 * float(s[1]) if g.kind in ("capsule", "cylinder") else 0.0)
-        args["pos"].append([float(v) for v in g.pos])
-        args["orn"].append(xyzw(g.quat))
-    return args
+        pos.append([float(v) for v in g.pos])
+        orn.append(xyzw(g.quat))
+    return {**args, f"{frame}FramePositions": pos, f"{frame}FrameOrientations": orn}
 
 
 def _collision(client: int, geoms: list[Geom]) -> int:
-    a = _shape_args(geoms)
-    return int(p.createCollisionShapeArray(
-        a["shapeTypes"], radii=a["radii"], halfExtents=a["halfExtents"], lengths=a["lengths"],
-        collisionFramePositions=a["pos"], collisionFrameOrientations=a["orn"],
-        physicsClientId=client))
+    return int(p.createCollisionShapeArray(**_shape_args(geoms, "collision"),
+                                           physicsClientId=client))
 
 
 def _visual(client: int, geoms: list[Geom]) -> int:
-    a = _shape_args(geoms)
-    return int(p.createVisualShapeArray(
-        a["shapeTypes"], radii=a["radii"], halfExtents=a["halfExtents"], lengths=a["lengths"],
-        visualFramePositions=a["pos"], visualFrameOrientations=a["orn"],
-        physicsClientId=client))
+    return int(p.createVisualShapeArray(**_shape_args(geoms, "visual"), physicsClientId=client))
 
 
 def _friction_groups(link: Link) -> list[tuple[float, list[Geom]]]:
