@@ -7,11 +7,14 @@ import json
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import UserError
 from ..files import picture_file
 from .argtypes import whole
+
+if TYPE_CHECKING:  # each command imports the runs layer when it runs, as the others do
+    from ..runs import RunStore
 
 
 def register(sub: Any) -> None:
@@ -242,13 +245,20 @@ def cmd_presets(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_show(args: argparse.Namespace) -> int:
+def _history(run_dir: Path, empty: str) -> tuple[RunStore, list[dict[str, float]]]:
+    """A run's store and its history.csv rows; a run without a row yet is the error
+    ``RUN_DIR: empty``."""
     from ..runs import RunStore
 
-    store = RunStore(args.run_dir)
+    store = RunStore(run_dir)
     rows = store.read_history()
     if not rows:
-        raise UserError(f"{args.run_dir}: the run has not finished a generation yet")
+        raise UserError(f"{run_dir}: {empty}")
+    return store, rows
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    store, rows = _history(args.run_dir, "the run has not finished a generation yet")
     finished = store.best.exists()
     best = store.read_best() if finished else None
     last = rows[-1]
@@ -315,12 +325,8 @@ def cmd_table(args: argparse.Namespace) -> int:
 
 def cmd_plot(args: argparse.Namespace) -> int:
     from ..report.plots import plot_fitness
-    from ..runs import RunStore
 
-    store = RunStore(args.run_dir)
-    rows = store.read_history()
-    if not rows:
-        raise UserError(f"{args.run_dir}: nothing to plot yet")
+    store, rows = _history(args.run_dir, "nothing to plot yet")
     individuals = store.individuals()
     target = picture_file(args.out, "--out") if args.out else store.fitness_png
     try:
