@@ -14,7 +14,6 @@ random genes until one that is expressed changes (CGP genomes only).
 
 from __future__ import annotations
 
-import math
 from typing import Any, Literal
 
 import numpy as np
@@ -22,7 +21,8 @@ from pydantic import Field
 
 from ..genomes import ExpressedGenes, GenomeSpace
 from .base import Optimizer, OptimizerSettings, as_is, origin_of
-from .selection import beats, rank_values, ties
+from .es_step import generation
+from .selection import rank_values
 
 
 class ESSettings(OptimizerSettings):
@@ -113,42 +113,19 @@ class ES(Optimizer):
 
     # ------------------------------------------------------------------ tell
     def _tell(self, fitness: np.ndarray, proposal: dict[str, Any]) -> None:
-        values = fitness.tolist()  # kept as measured: NaN and ±inf are ranked, not replaced
-        finite = all(map(math.isfinite, values))
-        gen = self.generation
         pop = proposal["population"]
-        n = len(pop)
-        # A (1+λ) generation is a few rows: built as lists, then as arrays once. Rows not
-        # asked keep the parent's fitness and origin.
-        fits = [self.parent_fitness] * n
-        origins = [*self.parent_origin] * n  # (generation, index) pairs, flat
-        for j, (r, v) in enumerate(zip(proposal["asked_rows"].tolist(), values, strict=True)):
-            fits[r] = v
-            origins[2 * r : 2 * r + 2] = gen, j
-        fit = np.array(fits, dtype=np.float64)
-        origin = np.array(origins, dtype=np.int64).reshape(n, 2)
-        self.population, self.fitness, self.origin = pop, fit, origin
+        g = generation(len(pop), proposal["asked_rows"], fitness, self.parent_fitness,
+                       self.parent_origin, self.generation)
+        self.population, self.fitness, self.origin = pop, g.fitness, g.origin
         if self.parent is None:
             # Ties go to the last one, as in drift.
-            i = n - 1 - int(np.argmax(rank_values(fit)[::-1]))
-            self._adopt(pop[i], fit[i], origin[i])
+            i = len(pop) - 1 - int(np.argmax(rank_values(g.fitness)[::-1]))
+            self._adopt(pop[i], g.fitness[i], g.origin[i])
             return
         if self.reevaluate:
-            self.parent_fitness = fits[0]
-        kids = fits[1:]
-        if finite and math.isfinite(self.parent_fitness):
-            # The last of the best (all finite here, so max and == are argmax's).
-            i = len(kids) - 1 - kids[::-1].index(max(kids))
-            best = kids[i]
-            better = best > self.parent_fitness
-            tie = best == self.parent_fitness
-        else:
-            order = rank_values(np.array(kids)).tolist()
-            i = len(kids) - 1 - order[::-1].index(max(order))
-            best = kids[i]
-            better, tie = beats(best, self.parent_fitness), ties(best, self.parent_fitness)
-        if better or (self.s.neutral_drift and tie):
-            self._adopt(pop[1 + i], best, (origins[2 + 2 * i], origins[3 + 2 * i]))
+            self.parent_fitness = float(g.fitness[0])
+        if g.better or (self.s.neutral_drift and g.tie):
+            self._adopt(pop[1 + g.child], g.fitness[1 + g.child], g.origin[1 + g.child])
 
     def _incumbent(self) -> tuple[np.ndarray, float, tuple[int, int]] | None:
         """The parent: the best so far as the ES sees it (the last of equals, by drift)."""
