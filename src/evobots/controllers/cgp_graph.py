@@ -10,14 +10,27 @@ pass) or ``recurrent`` (recurrent mode: the previous time step's value).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 
-from .cgp_functions import CONST_INTEGERS, FUNCTIONS, WAVE_SECONDS
+from ..genomes.cgp import CGPSpace
+from .base import ControllerIO
+from .cgp_functions import CONST_INTEGERS, FUNCTIONS, WAVE_SECONDS, Function
+from .cgp_kernel import node_params
 
-if TYPE_CHECKING:
-    from .cgp import CGPEncoding
+
+class GraphEncoding(Protocol):
+    """What the graph view reads of a CGP encoding (``cgp.CGPEncoding``), named here so
+    that this module need not import the encoding, which imports it."""
+
+    @property
+    def space(self) -> CGPSpace: ...
+    @property
+    def table(self) -> tuple[Function, ...]: ...
+    @property
+    def io(self) -> ControllerIO: ...
+    def input_names(self) -> tuple[str, ...]: ...
 
 
 @dataclass(frozen=True)
@@ -53,11 +66,9 @@ class ActiveGraph:
         return "recurrent" if self.mode == "recurrent" else "cycle"
 
 
-def active_graph(encoding: CGPEncoding, genome: np.ndarray) -> ActiveGraph:
+def active_graph(encoding: GraphEncoding, genome: np.ndarray) -> ActiveGraph:
     space = encoding.space
     g = np.asarray(genome, dtype=np.int64)[None]
-    from .cgp import node_params
-
     fn, src, _, outs = space.split(g)
     act = space.active(g)[0]
     # The parameters as the kernel reads them (a wave2-shared node's are its first wave's).
@@ -89,7 +100,7 @@ def param_text(node: Node) -> str:
     return ", ".join(f"{p:.3f}" for p in node.params)
 
 
-def describe(encoding: CGPEncoding, genome: np.ndarray) -> dict[str, Any]:
+def describe(encoding: GraphEncoding, genome: np.ndarray) -> dict[str, Any]:
     """The active graph for best.json: nodes with their functions and sources, outputs."""
     graph = active_graph(encoding, genome)
     nodes = {}

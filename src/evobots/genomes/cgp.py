@@ -24,7 +24,9 @@ Connection modes:
 
 Only active nodes (those the outputs reach) matter. :meth:`CGPSpace.active` finds them for
 a whole population at once and :meth:`CGPSpace.phenotype` masks everything else, so an
-optimizer can tell that a mutation changed nothing that is expressed.
+optimizer can tell that a mutation changed nothing that is expressed. What each gene may
+hold and the draws of new values are :mod:`evobots.genomes.cgp_draws`; the walks that find
+the active nodes, :mod:`evobots.genomes.cgp_decode`.
 """
 
 from __future__ import annotations
@@ -38,12 +40,13 @@ import numpy as np
 from . import operators as ops
 from .base import GenomeSpace, categorical_diversity
 from .cgp_decode import Decoded, Decoder
+from .cgp_draws import FUNCTION, OUTPUT, PARAM, SMALL_DRAW, SOURCE, GeneDraws
+
+__all__ = ["FUNCTION", "MODES", "OUTPUT", "PARAM", "SMALL_DRAW", "SMALL_POPULATION", "SOURCE",
+           "CGPSpace", "Mode"]
 
 Mode = Literal["feed-forward", "cyclic", "recurrent"]
 MODES: tuple[Mode, ...] = ("feed-forward", "cyclic", "recurrent")
-FUNCTION, SOURCE, PARAM, OUTPUT = 0, 1, 2, 3
-#: Mutations of up to this many genes draw their values in Python, more in numpy.
-SMALL_DRAW = 32
 #: Populations up to this size measure their diversity by comparing rows pairwise.
 SMALL_POPULATION = 16
 
@@ -110,154 +113,30 @@ class CGPSpace(GenomeSpace):
                 pop[:, self.n_nodes * self.node_length :])
 
     @cached_property
+    def draws(self) -> GeneDraws:
+        """Per gene position its kind and choices, and the draws of new values
+        (:mod:`evobots.genomes.cgp_draws`)."""
+        return GeneDraws(self.n_inputs, self.n_outputs, self.rows, self.columns, self.arity,
+                         self.n_params, self.n_functions, self.param_levels, self.mode,
+                         self.levels_back, self.recurrent_probability)
+
+    @property
     def _genes(self) -> dict[str, np.ndarray]:
         """Per gene position: its kind and the source ranges it may take."""
-        width, ni, rows, n = self.width, self.n_inputs, self.rows, self.n_nodes
-        kind = np.empty(width, dtype=np.int64)
-        # Feed-forward range of nodes [lo, hi), and the recurrent one [rlo, n).
-        lo = np.zeros(width, dtype=np.int64)
-        hi = np.zeros(width, dtype=np.int64)
-        rlo = np.zeros(width, dtype=np.int64)
-        lb = self.columns if self.levels_back is None else min(self.levels_back, self.columns)
-        for k in range(n):
-            base = k * self.node_length
-            col = k // rows
-            kind[base] = FUNCTION
-            s = slice(base + 1, base + 1 + self.arity)
-            kind[s] = SOURCE
-            if self.mode == "cyclic":
-                lo[s], hi[s] = 0, n
-            elif self.mode == "recurrent":
-                lo[s], hi[s], rlo[s] = 0, col * rows, col * rows
-            else:
-                lo[s], hi[s] = max(0, col - lb) * rows, col * rows
-            kind[base + 1 + self.arity : base + self.node_length] = PARAM
-        out = slice(n * self.node_length, width)
-        kind[out] = OUTPUT
-        lo[out], hi[out] = 0, n
-        # Without recurrent links every gene's number of choices is fixed.
-        size = np.where(kind == FUNCTION, self.n_functions,
-                        np.where(kind == PARAM, self.param_levels, ni + hi - lo))
-        return {"kind": kind, "lo": lo, "hi": hi, "rlo": rlo,
-                "n_in": np.full(width, ni, dtype=np.int64), "size": np.maximum(size, 1),
-                "src": (kind == SOURCE) | (kind == OUTPUT)}
+        return self.draws.genes
 
     def gene_kinds(self) -> np.ndarray:
-        return self._genes["kind"]
+        return self.draws.genes["kind"]
 
     # ------------------------------------------------------------------ sampling
     def _draw(self, rng: np.random.Generator, pos: np.ndarray,
               current: np.ndarray | None = None) -> np.ndarray:
-        """New values for the genes at positions ``pos``; different from ``current`` where
-        the gene has more than one choice (a mutation that always changes something)."""
-        if self.mode != "recurrent":
-            return self._draw_fixed(rng, pos, current)
-        g = self._genes
-        ni = self.n_inputs
-        kind = g["kind"][pos]
-        recurrent = (kind == SOURCE) & (rng.random(len(pos)) < self.recurrent_probability)
-        lo = np.where(recurrent, g["rlo"][pos], g["lo"][pos])
-        hi = np.where(recurrent, self.n_nodes, g["hi"][pos])
-        # A source gene picks one of `ni` inputs (never for a recurrent link) or a node in
-        # [lo, hi); the function and parameter genes pick from their own counts.
-        n_in = np.where(recurrent, 0, ni)
-        size = np.where(kind == FUNCTION, self.n_functions,
-                        np.where(kind == PARAM, self.param_levels, n_in + hi - lo))
-        size = np.maximum(size, 1)
-        if current is None:
-            r = (rng.random(len(pos)) * size).astype(np.int64)
-        else:
-            # The current value's rank in the gene's choices (or -1 when it is not one of
-            # them, e.g. a recurrent gene that now draws a feed-forward value).
-            cur = np.asarray(current, dtype=np.int64)
-            node = cur - ni
-            is_src = (kind == SOURCE) | (kind == OUTPUT)
-            rank = np.where(~is_src, cur,
-                            np.where(cur < n_in, cur,
-                                     np.where((node >= lo) & (node < hi), n_in + node - lo, -1)))
-            many = size > 1
-            r = (rng.random(len(pos)) * np.where(many & (rank >= 0), size - 1, size)).astype(
-                np.int64)
-            r = np.where(many & (rank >= 0) & (r >= rank), r + 1, r)
-        r = np.minimum(r, size - 1)
-        src = (kind == SOURCE) | (kind == OUTPUT)
-        value = np.where(src & (r >= n_in), ni + lo + (r - n_in), r)
-        return value.astype(np.int64)
-
-    def _draw_fixed(self, rng: np.random.Generator, pos: np.ndarray,
-                    current: np.ndarray | None) -> np.ndarray:
-        """:meth:`_draw` without recurrent links (every gene's choices fixed): the same
-        draws and values in fewer numpy calls."""
-        if current is not None and len(pos) <= SMALL_DRAW:
-            return self._draw_few(rng, pos, current)
-        ni = self.n_inputs
-        # Per gene: its number of choices, the first node it may read, whether it is a
-        # source (0/1), whether it has more than one choice (0/1); one gather for all.
-        size, lo, src, many = self._gene_table.take(pos, axis=0).T
-        if current is None:
-            r = (rng.random(len(pos)) * size).astype(np.int64)
-        else:
-            # The current value's rank in the gene's choices: a node reference's is
-            # ``ni + node - lo`` (= value - lo), in [ni, size) when it is one of them;
-            # any other's is the value, in [0, size) when it is one of them (and the
-            # draw skips it when it is at least 0).
-            cur = np.asarray(current, dtype=np.int64)
-            node_ref = src & (cur >= ni)
-            rank = cur - lo * node_ref
-            off = (rank < ni * node_ref) | (node_ref & (rank >= size))
-            other = many > off  # more than one choice, and the current one among them
-            r = (rng.random(len(pos)) * (size - other)).astype(np.int64)
-            r += other & (r >= rank)  # skip the current value
-        np.minimum(r, size - 1, out=r)
-        return r + lo * (src & (r >= ni))
-
-    def _draw_few(self, rng: np.random.Generator, pos: np.ndarray, current: np.ndarray
-                  ) -> np.ndarray:
-        """:meth:`_draw_fixed` of a few genes, one at a time in Python (a mutation's few
-        dozen genes cost less so than in two dozen numpy calls)."""
-        return np.array(self._draw_list(rng, pos.tolist(), np.asarray(current).tolist()),
-                        dtype=np.int64)
-
-    def _draw_list(self, rng: np.random.Generator, pos: list[int], current: list[int]
-                   ) -> list[int]:
-        """:meth:`_draw_few` on lists: the same one draw per gene and the same arithmetic
-        (``int()`` truncates as ``astype`` does)."""
-        size_of, lo_of, src_of = self._gene_lists
-        ni = self.n_inputs
-        out = []
-        for p, c, u in zip(pos, current, rng.random(len(pos)).tolist(), strict=True):
-            size, src = size_of[p], src_of[p]
-            if src and c >= ni:  # a node reference: its rank is value - lo, in [ni, size)
-                rank = c - lo_of[p]
-                other = size > 1 and ni <= rank < size
-            else:
-                rank = c
-                other = size > 1 and rank >= 0
-            r = int(u * (size - other))
-            if other and r >= rank:  # skip the current value
-                r += 1
-            if r > size - 1:
-                r = size - 1
-            out.append(lo_of[p] + r if src and r >= ni else r)
-        return out
-
-    @cached_property
-    def _gene_table(self) -> np.ndarray:
-        """(width, 4): per gene its number of choices, the first node it may read, whether
-        it is a source gene and whether it has more than one choice (the last two 0/1)."""
-        g = self._genes
-        return np.stack([g["size"], g["lo"], g["src"], g["size"] > 1], axis=1).astype(np.int64)
-
-    @cached_property
-    def _gene_lists(self) -> tuple[list[int], list[int], list[bool]]:
-        """Per gene position as Python lists: its number of choices, the first node it
-        may read and whether it is a source (or output) gene."""
-        g = self._genes
-        return g["size"].tolist(), g["lo"].tolist(), g["src"].tolist()
+        """:meth:`GeneDraws.draw`: new values for the genes at ``pos``."""
+        return self.draws.draw(rng, pos, current)
 
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
         pos = np.tile(np.arange(self.width), n)
-        return self._draw(rng, pos).reshape(n, self.width)
+        return self.draws.draw(rng, pos).reshape(n, self.width)
 
     def mutate_rate(self, rng: np.random.Generator, pop: np.ndarray, rate: float,
                     probability: float = 1.0) -> np.ndarray:
@@ -284,14 +163,14 @@ class CGPSpace(GenomeSpace):
         same = [True] * n
         entry = self._entry(parent)
         if self.mode != "recurrent" and 0 < len(at) <= SMALL_DRAW:
-            # A few genes: lists all the way (the draws of _draw_few).
+            # A few genes: lists all the way (the draws of GeneDraws._draw_few).
             flat = at.tolist()
             where = at % w
             pos, cur = where.tolist(), parent[where].tolist()
-            new_list = self._draw_list(rng, pos, cur)
+            new_list = self.draws.draw_list(rng, pos, cur)
             kids[at] = new_list
             expressed = self._expressed_list(parent, entry)
-            kind, arity_of = self._kind_list, self.decoder.arity_of
+            kind, arity_of = self.draws.kind_list, self.decoder.arity_of
             # A child whose expressed changes are all functions of the same arity (and use
             # of parameters) has the parent's graph: its active nodes and levels.
             rewired = [False] * n
@@ -308,7 +187,7 @@ class CGPSpace(GenomeSpace):
         elif len(at):
             pos_a = at % w
             cur_a = parent[pos_a]
-            new = self._draw(rng, pos_a, cur_a)
+            new = self.draws.draw(rng, pos_a, cur_a)
             kids[at] = new
             changed = (new != cur_a) & self._expressed_of(parent, entry)[pos_a]
             for i in (at[changed] // w).tolist():
@@ -321,9 +200,6 @@ class CGPSpace(GenomeSpace):
                 break
         return pop, np.array(same, dtype=bool)
 
-    @cached_property
-    def _kind_list(self) -> list[int]:
-        return self._genes["kind"].tolist()
 
     def _uses_of(self, f: int) -> bool:
         """Whether function gene ``f`` reads its parameters (False out of range)."""
@@ -334,7 +210,7 @@ class CGPSpace(GenomeSpace):
         at = np.flatnonzero(mask)  # row by row, as np.nonzero(mask)
         if at.size:
             flat = out.reshape(-1)
-            flat[at] = self._draw(rng, at % self.width, flat[at])
+            flat[at] = self.draws.draw(rng, at % self.width, flat[at])
         return out
 
     def mutate_active(self, rng: np.random.Generator, pop: np.ndarray,
@@ -349,7 +225,7 @@ class CGPSpace(GenomeSpace):
             expressed = self.expressed(out[todo])
             cols = (rng.random(len(todo)) * self.width).astype(np.int64)
             hit = expressed[np.arange(len(todo)), cols]
-            out[todo, cols] = self._draw(rng, cols, out[todo, cols])
+            out[todo, cols] = self.draws.draw(rng, cols, out[todo, cols])
             todo = todo[~hit]
         return out
 

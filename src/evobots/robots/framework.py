@@ -16,8 +16,8 @@ the DNA alone and without the framework's code:
   floating-point steps (``phase = (phase + freq) % 2π``, then 1/-1 or ``np.sin``), so the
   targets are the framework's bit for bit.
 
-The decoding itself is :func:`evobots.robots.creature.decode_dna` and
-:func:`~evobots.robots.creature.expand_links` (the same links, frames and motor order as the
+The decoding itself is :func:`evobots.robots.creature_dna.decode_dna` and
+:func:`~evobots.robots.creature_dna.expand_links` (the same links, frames and motor order as the
 framework; only the names differ, ours being unique). The framework has no cap on links; a
 body over ``max_links`` keeps the cap here too (it would take PyBullet minutes to load).
 """
@@ -30,7 +30,7 @@ from xml.dom.minidom import Document, Element, getDOMImplementation
 
 import numpy as np
 
-from .creature import ExpandedLink, FlatLink, decode_dna, expand_links, repair_dna
+from .creature_dna import ExpandedLink, FlatLink, decode_dna, expand_links, repair_dna
 
 #: The framework's robot name (``robot_tag.setAttribute("name", "pepe")``).
 ROBOT_NAME = "pepe"
