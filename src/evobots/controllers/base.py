@@ -59,21 +59,29 @@ class Controller(ABC):
         """The controllers of the given rows, as a batch of their own."""
 
 
-class Constant(Controller):
+class ArrayController(Controller):
+    """A batch held as ``(n, J)`` parameter arrays, a row per individual and a column per
+    output: ``n`` and ``n_outputs`` are their :attr:`shape`, which the subclass sets."""
+
+    shape: tuple[int, ...]
+
+    @property
+    def n(self) -> int:
+        return self.shape[0]
+
+    @property
+    def n_outputs(self) -> int:
+        return self.shape[1]
+
+
+class Constant(ArrayController):
     """Fixed targets (useful as a baseline and for tests): ``targets (n, J)``."""
 
     reads_sensors = False
 
     def __init__(self, targets: np.ndarray) -> None:
         self.targets = np.atleast_2d(np.asarray(targets, dtype=np.float64))
-
-    @property
-    def n(self) -> int:
-        return len(self.targets)
-
-    @property
-    def n_outputs(self) -> int:
-        return int(self.targets.shape[1])
+        self.shape = self.targets.shape
 
     def __call__(self, t: float, sensors: np.ndarray) -> np.ndarray:
         return self.targets.copy()
@@ -112,6 +120,13 @@ class Schedule(Controller):
 
     def take(self, rows: np.ndarray) -> Schedule:
         return Schedule(self.fn, self._j, len(np.asarray(rows)))
+
+
+def at_most(low: str, lo: float, high: str, hi: float) -> None:
+    """The ``ValueError`` of a settings check when ``controller.<low>`` (``lo``) is above
+    ``controller.<high>`` (``hi``), in the words the config's errors use."""
+    if lo > hi:
+        raise ValueError(f"controller.{low} = {lo:g}: must be <= controller.{high} = {hi:g}")
 
 
 @dataclass(frozen=True)

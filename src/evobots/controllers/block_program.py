@@ -24,7 +24,7 @@ from pydantic import Field, model_validator
 from ..genomes import PAD, IntSpace
 from ..keys import rng_for
 from ..settings import Section
-from .base import Controller, ControllerIO, Encoding
+from .base import Controller, ControllerIO, Encoding, at_most
 from .blocks import BlockSet, BlockSetName, format_sequence, get_block_set
 
 #: Stream of rng_for used for the random blocks (random turns, random zig zag).
@@ -209,9 +209,8 @@ class BlocksSettings(Section):
 
     @model_validator(mode="after")
     def _min_not_above_length(self) -> BlocksSettings:
-        if self.min_length is not None and self.min_length > self.length:
-            raise ValueError(f"controller.min_length = {self.min_length}: must be <= "
-                             f"controller.length = {self.length}")
+        if self.min_length is not None:
+            at_most("min_length", self.min_length, "length", self.length)
         return self
 
 

@@ -25,7 +25,7 @@ from typing import Protocol
 
 import numpy as np
 
-from .base import Controller
+from .base import ArrayController
 
 TWO_PI = 2.0 * np.pi
 #: Seconds between motor updates: every 24 of PyBullet's 240 Hz steps (the same value as
@@ -51,7 +51,7 @@ class MotorParams(Protocol):
     def update_dt(self) -> float: ...
 
 
-class WaveMotors(Controller):
+class WaveMotors(ArrayController):
     """Open-loop pulse/sine motors for ``n`` creatures; every array is ``(n, J)``.
 
     ``pulse``: square wave (else sine); ``gain``: output multiplier (0 for padding columns);
@@ -63,7 +63,7 @@ class WaveMotors(Controller):
     def __init__(self, pulse: np.ndarray, gain: np.ndarray, freq: np.ndarray,
                  update_dt: float = UPDATE_DT) -> None:
         self.gain = np.atleast_2d(np.asarray(gain, dtype=np.float64))
-        shape = self.gain.shape
+        shape = self.shape = self.gain.shape
         self.pulse = np.broadcast_to(np.asarray(pulse, dtype=bool), shape).copy()
         self.freq = np.broadcast_to(np.asarray(freq, dtype=np.float64), shape).copy()
         if update_dt <= 0:
@@ -101,14 +101,6 @@ class WaveMotors(Controller):
         by ``freq`` once per ``update_dt`` s (as the framework's advance once per update);
         None: the motors' own period, the framework's 0.1 s."""
         return cls.from_motors(motors, width, update_dt)
-
-    @property
-    def n(self) -> int:
-        return int(self.gain.shape[0])
-
-    @property
-    def n_outputs(self) -> int:
-        return int(self.gain.shape[1])
 
     def phase(self, times: np.ndarray) -> np.ndarray:
         """``(n, T, J)`` motor phases (rad, in [0, 2π)) in force at ``times`` (s)."""

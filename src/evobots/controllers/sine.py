@@ -19,12 +19,12 @@ from pydantic import Field, model_validator
 
 from ..genomes import RealSpace
 from ..settings import Section
-from .base import Controller, ControllerIO, Encoding
+from .base import ArrayController, Controller, ControllerIO, Encoding, at_most
 
 TWO_PI = 2.0 * np.pi
 
 
-class SineGait(Controller):
+class SineGait(ArrayController):
     """Open-loop sine targets; every parameter array is ``(n, J)`` (frequency in Hz, phase in
     cycles)."""
 
@@ -33,19 +33,11 @@ class SineGait(Controller):
     def __init__(self, amplitude: np.ndarray, frequency: np.ndarray, phase: np.ndarray,
                  offset: np.ndarray | None = None) -> None:
         self.amplitude = np.atleast_2d(np.asarray(amplitude, dtype=np.float64))
-        shape = self.amplitude.shape
+        shape = self.shape = self.amplitude.shape
         self.frequency = np.broadcast_to(np.asarray(frequency, dtype=np.float64), shape)
         self.phase = np.broadcast_to(np.asarray(phase, dtype=np.float64), shape)
         self.offset = (np.zeros(shape) if offset is None
                        else np.broadcast_to(np.asarray(offset, dtype=np.float64), shape))
-
-    @property
-    def n(self) -> int:
-        return int(self.amplitude.shape[0])
-
-    @property
-    def n_outputs(self) -> int:
-        return int(self.amplitude.shape[1])
 
     def targets(self, times: np.ndarray) -> np.ndarray:
         """``(n, T, J)`` targets at ``times``."""
@@ -172,9 +164,7 @@ class SineSettings(Section):
 
     @model_validator(mode="after")
     def _hz(self) -> SineSettings:
-        if self.min_hz > self.max_hz:
-            raise ValueError(f"controller.min_hz = {self.min_hz:g}: must be <= "
-                             f"controller.max_hz = {self.max_hz:g}")
+        at_most("min_hz", self.min_hz, "max_hz", self.max_hz)
         return self
 
 

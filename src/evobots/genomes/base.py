@@ -34,14 +34,8 @@ class GenomeSpace(ABC):
         """Number of genes of each individual (all equal unless lengths vary)."""
         return np.full(len(pop), self.width, dtype=np.int64)
 
-    def crossover(
-        self,
-        rng: np.random.Generator,
-        a: np.ndarray,
-        b: np.ndarray,
-        kind: ops.CrossoverKind,
-        rate: float,
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def crossover(self, rng: np.random.Generator, a: np.ndarray, b: np.ndarray,
+                  kind: ops.CrossoverKind, rate: float) -> tuple[np.ndarray, np.ndarray]:
         """Pairwise crossover of matched rows; fixed-length position-wise by default."""
         return ops.crossover(rng, a, b, kind, rate)
 

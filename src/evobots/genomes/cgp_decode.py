@@ -106,11 +106,13 @@ class Decoder:
         the reference."""
         if self.fast and self.feed_forward:
             g = np.ascontiguousarray(genome).data  # a memoryview: ints on indexing, no copy
-            swept = self.walk_binary(g) if self.binary else None
-            if swept is None:
-                swept = self.walk_feed_forward(g)
-            if swept is not None:
-                return swept
+            todo = self._output_nodes(g)
+            if todo is not None:  # (else an output reads beyond the graph)
+                swept = self.walk_binary(g, todo) if self.binary else None
+                if swept is None:
+                    swept = self.walk_feed_forward(g, todo)
+                if swept is not None:
+                    return swept
         return self.reference(genome)
 
     def reference(self, genome: np.ndarray) -> Decoded:
@@ -148,21 +150,27 @@ class Decoder:
         base = k * self.nl
         return g[base + 1: base + 1 + self.arity_of(g[base], 0)]
 
-    def walk_feed_forward(self, g: memoryview) -> Decoded | None:
-        """:meth:`reference` of a feed-forward genome (its genes ``g``, read one by one: the
-        few it needs, not a list of all). The nodes still to visit are the bits of one
-        integer and the highest goes first, so a node comes after every node that reads it
-        and each is visited once; the levels then follow in one pass back up. None when a
-        node reads one at or after itself (or beyond the graph): the general walk handles
-        those."""
-        ni, nl, nn = self.ni, self.nl, self.nn
-        arity_of = self.arity_of
+    def _output_nodes(self, g: memoryview) -> int | None:
+        """The nodes the outputs of genes ``g`` read, as the bits of one integer (the fast
+        walks' first nodes to visit); None when an output reads beyond the graph."""
+        ni, nn = self.ni, self.nn
         todo = 0
-        for s in g[nn * nl :]:
+        for s in g[nn * self.nl :]:
             if s >= ni:
                 if s - ni >= nn:
                     return None
                 todo |= 1 << (s - ni)
+        return todo
+
+    def walk_feed_forward(self, g: memoryview, todo: int) -> Decoded | None:
+        """:meth:`reference` of a feed-forward genome (its genes ``g``, read one by one: the
+        few it needs, not a list of all), from the nodes its outputs read (``todo``,
+        :meth:`_output_nodes`). The nodes still to visit are the bits of one integer and
+        the highest goes first, so a node comes after every node that reads it and each is
+        visited once; the levels then follow in one pass back up. None when a node reads
+        one at or after itself: the general walk handles those."""
+        ni, nl, nn = self.ni, self.nl, self.nn
+        arity_of = self.arity_of
         found = []
         # Sources are read one by one, not looped over: functions read at most two.
         while todo:
@@ -213,18 +221,12 @@ class Decoder:
             stages.append(d)
         return Decoded(found, stages)
 
-    def walk_binary(self, g: memoryview) -> Decoded | None:
+    def walk_binary(self, g: memoryview, todo: int) -> Decoded | None:
         """:meth:`walk_feed_forward` when every function reads two sources (the Boolean
         and arithmetic sets): no function gene read, and the levels looked up by source
         gene (inputs at level 0). None for what that one declines, and for a source gene
         below 0 (not made by this space)."""
         ni, nl, nn = self.ni, self.nl, self.nn
-        todo = 0
-        for s in g[nn * nl :]:
-            if s >= ni:
-                if s - ni >= nn:
-                    return None
-                todo |= 1 << (s - ni)
         found = []
         while todo:
             k = todo.bit_length() - 1

@@ -248,14 +248,8 @@ class CreatureSpace(GenomeSpace):
         return self.mutate(rng, pop, mask)
 
     # ------------------------------------------------------------------ crossover
-    def crossover(
-        self,
-        rng: np.random.Generator,
-        a: np.ndarray,
-        b: np.ndarray,
-        kind: ops.CrossoverKind,
-        rate: float,
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def crossover(self, rng: np.random.Generator, a: np.ndarray, b: np.ndarray,
+                  kind: ops.CrossoverKind, rate: float) -> tuple[np.ndarray, np.ndarray]:
         """Cut-and-splice crossover of each pair with probability ``rate`` (``kind`` is
         ignored: genes are whole body parts, spliced at one cut in each parent). Child 1 is
         ``a`` spliced with ``b``, child 2 ``b`` with ``a``, each with its own cuts; uncrossed

@@ -113,14 +113,8 @@ class IntSpace(GenomeSpace):
         out[: len(genes)] = genes
         return out
 
-    def crossover(
-        self,
-        rng: np.random.Generator,
-        a: np.ndarray,
-        b: np.ndarray,
-        kind: ops.CrossoverKind,
-        rate: float,
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def crossover(self, rng: np.random.Generator, a: np.ndarray, b: np.ndarray,
+                  kind: ops.CrossoverKind, rate: float) -> tuple[np.ndarray, np.ndarray]:
         """Fixed length: position-wise. Variable length: one-point is cut-and-splice (each
         parent cut at its own point, so children's lengths change); two-point and uniform mix
         the shared prefix position-wise and keep each parent's own tail."""

@@ -23,9 +23,10 @@ import re
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-from ..controllers.cgp import BIG, DEFAULT_INPUT, CGPProgram
+from ..controllers.cgp import DEFAULT_INPUT, CGPProgram
 from ..controllers.cgp_functions import EXP_CAP, FUNCTIONS, TINY, WAVE_SECONDS
 from ..controllers.cgp_graph import ActiveGraph, Node
+from ..controllers.cgp_kernel import BIG
 
 if TYPE_CHECKING:
     import numpy as np
@@ -145,12 +146,17 @@ def code(program: CGPProgram, fmt: str) -> str:
     raise NotImplementedError(fmt)
 
 
+def _parts(program: CGPProgram, lang: str) -> tuple[list[str], list[str], int, int]:
+    """What the C and the Python share: the node lines and output expressions in ``lang``,
+    the inputs, and the passes per call (a cyclic graph's two)."""
+    graph = program.graph
+    body, outs = _lines(graph, lang, program.scaling)
+    return body, outs, len(graph.inputs), 2 if graph.mode == "cyclic" else 1
+
+
 def c_code(program: CGPProgram) -> str:
-    graph, reads, note = program.graph, program.reads, program.note
-    body, outs = _lines(graph, "c", program.scaling)
-    nn = program.n_nodes
-    ni = len(graph.inputs)
-    passes = 2 if graph.mode == "cyclic" else 1
+    graph, reads, note, nn = program.graph, program.reads, program.note, program.n_nodes
+    body, outs, ni, passes = _parts(program, "c")
     recurrent = graph.mode == "recurrent"
     head = [
         "/* evobots CGP controller: generated code, it needs only <math.h> (link with -lm).",
@@ -208,11 +214,8 @@ def c_code(program: CGPProgram) -> str:
 
 
 def python_code(program: CGPProgram) -> str:
-    graph, reads, note = program.graph, program.reads, program.note
-    body, outs = _lines(graph, "python", program.scaling)
-    nn = program.n_nodes
-    ni = len(graph.inputs)
-    passes = 2 if graph.mode == "cyclic" else 1
+    graph, reads, note, nn = program.graph, program.reads, program.note, program.n_nodes
+    body, outs, ni, passes = _parts(program, "python")
     ins = (", ".join(f"{i}: {n}" for i, n in enumerate(graph.inputs)) if reads
            else f"none read: every input is {DEFAULT_INPUT}")
     step = [f"        {line}" for line in body]
