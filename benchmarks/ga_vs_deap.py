@@ -7,15 +7,15 @@ x population 1000.
 
 * evobots: the real engine (``GA`` + ``GASettings`` from a validated ``onemax`` config, the
   ``OneMax`` task, the ``Serial`` evaluator), looping ask/evaluate/tell and computing the
-  history row exactly as ``Runner.step`` does, without the run-directory I/O.
+  history row exactly as ``RunLoop.step`` does, without the run-directory I/O.
 * DEAP: one ``algorithms.eaSimple`` call per seed, no hall of fame. A probe in place of
   ``Statistics`` records each generation's best fitness and subtracts its own time; the
   clock is read as each generation's selection starts. So DEAP is timed bare, while the
   evobots side pays for its full history row (best, mean, min, std, diversity).
-* evobots + I/O (optional third column): the full ``Runner`` appending history.csv and the
+* evobots + I/O (optional third column): the full ``RunLoop`` appending history.csv and the
   per-individual fitness log, and writing the checkpoint atomically after every generation.
 
-Seeds are interleaved (evobots, DEAP, Runner for seed 0, then seed 1, ...) so machine noise
+Seeds are interleaved (evobots, DEAP, RunLoop for seed 0, then seed 1, ...) so machine noise
 hits all sides alike. ms/generation is the median over all bred generations of all seeds;
 ``speedup`` = DEAP ms/gen / evobots ms/gen. Solution quality is measured on the same runs:
 generations until the optimum (all ones) and the best fitness at the generation cap.
@@ -46,7 +46,7 @@ from _timing import machine as shared_machine
 from evobots.algorithms.selection import ranks
 from evobots.config import BaseConfig, build_config
 from evobots.evaluation import Serial
-from evobots.runs import Experiment, Runner
+from evobots.runs import Experiment, RunLoop
 
 TARGET_SPEEDUP = 20.0
 
@@ -139,9 +139,9 @@ def run_evobots(config: BaseConfig) -> Trace:
 
 
 def run_evobots_runner(config: BaseConfig) -> Trace:
-    """The full ``Runner``: the same generations plus history, fitness log and checkpoint."""
+    """The full ``RunLoop``: the same generations plus history, fitness log and checkpoint."""
     with tempfile.TemporaryDirectory(prefix="evobots-bench-") as tmp:
-        runner = Runner.create(config, Path(tmp) / "run", preset="onemax")
+        runner = RunLoop.create(config, Path(tmp) / "run", preset="onemax")
         evaluator = Serial(runner.environment)
         seconds = []
         while not runner.optimizer.done:
@@ -328,9 +328,9 @@ def run_setting(name: str, generations: int, seeds: int, with_runner: bool,
         sides["deap"].traces.append(run_deap(bits, population, generations, seed))
         if with_runner:
             full = run_evobots_runner(config)
-            # Same config and seed: the Runner must breed exactly what the bare loop bred.
+            # Same config and seed: the RunLoop must breed exactly what the bare loop bred.
             if full.best != evo.best:
-                raise RuntimeError(f"{name} seed {seed}: Runner and ask/tell loop disagree")
+                raise RuntimeError(f"{name} seed {seed}: RunLoop and ask/tell loop disagree")
             sides["evobots_runner"].traces.append(full)
         log(f"  {name} seed {seed}: evobots best {evo.best[-1]:.0f}, "
             f"DEAP best {sides['deap'].traces[-1].best[-1]:.0f}")
@@ -403,7 +403,7 @@ def main(argv: list[str] | None = None) -> int:
                    "(default: " + ", ".join(f"{n} {st.generations}"
                                             for n, st in SETTINGS.items()) + ")")
     p.add_argument("--no-io", action="store_true",
-                   help="skip the third column (full Runner with run-directory I/O)")
+                   help="skip the third column (full RunLoop with run-directory I/O)")
     args = p.parse_args(argv)
     if (args.seeds is not None and args.seeds < 1) or \
             (args.generations is not None and args.generations < 1):

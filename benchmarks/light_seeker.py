@@ -4,7 +4,7 @@ Two measurements, in one process:
 
 * ``evals_per_s``: the task's vectorised ``evaluate`` on random populations of the default
   preset's size (80 strings of 6 blocks, light cycling), median of several repeats.
-* ``default_run_s``: ``evobots run light-seeker`` as a user runs it (the real ``Runner``:
+* ``default_run_s``: ``evobots run light-seeker`` as a user runs it (the real ``RunLoop``:
   40 generations, history, checkpoints, fitness.png, path.png, best.lasm), wall time from
   start to the outputs written, median of a few runs with different seeds.
 
@@ -31,7 +31,7 @@ import numpy as np
 
 from evobots.config import build_config
 from evobots.problem import eval_keys
-from evobots.runs import Runner
+from evobots.runs import RunLoop
 from evobots.runs.experiment import build_environment
 
 TARGET_RUN_S = 5.0
@@ -59,7 +59,7 @@ def default_run_s(runs: int, sets: list[str]) -> tuple[float, float]:
         for seed in range(runs):
             cfg, _ = build_config("light-seeker", sets, seed)
             t0 = time.perf_counter()
-            runner = Runner.create(cfg, Path(tmp) / f"run{seed}", preset="light-seeker")
+            runner = RunLoop.create(cfg, Path(tmp) / f"run{seed}", preset="light-seeker")
             result = runner.run()
             times.append(time.perf_counter() - t0)
             best = result.best_fitness

@@ -23,7 +23,7 @@ serial, ms per evaluation and Ray's overhead per evaluation over the pool. Targe
 >= 1.8x serial, Ray within 10% of the pool.
 
 Then what stays on the driver however many nodes evaluate: a generation's ask/tell, history
-row and run-directory writes (``Runner.step`` with the evaluation already done), and the
+row and run-directory writes (``RunLoop.step`` with the evaluation already done), and the
 results database's write of one finished run (``read_run_summary`` + ``ResultsDB.record``,
 SQLite), the cost a sweep driver pays per run, and what one Ray task costs the driver
 (no-op actor calls sent at once). From those it predicts one run's speed-up on 2 to 64
@@ -173,7 +173,7 @@ def driver(individuals: int, seconds: float, generations: int,
     the results database (a new SQLite file, or ``db_url``)."""
     from evobots.problem import EvalResult
     from evobots.runs.db import ResultsDB
-    from evobots.runs.runner import Runner
+    from evobots.runs.run_loop import RunLoop
     from evobots.runs.summary import read_run_summary
 
     config = _config(individuals, seconds, generations)
@@ -186,7 +186,7 @@ def driver(individuals: int, seconds: float, generations: int,
 
     with tempfile.TemporaryDirectory(prefix="evobots-scaling-") as tmp:
         run_dir = Path(tmp) / "run"
-        runner = Runner.create(config, run_dir, preset="quadruped-sine")
+        runner = RunLoop.create(config, run_dir, preset="quadruped-sine")
         times = []
         while not runner.optimizer.done:
             t0 = time.perf_counter()

@@ -1,8 +1,8 @@
-"""The thesis's full CGP setup through the real Runner, against raw physics on the same cores.
+"""The thesis's full CGP setup through the real RunLoop, against raw physics on the same cores.
 
 Seed 002, table 3.1: the ``quadruped-cgp`` preset (5 x 5 cyclic graph, basic functions, no
 sensors), population 100 x 100 generations, 7 s evaluations at 500 Hz physics and 50 Hz
-control, run by :class:`evobots.runs.Runner` in a temporary run directory (or ``--out``)
+control, run by :class:`evobots.runs.RunLoop` in a temporary run directory (or ``--out``)
 with one worker per CPU core (the process-pool evaluator), as ``evobots run quadruped-cgp
 --workers N`` runs it. Its wall time is split into start (config, run directory),
 generations (generation 0 includes the workers starting) and outputs (fitness.png, the
@@ -86,18 +86,18 @@ class RawPhysics:
 
 def run(population: int, generations: int, workers: int, out: Path | None,
         seed: int, raw: RawPhysics) -> dict[str, Any]:
-    """One Runner run; wall times of its parts and what it simulated. After each generation
+    """One RunLoop run; wall times of its parts and what it simulated. After each generation
     (the workers idle, waiting for the next) raw physics is sampled on the same cores; the
     sample's time is taken out of the next generation's."""
     from evobots.config import build_config
-    from evobots.runs import Runner
+    from evobots.runs import RunLoop
 
     sets = [f"ga.population={population}", f"ga.generations={generations}"]
     t0 = time.perf_counter()
     config, _ = build_config(PRESET, sets, seed=seed, workers=workers)
     with tempfile.TemporaryDirectory(prefix="evobots-thesis-") as tmp:
         run_dir = out if out is not None else Path(tmp) / "run"
-        runner = Runner.create(config, run_dir, preset=PRESET, force=out is not None)
+        runner = RunLoop.create(config, run_dir, preset=PRESET, force=out is not None)
         stamps: list[float] = []
         paused: list[float] = []
         rates: list[float] = []
@@ -206,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(doc))
         return 0
     print(f"{PRESET}: population {r['population']} x {r['generations']} generations x "
-          f"{steps} steps, Runner with {r['workers']} workers on {cores} cores "
+          f"{steps} steps, RunLoop with {r['workers']} workers on {cores} cores "
           f"({doc['cpu']}, MuJoCo {doc['mujoco']})")
     print(f"  evaluations {r['evaluations']:,} = {r['physics_steps']:,} physics steps; "
           f"best fitness {r['best_fitness']:.3f}")

@@ -48,10 +48,10 @@ def strip_wall(text: str) -> str:
 def history_of(preset: str, run_dir: Path) -> str:
     """Run ``preset`` with its short settings (no media) and return its history sans wall."""
     from evobots.config import build_config
-    from evobots.runs import Runner
+    from evobots.runs import RunLoop
 
     config, _ = build_config(preset, SHORT[preset], SEED)
-    runner = Runner.create(config, run_dir, preset=preset)
+    runner = RunLoop.create(config, run_dir, preset=preset)
     while not runner.optimizer.done:
         runner.step()
     return strip_wall((run_dir / "history.csv").read_text())

@@ -212,10 +212,10 @@ def test_the_generational_ga_runs_cgp_too():
 
 
 def test_a_solved_run_records_its_evaluations_to_success(tmp_path):
-    from evobots.runs import Runner
+    from evobots.runs import RunLoop
 
     cfg, name = build_config("cgp-parity3", [], 1)
-    runner = Runner.create(cfg, tmp_path / "p3", preset=name)
+    runner = RunLoop.create(cfg, tmp_path / "p3", preset=name)
     result = runner.run()
     best = json.loads((tmp_path / "p3" / "best.json").read_text())
     assert result.best_fitness == 1.0 and result.stop_reason == "target_fitness"

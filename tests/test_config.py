@@ -212,14 +212,14 @@ def test_errors_of_the_file_are_not_blamed_on_an_unrelated_set(tmp_path):
 def test_a_run_config_keeps_its_preset_name(tmp_path):
     import json
 
-    from evobots.runs import Runner
+    from evobots.runs import RunLoop
 
     cfg, name = build_config("x-squared-inbreeding", ["optimizer.generations=5"])
-    first = Runner.create(cfg, tmp_path / "a", preset=name)
+    first = RunLoop.create(cfg, tmp_path / "a", preset=name)
     first.run()
     again, again_name = build_config(str(tmp_path / "a" / "config.toml"))
     assert again_name == "x-squared-inbreeding" and again == cfg
-    Runner.create(again, tmp_path / "b", preset=again_name).run()
+    RunLoop.create(again, tmp_path / "b", preset=again_name).run()
     best = [json.loads((tmp_path / d / "best.json").read_text()) for d in "ab"]
     assert best[0]["preset"] == best[1]["preset"] == "x-squared-inbreeding"
     history = [read_history(tmp_path / d / "history.csv") for d in "ab"]

@@ -138,7 +138,7 @@ def test_a_checkpoint_recording_the_earlier_form_resumes_and_still_catches_edits
     import hashlib
     import json
 
-    from evobots.runs.runner import config_record
+    from evobots.runs.config_record import config_record
     from evobots.runs.store import RunStore
 
     run = tmp_path / "r"

@@ -16,7 +16,7 @@ import pytest
 
 from evobots import cli
 from evobots.config import build_config
-from evobots.runs import Runner
+from evobots.runs import RunLoop
 from evobots.runs.experiment import build_environment
 
 pytest.importorskip("pybullet")
@@ -62,7 +62,7 @@ def test_an_evolved_climber_writes_its_outputs_on_either_engine(engine, climb_ru
 
 def test_climb_is_the_ground_height_touched_after_the_settle(climb_run):
     """Fitness = the highest terrain under the root while touching it, after the settle."""
-    runner = Runner.open(climb_run)
+    runner = RunLoop.open(climb_run)
     env = runner.environment
     champ = runner.champion()
     [(traj, world, _)] = env.simulate(champ.genome[None], np.asarray(champ.key)[None])

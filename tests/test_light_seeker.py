@@ -19,7 +19,7 @@ from evobots.problem import Champion, eval_keys
 from evobots.report.lasm import lasm_program
 from evobots.report.render import render
 from evobots.runs.experiment import step_together
-from evobots.runs.runner import Runner
+from evobots.runs.run_loop import RunLoop
 from evobots.sim.field2d import EGA_RGB, PATH_CODE, Arena, World, path_fitness
 
 from .conftest import make_task, read_history
@@ -406,17 +406,17 @@ SCIENCE_SEEDS = range(10)
 SCIENCE_SETS = ["ga.population=50", "ga.generations=20"]
 
 
-def _evolve_lockstep(mode: str, seeds, sets, root: Path) -> list[Runner]:
-    """One real ``Runner`` per seed (GA, task and champion choice of ``evobots run``), their
-    populations scored in one batch per generation instead of one ``Runner.run`` each.
+def _evolve_lockstep(mode: str, seeds, sets, root: Path) -> list[RunLoop]:
+    """One real ``RunLoop`` per seed (GA, task and champion choice of ``evobots run``), their
+    populations scored in one batch per generation instead of one ``RunLoop.run`` each.
 
     The task is a pure function of (genome, key), so each runner gets exactly the history
     that ``evobots run`` would (checked in test_lockstep_equals_real_runs). Nothing is
-    written under ``root``: only ``Runner.run`` writes."""
+    written under ``root``: only ``RunLoop.run`` writes."""
     runners = []
     for s in seeds:
         cfg, _ = build_config("light-seeker", [*sets, f"light.mode={mode}"], s)
-        runners.append(Runner(cfg, root / f"{mode}-{s}", preset="light-seeker"))
+        runners.append(RunLoop(cfg, root / f"{mode}-{s}", preset="light-seeker"))
     task = runners[0].environment
     while live := [r for r in runners if not r.optimizer.done]:
         step_together([r.experiment for r in live], task.evaluate)
@@ -429,7 +429,7 @@ def test_lockstep_equals_real_runs(tmp_path):
     for r in lock:
         seed = r.config.seed
         cfg, _ = build_config("light-seeker", [*sets, "light.mode=cycle"], seed)
-        real = Runner.create(cfg, tmp_path / f"real-{seed}", preset="light-seeker")
+        real = RunLoop.create(cfg, tmp_path / f"real-{seed}", preset="light-seeker")
         real.run()
         np.testing.assert_array_equal(r.optimizer.population, real.optimizer.population)
         np.testing.assert_array_equal(r.optimizer.fitness, real.optimizer.fitness)
@@ -440,8 +440,8 @@ def test_lockstep_equals_real_runs(tmp_path):
     assert not (tmp_path / "lock").exists()
 
 
-def _b05_rate_and_unseen(runners: list[Runner]) -> tuple[float, float, list[str]]:
-    """Share of the runs' champions (``Runner.champion``, as ``evobots run`` picks them)
+def _b05_rate_and_unseen(runners: list[RunLoop]) -> tuple[float, float, list[str]]:
+    """Share of the runs' champions (``RunLoop.champion``, as ``evobots run`` picks them)
     that contain B05, and their mean fitness with the light at an unseen position."""
     champs = [r.champion() for r in runners]
     genomes = np.stack([c.genome for c in champs])

@@ -17,7 +17,7 @@ import pytest
 
 from evobots.config import build_config
 from evobots.environments.symbolic import Symbolic
-from evobots.runs import Runner
+from evobots.runs import RunLoop
 from evobots.runs.executors import RunJob
 from evobots.runs.lockstep import groups, lockstep_key
 from evobots.runs.sweep import execute_sweep, load_sweep
@@ -54,7 +54,7 @@ def alone(tmp_path: Path, name: str, seed: int, rate: float) -> Path:
     config, _ = build_config("cgp-parity3", ["controller.columns=60", "es.generations=800",
                                              f"es.mutation_rate={rate}"], seed=seed)
     out = tmp_path / "alone" / name
-    Runner.create(config, out, preset="cgp-parity3").run()
+    RunLoop.create(config, out, preset="cgp-parity3").run()
     return out
 
 
@@ -109,7 +109,7 @@ def test_a_failed_batch_goes_on_run_by_run_from_the_checkpoints(cell, tmp_path, 
         return evaluate(self, genomes, keys)
 
     monkeypatch.setattr(Symbolic, "evaluate", fails_once)
-    monkeypatch.setattr("evobots.runs.runner.CHECKPOINT_SECONDS", 0.0)  # a checkpoint a step
+    monkeypatch.setattr("evobots.runs.run_loop.CHECKPOINT_SECONDS", 0.0)  # a checkpoint a step
     out = tmp_path / "sweep"
     result = execute_sweep(cell, out)
     assert calls["raised"] == 1 and calls["n"] > 25 and not result.failed

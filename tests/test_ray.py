@@ -33,7 +33,7 @@ from evobots.environments.onemax import OneMax
 from evobots.problem import EvalResult, eval_keys
 from evobots.registry import ENVIRONMENTS
 from evobots.runs.experiment import build_environment
-from evobots.runs.runner import Runner
+from evobots.runs.run_loop import RunLoop
 
 from .conftest import read_history
 
@@ -138,7 +138,7 @@ def _history(run_dir: Path, evaluator: str, address: str | None = None) -> tuple
     if address:
         sets.append(f'run.address="{address}"')
     config, _ = build_config("onemax", sets, seed=21)
-    Runner.create(config, run_dir, preset="onemax", workers=2).run()
+    RunLoop.create(config, run_dir, preset="onemax", workers=2).run()
     best = json.loads((run_dir / "best.json").read_text())
     best.pop("wall_s")
     return read_history(run_dir / "history.csv"), (run_dir / "fitness.f64").read_bytes(), best
@@ -355,7 +355,7 @@ def test_a_job_where_the_drivers_disk_is_not_comes_back_zipped(tmp_path):
     assert not (tmp_path / "elsewhere").exists()
     unpack_run(outcome.files, tmp_path / "back")
     here = tmp_path / "here"
-    Runner.create(config, here, preset="onemax").run()
+    RunLoop.create(config, here, preset="onemax").run()
     assert read_history(tmp_path / "back" / "history.csv") == read_history(here / "history.csv")
     assert (tmp_path / "back" / "best.json").exists()
     assert not (tmp_path / "back" / ".lock").exists()
@@ -368,7 +368,7 @@ def test_a_run_to_resume_travels_with_its_job(tmp_path):
 
     config, _ = build_config("onemax", NOISY, seed=4)
     partial = tmp_path / "partial"
-    runner = Runner.create(config, partial, preset="onemax")
+    runner = RunLoop.create(config, partial, preset="onemax")
     for _ in range(2):
         runner.step()
     runner.save()
@@ -380,7 +380,7 @@ def test_a_run_to_resume_travels_with_its_job(tmp_path):
     assert outcome.status == "finished" and outcome.files is not None, outcome.error
     unpack_run(outcome.files, tmp_path / "back")
     whole = tmp_path / "whole"
-    Runner.create(config, whole, preset="onemax").run()
+    RunLoop.create(config, whole, preset="onemax").run()
     assert read_history(tmp_path / "back" / "history.csv") == read_history(whole / "history.csv")
 
 

@@ -28,9 +28,9 @@ import tomli_w
 import evobots
 from evobots.config import build_config, load_run_config
 from evobots.errors import UserError
-from evobots.runs import Runner, statedata
+from evobots.runs import RunLoop, statedata
+from evobots.runs.config_record import config_record
 from evobots.runs.experiment import Experiment
-from evobots.runs.runner import config_record
 from evobots.runs.store import RunStore
 
 from .conftest import read_history
@@ -339,7 +339,7 @@ def _cut_back(run: Path, generations: int, fn: Any = None) -> None:
     config, preset = load_run_config(run / "config.toml")
     scratch = run.with_name(run.name + "-cut")
     with live_function(fn) if fn is not None else contextlib.nullcontext():
-        runner = Runner.create(config, scratch, preset=preset or "x")
+        runner = RunLoop.create(config, scratch, preset=preset or "x")
         for _ in range(generations):
             runner.step()
         runner.save()

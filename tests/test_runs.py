@@ -17,7 +17,7 @@ import pytest
 from evobots.config import build_config
 from evobots.evaluation import Serial
 from evobots.problem import rng_for
-from evobots.runs import Runner
+from evobots.runs import RunLoop
 from evobots.runs.experiment import GA_STREAM, run_seed_sequences
 
 from .conftest import EVOBOTS, ROOT, cli, evolve, read_history
@@ -67,9 +67,9 @@ NOISY = ["ga.generations=12", "onemax.bits=64", "ga.population=30", "onemax.nois
          "ga.generation_gap=0.6", "ga.elitism=2"]
 
 
-def _noisy_run(run_dir: Path, workers: int = 1) -> Runner:
+def _noisy_run(run_dir: Path, workers: int = 1) -> RunLoop:
     config, _ = build_config("onemax", NOISY, seed=21)
-    return Runner.create(config, run_dir, preset="onemax", workers=workers)
+    return RunLoop.create(config, run_dir, preset="onemax", workers=workers)
 
 
 @pytest.fixture(scope="module")
@@ -125,7 +125,7 @@ def test_resume_after_a_kill_at_each_write(point, tmp_path, noisy_reference):
         else:
             (run_dir / ".checkpoint.tmp").write_bytes(new_ck[: len(new_ck) // 2])
     del runner  # the killed process is gone; a new one resumes
-    Runner.open(run_dir, resume=True).run()
+    RunLoop.open(run_dir, resume=True).run()
     assert _outputs(run_dir) == noisy_reference
     assert (run_dir / "fitness.png").stat().st_size > 1000
 
@@ -248,7 +248,7 @@ def test_existing_run_is_not_overwritten_without_force(run_cli, tmp_path):
     assert r.returncode == 0 and len(read_history(out / "history.csv")) == 3
     # Starting over leaves nothing of the old run that could pass for the new one's results.
     config, _ = build_config("onemax", ["ga.generations=3"])
-    Runner.create(config, out, preset="onemax", force=True)
+    RunLoop.create(config, out, preset="onemax", force=True)
     assert not (out / "best.json").exists() and not (out / "fitness.png").exists()
     assert not (out / "checkpoint").exists() and len(read_history(out / "history.csv")) == 0
 

@@ -25,7 +25,7 @@ from evobots.genomes import RealSpace
 from evobots.problem import Champion, Environment, EvalResult
 from evobots.registry import ENVIRONMENTS
 from evobots.report.video import champion_media, iter_frames, open_renderer, render_video
-from evobots.runs import Runner
+from evobots.runs import RunLoop
 from evobots.sim.plan import BodyPlan, Geom, Link
 from evobots.sim.replay import Replay
 from evobots.sim.terrain import Terrain
@@ -363,7 +363,7 @@ def slide_run(tmp_path, monkeypatch):
     spec.write_text('environment = "test-slide"\nseed = 3\n[ga]\npopulation = 4\ngenerations = 2\n')
     config, name = build_config(str(spec))
     out = tmp_path / "run"
-    result = Runner.create(config, out, preset=name).run()
+    result = RunLoop.create(config, out, preset=name).run()
     assert result.outputs[-2:] == [out / "champion.png", out / "champion.mp4"]
     return out
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from evobots import cli
-from evobots.runs.runner import worker_count
+from evobots.runs.run_loop import worker_count
 from evobots.sim.backend import available_cores
 
 from .conftest import read_history
@@ -28,9 +28,9 @@ def test_a_thousand_workers_run_as_few_as_the_population_needs(tmp_path, capfd, 
     """The pool is made with 4 workers, the population; the warning compares those 4 (not
     the 1000 asked for) with the cores, whatever this machine has."""
     from evobots.evaluation.pool import ProcessPool
-    from evobots.runs import runner
+    from evobots.runs import run_loop
 
-    monkeypatch.setattr(runner, "available_cores", lambda: cores)
+    monkeypatch.setattr(run_loop, "available_cores", lambda: cores)
     pools: list[int] = []
     made = ProcessPool.__init__
 

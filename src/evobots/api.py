@@ -115,10 +115,10 @@ class Run:
         """Write the champion in ``fmt``, a format its environment exports (``c`` and
         ``python`` for a CGP controller, ``lasm`` for seed 000's Scout, ``mjcf`` or ``urdf``
         for a body...), to ``out`` (default ``RUN_DIR/best.FMT``); returns the file."""
-        from .runs import Runner
+        from .runs import RunLoop
 
         with _api_words("Run.export()", self.path, "Run.resume()"):
-            runner = Runner.open(self.path, hint="Run.resume(trust=True)")
+            runner = RunLoop.open(self.path, hint="Run.resume(trust=True)")
             formats = runner.environment.formats()
             if fmt not in formats:
                 runner.environment.close()
@@ -133,7 +133,7 @@ class Run:
         environments: render it with :func:`evobots.report.video.render_video`. A finished
         run's champion is read from ``best.json`` (its checkpoint is not needed); an
         unfinished run's best so far from its checkpoint."""
-        from .runs import Runner
+        from .runs import RunLoop
         from .runs.experiment import build_environment
 
         champion = self.champion
@@ -141,7 +141,7 @@ class Run:
             config = self.config
             env = build_environment(config)
         else:
-            runner = Runner.open(self.path, hint="Run.resume(trust=True)")
+            runner = RunLoop.open(self.path, hint="Run.resume(trust=True)")
             config, env = runner.config, runner.environment
         try:
             if not callable(getattr(env, "replay", None)):
@@ -161,10 +161,10 @@ class Run:
         ``trust=True``: also a run holding code by value (``store_function="value"``) or a
         pickled checkpoint from an earlier evobots; loading either runs code, so only for a
         run whose author you trust."""
-        from .runs import Runner
+        from .runs import RunLoop
 
         with _api_words("Run.resume()", self.path, "Run.resume()"):
-            Runner.open(self.path, workers=workers, resume=True, trust=trust,
+            RunLoop.open(self.path, workers=workers, resume=True, trust=trust,
                         hint="Run.resume(trust=True)").run(quiet=quiet)
         return self
 
@@ -212,14 +212,14 @@ def run(preset: Any, *, overrides: Mapping[str, Any] | None = None, seed: int | 
     validated config, with ``overrides`` such as ``{"optimizer.population": 50}``; returns
     the finished :class:`Run`."""
     from .config import BaseConfig, build_config
-    from .runs import Runner, default_run_dir
+    from .runs import RunLoop, default_run_dir
 
     if isinstance(preset, Mapping | BaseConfig):
         config = _config("run()", preset, overrides, seed, workers)
         name = config.environment.kind
         folder = Path(out) if out is not None else default_run_dir(name)
         with _api_words("run()", folder, "evobots.open_run({out}).resume()"):
-            Runner.create(config, folder, preset=name, force=force).run(quiet=quiet)
+            RunLoop.create(config, folder, preset=name, force=force).run(quiet=quiet)
         return Run(folder)
     if not isinstance(preset, str | os.PathLike):
         raise UserError(f"run(): preset = {_short(preset)}: give a preset name "
@@ -231,7 +231,7 @@ def run(preset: Any, *, overrides: Mapping[str, Any] | None = None, seed: int | 
         config, name = build_config(os.fspath(preset), seed=seed, workers=workers,
                                     overrides=overrides)
         target = given if given is not None else default_run_dir(name)
-        Runner.create(config, target, preset=name, force=force).run(quiet=quiet)
+        RunLoop.create(config, target, preset=name, force=force).run(quiet=quiet)
     return Run(target)
 
 
@@ -255,7 +255,7 @@ def evolve(fitness: Callable[[np.ndarray], Any], space: GenomeSpace, *, populati
     """
     from .config import validate
     from .environments.function import function_keys, live_function, space_keys
-    from .runs import Runner, default_run_dir
+    from .runs import RunLoop, default_run_dir
 
     name = getattr(fitness, "__name__", "function")
     if not callable(fitness):
@@ -277,10 +277,10 @@ def evolve(fitness: Callable[[np.ndarray], Any], space: GenomeSpace, *, populati
     with live_function(fitness), _api_words("evolve()", path, "evolve(..., resume=True)"):
         config = validate(data, "evolve()")
         if resume and (path / "checkpoint").exists():
-            Runner.open(path, workers=workers, resume=True, trust=trust,
+            RunLoop.open(path, workers=workers, resume=True, trust=trust,
                         hint="evolve(..., trust=True)").run(quiet=quiet)
         else:
-            Runner.create(config, path, preset="function", force=force).run(quiet=quiet)
+            RunLoop.create(config, path, preset="function", force=force).run(quiet=quiet)
     return Run(path)
 
 

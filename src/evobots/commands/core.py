@@ -84,7 +84,7 @@ def register(sub: Any) -> None:
 # ------------------------------------------------------------------------- run / resume
 def cmd_run(args: argparse.Namespace) -> int:
     from ..config import build_config
-    from ..runs import Runner, default_run_dir
+    from ..runs import RunLoop, default_run_dir
 
     if args.out is not None and not args.out.strip():
         raise UserError(f"--out {args.out!r}: give a folder name")
@@ -97,7 +97,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         connect(config.evaluator.address)  # an unreachable cluster is one line before any file
     out = Path(args.out) if args.out is not None else default_run_dir(name)
-    runner = Runner.create(config, out, preset=name, force=args.force, trust=args.trust,
+    runner = RunLoop.create(config, out, preset=name, force=args.force, trust=args.trust,
                            hint=f"`evobots run {args.spec} --trust`")
     args.active_run = out
     return _execute(runner, args.quiet)
@@ -119,12 +119,12 @@ def _executor_overrides(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def cmd_resume(args: argparse.Namespace) -> int:
-    from ..runs import Runner
+    from ..runs import RunLoop
 
     evaluator = {k.removeprefix("evaluator."): v for k, v in _executor_overrides(args).items()}
     if args.address and evaluator.get("kind", "ray") != "ray":
         raise UserError(f"--address {args.address}: only for --executor ray")
-    runner = Runner.open(args.run_dir, workers=args.workers, resume=True, evaluator=evaluator,
+    runner = RunLoop.open(args.run_dir, workers=args.workers, resume=True, evaluator=evaluator,
                          trust=args.trust)
     if args.address and runner.config.evaluator.kind != "ray":
         raise UserError(f"--address {args.address}: only for --executor ray (the run's "
@@ -340,9 +340,9 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 def cmd_export(args: argparse.Namespace) -> int:
     from ..api import export_champion
-    from ..runs import Runner
+    from ..runs import RunLoop
 
-    runner = Runner.open(args.run_dir)
+    runner = RunLoop.open(args.run_dir)
     env = runner.environment
     if args.fmt not in env.formats():
         allowed = ", ".join(env.formats()) or "none"

@@ -97,7 +97,7 @@ def _check_creature(config: Any, where: str) -> None:
 # ---------------------------------------------------------------------------- import-dna
 def cmd_import_dna(args: argparse.Namespace) -> int:
     from ..config import build_config
-    from ..runs import Runner
+    from ..runs import RunLoop
     from ..sim.dna_csv import read_dna_csv
 
     genes = read_dna_csv(args.csv)
@@ -111,7 +111,7 @@ def cmd_import_dna(args: argparse.Namespace) -> int:
     config, _ = build_config(args.preset, args.sets, overrides=over,
                              overrides_from=f"{args.csv}")
     out = args.out or Path("runs") / f"import-{args.csv.stem}"
-    runner = Runner.create(config, out, preset=f"import-dna {args.csv.name}", force=args.force)
+    runner = RunLoop.create(config, out, preset=f"import-dna {args.csv.name}", force=args.force)
     args.active_run = out
     result = runner.run(quiet=True)
     best = runner.store.read_best()
@@ -165,9 +165,9 @@ def _source(args: argparse.Namespace) -> tuple[Any, np.ndarray, np.ndarray, str]
     src: Path = args.source
     over = _overrides(args)
     if src.is_dir():
-        from ..runs import Runner
+        from ..runs import RunLoop
 
-        runner = Runner.open(src)
+        runner = RunLoop.open(src)
         _check_creature(runner.config, str(src))
         champ = runner.champion() if runner.optimizer.best_genome is not None else None
         runner.environment.close()
@@ -240,11 +240,11 @@ def engine_ratio(a: float, b: float) -> float:
 def cmd_crosscheck(args: argparse.Namespace) -> int:
     from ..config import build_config
     from ..problem import eval_keys
-    from ..runs import Runner
+    from ..runs import RunLoop
     from ..runs.store import atomic_write_text
     from ..sim.backend import require_engine
 
-    runner = Runner.open(args.run_dir)
+    runner = RunLoop.open(args.run_dir)
     run_config: Any = runner.config
     try:
         _check_creature(runner.config, str(args.run_dir))

@@ -31,9 +31,9 @@ def register(sub: Any) -> None:
 
 def cmd_export_model(args: argparse.Namespace) -> int:
     from ..api import export_champion
-    from ..runs import Runner
+    from ..runs import RunLoop
 
-    runner = Runner.open(args.run_dir)
+    runner = RunLoop.open(args.run_dir)
     formats = [f for f in runner.environment.export_formats if f in SUFFIX]
     if args.fmt not in formats:
         runner.environment.close()

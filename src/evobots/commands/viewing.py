@@ -38,11 +38,11 @@ def register(sub: Any) -> None:
 
 
 def open_replayable(run_dir: Path) -> Any:
-    """The :class:`~evobots.runs.Runner` of a run whose champion can be replayed; checks
+    """The :class:`~evobots.runs.RunLoop` of a run whose champion can be replayed; checks
     only files and the environment, so it is quick and fails before any simulation."""
-    from ..runs import Runner
+    from ..runs import RunLoop
 
-    runner = Runner.open(run_dir)
+    runner = RunLoop.open(run_dir)
     if not callable(getattr(runner.environment, "replay", None)):
         runner.environment.close()
         raise UserError(f"{run_dir}: environment {runner.config.environment.kind} is not a physics "

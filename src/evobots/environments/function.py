@@ -262,7 +262,7 @@ class FunctionEnvironment(Environment):
             self._check_source(live)
             return live
         if f.pickle:
-            # Only past the trust check (Runner refuses a config holding code by value
+            # Only past the trust check (RunLoop refuses a config holding code by value
             # unless trusted; see code_by_value).
             return load_by_value(f.pickle, f.name, f.file)
         if not importable(f.name):

@@ -3,7 +3,7 @@
 :func:`assemble` builds the parts a config names (the environment, with its controller
 encoding, and the optimizer) from the registries; :class:`Experiment` steps them: ask,
 evaluate, tell. The run directory, the checkpoint and the plots are the
-:class:`~evobots.runs.runner.Runner`'s; tests, benchmarks and the Python API step an
+:class:`~evobots.runs.run_loop.RunLoop`'s; tests, benchmarks and the Python API step an
 experiment directly.
 
 The optimizer's randomness comes from the run seed (:func:`run_seed_sequences`) and every

@@ -20,7 +20,7 @@ from typing import Any
 
 from ..config import validate
 from ..registry import register_parts
-from .runner import Runner
+from .run_loop import RunLoop
 
 
 @dataclass(frozen=True)
@@ -39,7 +39,7 @@ class RunJob:
     preset: str
     #: Evaluation processes for this run (None: the config's ``run.workers``).
     workers: int | None
-    #: A checkpoint exists: resume it (``Runner.open(..., resume=True)``), else start over.
+    #: A checkpoint exists: resume it (``RunLoop.open(..., resume=True)``), else start over.
     resume: bool
     #: The user trusts the run directories (a pickled checkpoint of an earlier evobots, a
     #: config holding code by value): ``--trust``.
@@ -78,13 +78,13 @@ def error_line(e: BaseException) -> str:
 
 
 def open_runner(job: RunJob, where: Path, environment: Any = None) -> Any:
-    """The job's :class:`~evobots.runs.runner.Runner` in ``where``: its checkpoint resumed,
+    """The job's :class:`~evobots.runs.run_loop.RunLoop` in ``where``: its checkpoint resumed,
     or the run started over (``environment``: one to share, see evobots.runs.lockstep)."""
     if job.resume:
-        return Runner.open(where, workers=job.workers, resume=True, environment=environment,
+        return RunLoop.open(where, workers=job.workers, resume=True, environment=environment,
                            trust=job.trust, hint=job.hint)
     config = validate(job.config, f"run {job.name}")
-    return Runner.create(config, where, preset=job.preset, workers=job.workers, force=True,
+    return RunLoop.create(config, where, preset=job.preset, workers=job.workers, force=True,
                          environment=environment, trust=job.trust, hint=job.hint)
 
 

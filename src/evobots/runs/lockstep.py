@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 from .jobs import Done, RunJob, RunOutcome, Start, error_line, execute, open_runner
 
 if TYPE_CHECKING:
-    from .runner import Runner
+    from .run_loop import RunLoop
 
 #: Fewer jobs than this in a group are run one at a time (nothing to batch).
 MIN_GROUP = 2
@@ -89,11 +89,11 @@ def _stepped_together(jobs: Sequence[RunJob], done: Done,
                       alone: Callable[[RunJob], Any]) -> None:
     from ..evaluation import make_evaluator
     from .experiment import step_together
-    from .runner import worker_count
+    from .run_loop import worker_count
 
     host = socket.gethostname()
     started = time.time()
-    runners: dict[str, Runner] = {}
+    runners: dict[str, RunLoop] = {}
     environment = None
     for job in jobs:
         try:
@@ -148,7 +148,7 @@ def _stepped_together(jobs: Sequence[RunJob], done: Done,
             evaluator.close()
 
 
-def _one_at_a_time(runners: dict[str, Runner], jobs: dict[str, RunJob], done: Done,
+def _one_at_a_time(runners: dict[str, RunLoop], jobs: dict[str, RunJob], done: Done,
                    alone: Callable[[RunJob], Any]) -> None:
     """Run the group's unfinished runs one by one, each from its own last checkpoint
     (written only after a generation was told; what it logged since is cut back to it), so

@@ -167,7 +167,7 @@ def record_sweep(results: ResultsDB, sweep: Sweep, out: Path, cells: list[Cell],
                  configs: dict[str, Any], db: str | None) -> tuple[int, dict[str, int]]:
     """sweep.json, sweep-id.json and the sweep's rows in the database: its id, and each
     run's id by name."""
-    from .runner import config_record
+    from .config_record import config_record
 
     atomic_write_text(out / "sweep.json", json.dumps(sweep_record(sweep, cells), indent=2)
                       + "\n")

@@ -114,13 +114,13 @@ def check_out(sweep: Sweep, out: Path, force: bool = False) -> None:
 
 
 def _comparable(data: dict[str, Any]) -> dict[str, Any]:
-    from .runner import UNRESULTED_KEYS
+    from .config_record import UNRESULTED_KEYS
 
     return {k: v for k, v in data.items() if k not in UNRESULTED_KEYS}
 
 
 def _shown(v: Any) -> str:
-    from .runner import shown_value
+    from .config_record import shown_value
 
     return shown_value(v)
 
@@ -132,7 +132,7 @@ def config_change(run_dir: Path, config: Any) -> str | None:
     loaded); only when the text differs is it validated, so that a key added to evobots
     since (with its default) is no change."""
     from ..config import load_run_config, parse_toml, to_toml, validate
-    from .runner import config_record, first_change
+    from .config_record import config_record, first_change
 
     path = RunStore(run_dir).config
     want_text = to_toml(config)

@@ -84,7 +84,7 @@ class RunResult:
 Progress = Callable[[dict[str, Any]], None]
 
 
-class Runner:
+class RunLoop:
     """Runs (or resumes) one evolution in one run directory."""
 
     def __init__(self, config: BaseConfig, run_dir: Path, workers: int | None = None,
@@ -134,7 +134,7 @@ class Runner:
     @classmethod
     def create(cls, config: BaseConfig, run_dir: Path, *, preset: str, force: bool = False,
                workers: int | None = None, environment: Environment | None = None,
-               trust: bool = False, hint: str | None = None) -> Runner:
+               trust: bool = False, hint: str | None = None) -> RunLoop:
         """A new run of ``config`` in ``run_dir``. A config holding code by value (a
         function pickled into it) is refused unless ``trust`` (``hint``: how to say so)."""
         store = RunStore(run_dir)
@@ -171,7 +171,7 @@ class Runner:
     def open(cls, run_dir: Path, workers: int | None = None, *, resume: bool = False,
              evaluator: dict[str, Any] | None = None,
              environment: Environment | None = None, trust: bool = False,
-             hint: str | None = None) -> Runner:
+             hint: str | None = None) -> RunLoop:
         """Load a run from its directory. ``resume=True`` also repairs the append-only files
         to match the checkpoint (needed before continuing; read-only commands skip it).
         ``evaluator``: ``[evaluator]`` keys to use instead of config.toml's this time (where
