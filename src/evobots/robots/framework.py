@@ -30,6 +30,7 @@ from xml.dom.minidom import Document, Element, getDOMImplementation
 
 import numpy as np
 
+from ..sim.framework_motors import FrameworkMotors
 from .creature_dna import ExpandedLink, FlatLink, decode_dna, expand_links, repair_dna
 
 #: The framework's robot name (``robot_tag.setAttribute("name", "pepe")``).
@@ -152,28 +153,3 @@ def _to_xml(flat: Sequence[FlatLink], links: Sequence[ExpandedLink],
         robot.appendChild(_joint(doc, flat[e.gene], e, name, names[e.parent]))
     robot.setAttribute("name", ROBOT_NAME)
     return '<?xml version="1.0"?>' + robot.toprettyxml()
-
-
-# ----------------------------------------------------------------------------- motors
-@dataclass
-class FrameworkMotors:
-    """The framework's ``Motor`` objects of one creature: ``output()`` advances every
-    joint's phase once and returns the targets, computed as ``Motor.get_output`` does."""
-
-    pulse: tuple[bool, ...]
-    freq: tuple[float, ...]
-
-    def __post_init__(self) -> None:
-        self.phase = [0.0] * len(self.freq)
-
-    def output(self) -> list[float]:
-        out = []
-        two_pi = np.pi * 2
-        for j, f in enumerate(self.freq):
-            ph = (self.phase[j] + f) % two_pi
-            self.phase[j] = ph
-            if self.pulse[j]:
-                out.append(1.0 if ph < np.pi else -1.0)
-            else:
-                out.append(float(np.sin(ph)))
-        return out

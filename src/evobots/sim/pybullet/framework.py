@@ -203,7 +203,7 @@ class FrameworkRunner:
         """Run one creature (its framework URDF and motors) as ``run_creature`` does;
         with ``fps``, also record every link's URDF frame at ``fps`` frames a second from
         time 0 (in the framework's link order, the root first)."""
-        from ...robots.framework import FrameworkMotors
+        from ..framework_motors import FrameworkMotors
 
         pid = self.client
         mountain = mountain or FrameworkMountain()
