@@ -380,3 +380,63 @@ def test_ctrl_c_names_the_run_and_outputs_wait_for_best_json(run_cli, tmp_path):
     assert err.strip() == f"evobots: interrupted; `evobots resume {out}` continues the run"
     r = run_cli("show", str(out))
     assert r.returncode == 0 and "unfinished" in r.stdout
+
+
+def slow_once_told(x):
+    """Sum of the genes; 60 s a call once ``EVOBOTS_TEST_SLOW`` names a file that exists
+    (a long evaluation in flight when the run is stopped)."""
+    if Path(os.environ["EVOBOTS_TEST_SLOW"]).exists():
+        time.sleep(60)
+    return x.sum(axis=1)
+
+
+def test_sigterm_stops_a_run_and_its_workers_as_ctrl_c_does(tmp_path):
+    """``kill`` (a scheduler, a closing session) stops a run on two pool workers as Ctrl-C
+    does, and at once: exit 143, one line naming the run, its checkpoint resumable, and no
+    worker process of it left, even in the middle of a long evaluation (the workers are
+    killed, not waited for)."""
+    out, slow = tmp_path / "r", tmp_path / "slow"
+    config = tmp_path / "c.toml"
+    config.write_text('[environment]\nkind = "function"\n[function]\n'
+                      'name = "tests.test_runs:slow_once_told"\ngenes = 4\n'
+                      '[optimizer]\npopulation = 8\ngenerations = 1000000\n')
+    proc = subprocess.Popen(
+        [*EVOBOTS, "run", str(config), "--workers", "2", "--out", str(out), "--quiet"],
+        cwd=ROOT, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        env={**os.environ, "EVOBOTS_TEST_SLOW": str(slow)})
+    try:
+        _terminate_in_flight(proc, out, slow)
+    finally:  # whatever failed, leave nothing of the run behind
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait()
+    slow.unlink()
+    r = subprocess.run([*EVOBOTS, "show", str(out)], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0 and "unfinished" in r.stdout, r.stderr
+
+
+def _terminate_in_flight(proc: subprocess.Popen[str], out: Path, slow: Path) -> None:
+    deadline = time.time() + 120
+    while time.time() < deadline and not (out / "checkpoint").exists():
+        time.sleep(0.05)
+    assert (out / "checkpoint").exists()
+    slow.write_text("")
+    time.sleep(1.0)  # the workers are inside their 60 s now
+    proc.send_signal(signal.SIGTERM)
+    # Well before the 60 s a worker waited for would take.
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 143, err
+    assert err.strip() == f"evobots: terminated; `evobots resume {out}` continues the run"
+    # Nothing of its session survives it (the pool's workers and loky's resource tracker
+    # are in the run's process group).
+    deadline = time.time() + 10
+    while time.time() < deadline:
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
+    else:
+        pytest.fail("worker processes of the terminated run are still running")

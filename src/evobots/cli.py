@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
+import threading
 from importlib import import_module
 from typing import NoReturn
 
 from . import __version__
-from .errors import UserError
+from .errors import Terminated, UserError
 
 #: Command modules under evobots.commands, in help order.
 COMMAND_MODULES = ("core", "viewing", "physics", "creatures", "behaviour", "sweeps",
@@ -43,20 +45,28 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminate(signum: int, frame: object) -> None:
+    raise Terminated
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    # Only the main thread may set a handler (main() called from a thread keeps its own).
+    installed = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if installed else None
     try:
         return int(args.func(args) or 0)
     except UserError as e:
         print(f"evobots: error: {e}", file=sys.stderr)
         return e.exit_code
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as e:
         # run/resume record their directory in args.active_run once it exists.
         where = getattr(args, "active_run", None) or "RUN_DIR"
-        print(f"evobots: interrupted; `evobots resume {where}` continues the run",
+        what = "terminated" if isinstance(e, Terminated) else "interrupted"
+        print(f"evobots: {what}; `evobots resume {where}` continues the run",
               file=sys.stderr)
-        return 130
+        return 143 if isinstance(e, Terminated) else 130
     except BrokenPipeError:
         # The reader went away (`evobots presets | head`): not an error of ours. Point stdout
         # at devnull so the interpreter's final flush does not raise again.
@@ -67,6 +77,9 @@ def main(argv: list[str] | None = None) -> int:
         where = f"{e.filename}: " if e.filename else ""
         print(f"evobots: error: {where}{e.strerror or e}", file=sys.stderr)
         return 2
+    finally:
+        if installed:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
 
 
 if __name__ == "__main__":

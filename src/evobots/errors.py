@@ -41,3 +41,10 @@ def require_extra(module: str, extra: str, what: str) -> None:
     """Raise :func:`missing_extra` unless ``module`` (which ``extra`` installs) is there."""
     if not installed(module):
         raise missing_extra(what, extra, module)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (a job scheduler, ``kill``, a closing session), raised where the program is,
+    so that it stops as Ctrl-C stops it: runs keep their last checkpoint, the run
+    directory's lock is let go, worker processes are shut down, and a sweep's run stays
+    resumable rather than failed."""

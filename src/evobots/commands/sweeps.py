@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ..errors import Terminated
 from .argtypes import whole
 
 
@@ -78,9 +79,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                                max_runs=args.max_runs if args.max_runs else MAX_RUNS,
                                trust=args.trust,
                                hint=f"`{carry_on(args, out, trust=True)}`")
-    except KeyboardInterrupt:
-        say(f"evobots: interrupted; `{carry_on(args, out)}` goes on where the sweep stopped")
-        return 130
+    except KeyboardInterrupt as e:
+        term = isinstance(e, Terminated)
+        say(f"evobots: {'terminated' if term else 'interrupted'}; `{carry_on(args, out)}` "
+            "goes on where the sweep stopped")
+        return 143 if term else 130
     print(f"sweep: {out}")
     for path in result.outputs:
         print(f"  {path}")

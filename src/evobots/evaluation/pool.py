@@ -60,11 +60,20 @@ class ProcessPool:
             initializer=_init,
             initargs=worker_data(environment),
         )
+        self._abandoned = False
 
     def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
         parts = split(len(genomes), self.chunks)
         futures = [self._pool.submit(_work, genomes[s], keys[s]) for s in parts]
-        return EvalResult.concat([f.result() for f in futures])
+        try:
+            return EvalResult.concat([f.result() for f in futures])
+        except BaseException:
+            # Stopped while the workers evaluate (Ctrl-C, SIGTERM, a chunk that failed):
+            # the run ends at its last checkpoint, so what they still compute is not wanted.
+            self._abandoned = True
+            raise
 
     def close(self) -> None:
-        self._pool.shutdown(wait=True, kill_workers=False)
+        """Shut the workers down: at once where a batch was abandoned, else after their
+        work (there is none left between batches)."""
+        self._pool.shutdown(wait=True, kill_workers=self._abandoned)
