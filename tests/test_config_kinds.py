@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from pydantic import Field
 
+import evobots
 from evobots.config import build_config, load_run_config, to_toml, upgrade, validate
 from evobots.errors import UserError
 from evobots.problem import Environment, EvalResult
@@ -167,3 +168,34 @@ def test_a_checkpoint_recording_the_earlier_form_resumes_and_still_catches_edits
     r = run_cli("resume", str(run), "--quiet")
     assert r.returncode == 2 and r.stderr.count("\n") == 1
     assert "onemax.bits changed from 17 to 16 since the run started" in r.stderr
+
+
+def test_quick_applies_the_config_s_quick_table_before_the_command_line(tmp_path, run_cli):
+    full, _ = build_config("quadruped-sine")
+    quick, _ = build_config("quadruped-sine", ["optimizer.population=12"], quick=True)
+    assert (full.optimizer.generations, full.physics.seconds) == (60, 7.0)
+    assert (quick.optimizer.generations, quick.physics.seconds) == (2, 1.0)
+    assert quick.optimizer.population == 12  # --set wins over [quick]
+    # A file's [quick] too, in either config form; without --quick it is left out.
+    (tmp_path / "old.toml").write_text(OLD + '[quick]\n"optimizer.generations" = 2\n')
+    assert build_config(str(tmp_path / "old.toml"))[0].optimizer.generations == 7
+    assert build_config(str(tmp_path / "old.toml"), quick=True)[0].optimizer.generations == 2
+    (tmp_path / "bad.toml").write_text(OLD + '[quick]\n"optimizer.population" = 0\n')
+    with pytest.raises(UserError, match=r"bad.toml \[quick\]: optimizer.population = 0"):
+        build_config(str(tmp_path / "bad.toml"), quick=True)
+    (tmp_path / "none.toml").write_text(OLD)
+    with pytest.raises(UserError, match=r"none.toml: has no \[quick\] table"):
+        build_config(str(tmp_path / "none.toml"), quick=True)
+    r = run_cli("run", "x-squared", "--quick", "--out", str(tmp_path / "x"), "--quiet")
+    assert r.returncode == 0, r.stderr
+    written = tomllib.loads((tmp_path / "x" / "config.toml").read_text())
+    assert written["optimizer"]["generations"] == 5 and "quick" not in written
+    assert evobots.open_run(tmp_path / "x").config == build_config("x-squared", quick=True)[0]
+
+
+def test_every_preset_has_a_quick_table_that_makes_it_small():
+    from evobots.config import preset_names
+
+    for name in preset_names():
+        full, quick = build_config(name)[0], build_config(name, quick=True)[0]
+        assert quick.optimizer.generations < full.optimizer.generations, name

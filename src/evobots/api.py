@@ -207,15 +207,16 @@ class Run:
 
 def run(preset: Any, *, overrides: Mapping[str, Any] | None = None, seed: int | None = None,
         out: str | Path | None = None, workers: int | None = None, force: bool = False,
-        quiet: bool = True) -> Run:
+        quiet: bool = True, quick: bool = False) -> Run:
     """Run a preset, a config ``.toml``, a config dict (as TOML would give it) or a
-    validated config, with ``overrides`` such as ``{"optimizer.population": 50}``; returns
-    the finished :class:`Run`."""
+    validated config, with ``overrides`` such as ``{"optimizer.population": 50}``
+    (``quick``: the config's ``[quick]`` table first, a small run); returns the finished
+    :class:`Run`."""
     from .config import BaseConfig, build_config
     from .runs import RunLoop, default_run_dir
 
     if isinstance(preset, Mapping | BaseConfig):
-        config = _config("run()", preset, overrides, seed, workers)
+        config = _config("run()", preset, overrides, seed, workers, quick=quick)
         name = config.environment.kind
         folder = Path(out) if out is not None else default_run_dir(name)
         with _api_words("run()", folder, "evobots.open_run({out}).resume()"):
@@ -229,7 +230,7 @@ def run(preset: Any, *, overrides: Mapping[str, Any] | None = None, seed: int | 
     given = Path(out) if out is not None else None
     with _api_words("run()", given, "evobots.open_run({out}).resume()"):
         config, name = build_config(os.fspath(preset), seed=seed, workers=workers,
-                                    overrides=overrides)
+                                    overrides=overrides, quick=quick)
         target = given if given is not None else default_run_dir(name)
         RunLoop.create(config, target, preset=name, force=force).run(quiet=quiet)
     return Run(target)
@@ -362,37 +363,39 @@ def export_champion(runner: Any, fmt: str, out: Path | None, default_name: str,
 
 
 def make(config: Any, *, overrides: Mapping[str, Any] | None = None,
-         seed: int | None = None) -> Any:
+         seed: int | None = None, quick: bool = False) -> Any:
     """An experiment assembled in memory, stepped without any I/O: ``ask()`` / ``tell()``,
     ``step()``, ``evolve()``, ``best``, ``history`` (the rows ``history.csv`` would get).
 
     ``config``: a dict (a config as TOML would give it, either form), a preset name, the
     path of a config ``.toml``, or a validated config; ``overrides``: dotted keys to values
-    (``{"optimizer.kind": "cma-es"}``); ``seed``: the run's seed."""
+    (``{"optimizer.kind": "cma-es"}``); ``seed``: the run's seed; ``quick``: apply the
+    config's ``[quick]`` table (a small run), before ``overrides``."""
     from .runs.experiment import Experiment
 
-    validated = _config("make()", config, overrides, seed)
+    validated = _config("make()", config, overrides, seed, quick=quick)
     with _api_words("make()", None, ""):
         return Experiment.assemble(validated, history=True)
 
 
 def _config(call: str, config: Any, overrides: Mapping[str, Any] | None,
-            seed: int | None, workers: int | None = None) -> Any:
+            seed: int | None, workers: int | None = None, quick: bool = False) -> Any:
     """A validated config from what :func:`make` and :func:`run` accept."""
     from .config import BaseConfig, build_config, resolve
 
     _check_arguments(call, overrides, seed)
     with _api_words(call, None, ""):
         if isinstance(config, BaseConfig):
-            if not overrides and seed is None and workers is None:
+            if not overrides and seed is None and workers is None and not quick:
                 return config
             config = config.model_dump(mode="json", exclude_none=True)
         if isinstance(config, Mapping):
             return resolve(config, call, seed=seed, workers=workers, overrides=overrides,
-                           overrides_from=f"{call}: overrides")
+                           overrides_from=f"{call}: overrides", quick=quick)
         if isinstance(config, str | os.PathLike):
             return build_config(os.fspath(config), seed=seed, workers=workers,
-                                overrides=overrides, overrides_from=f"{call}: overrides")[0]
+                                overrides=overrides, overrides_from=f"{call}: overrides",
+                                quick=quick)[0]
     raise UserError(f"{call}: config = {_short(config)}: give a dict, a preset name "
                     "(`evobots presets` lists them), the path of a config .toml or a "
                     "validated config")

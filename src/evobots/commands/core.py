@@ -23,6 +23,9 @@ def register(sub: Any) -> None:
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config key, e.g. --set optimizer.population=50 (repeatable)")
     p.add_argument("--seed", type=int, help="run seed (overrides the config's)")
+    p.add_argument("--quick", action="store_true",
+                   help="apply the config's [quick] table: a small run for tests and first "
+                        "tries (--set still wins)")
     p.add_argument("--workers", type=whole(1), help="evaluation processes (default 1)")
     p.add_argument("--executor", metavar="NAME",
                    help="where evaluation runs: auto, serial, pool, ray (sets evaluator.kind; "
@@ -89,14 +92,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.out is not None and not args.out.strip():
         raise UserError(f"--out {args.out!r}: give a folder name")
     config, name = build_config(args.spec, args.sets, args.seed, args.workers,
-                                overrides=_executor_overrides(args), overrides_from="--executor")
+                                overrides=_executor_overrides(args), overrides_from="--executor",
+                                quick=args.quick)
     if args.address and config.evaluator.kind != "ray":
         raise UserError(f"--address {args.address}: only for --executor ray")
     if config.evaluator.kind == "ray":
         from ..evaluation.ray import connect
 
         connect(config.evaluator.address)  # an unreachable cluster is one line before any file
-    out = Path(args.out) if args.out is not None else default_run_dir(name)
+    out = (Path(args.out) if args.out is not None
+           else default_run_dir(f"{name}-quick" if args.quick else name))
     runner = RunLoop.create(config, out, preset=name, force=args.force, trust=args.trust,
                            hint=f"`evobots run {args.spec} --trust`")
     args.active_run = out

@@ -81,7 +81,8 @@ class BaseConfig(Section):
 
 
 #: The config's own top-level keys: no environment may name a section of its own so.
-CORE_KEYS = frozenset(BaseConfig.model_fields) | {"controller"}
+#: Top-level names an environment's section may not take (``quick``: a config's --quick table).
+CORE_KEYS = frozenset(BaseConfig.model_fields) | {"controller", "quick"}
 
 
 _MODELS: dict[tuple[Any, ...], type[BaseConfig]] = {}

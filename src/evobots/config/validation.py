@@ -24,6 +24,7 @@ def build_config(
     workers: int | None = None,
     overrides: Mapping[str, Any] | None = None,
     overrides_from: str = "overrides",
+    quick: bool = False,
 ) -> tuple[BaseConfig, str]:
     """Resolve a preset or file plus overrides into a validated config; returns (config, name).
 
@@ -31,22 +32,41 @@ def build_config(
     ``overrides`` the same as a mapping (``{"optimizer.population": 50}``, values as they are),
     whose errors are blamed on ``overrides_from``.
     ``name`` is the preset name or the file's stem, used for the default run directory.
+    ``quick``: apply the file's ``[quick]`` table (see :func:`resolve`).
     """
     raw, source, name = read_spec(spec)
-    return resolve(raw, source, sets, seed, workers, overrides, overrides_from), name
+    return resolve(raw, source, sets, seed, workers, overrides, overrides_from, quick), name
 
 
 def resolve(raw: Mapping[str, Any], source: str, sets: list[str] | None = None,
             seed: int | None = None, workers: int | None = None,
             overrides: Mapping[str, Any] | None = None,
-            overrides_from: str = "overrides") -> BaseConfig:
+            overrides_from: str = "overrides", quick: bool = False) -> BaseConfig:
     """A raw config (either form) plus ``--set`` strings, ``overrides``, ``seed`` and
-    ``workers``, validated; errors in what was set are blamed on the option that set it."""
+    ``workers``, validated; errors in what was set are blamed on the option that set it.
+
+    A config's ``[quick]`` table (dotted keys and values, as a sweep file's) is what
+    ``--quick`` applies before the command line's keys: small runs for tests and first
+    tries. Without ``quick`` it is left out."""
+    raw = dict(raw)
+    table = raw.pop("quick", None)
     # In today's form first, so that ``optimizer.population`` lands in a file of the
     # earlier form too (``ga.population`` is translated again after the overrides).
-    data, _ = upgrade(dict(raw), source)
+    data, _ = upgrade(raw, source)
     # Each key given on the command line, and the option that gave it (the last one wins).
     set_keys: dict[str, str] = {}
+    if table is not None and not isinstance(table, dict):
+        raise UserError(f"{source}: quick = {fmt_value(table)}: must be a table of "
+                        "KEY = VALUE (as a sweep's [quick])")
+    if quick:
+        if not table:
+            raise UserError(f"{source}: has no [quick] table, which --quick applies (dotted "
+                            "keys and their values, as a sweep file's)")
+        for key, value in table.items():
+            if not key or any(not p for p in key.split(".")):
+                raise UserError(f"{source} [quick]: bad key {key!r}")
+            apply_set(data, key.split("."), value)
+            set_keys[key] = f"{source} [quick]"
     for item in sets or []:
         path, value = parse_set(item)
         apply_set(data, path, value)
