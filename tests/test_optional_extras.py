@@ -98,3 +98,17 @@ def test_evaluating_a_dna_file_on_pybullet_is_one_line(blocked, mode):
     assert proc.returncode == 2
     assert proc.stderr.splitlines() == [PYBULLET_LINE.format(what="physics.engine = 'pybullet'")]
 
+
+
+def test_a_sweep_on_pybullet_without_the_extra_is_refused_before_any_run(blocked, tmp_path):
+    sweep = tmp_path / "pb.toml"
+    sweep.write_text('base = "quadruped-sine"\nseeds = 1\nname = "{engine}{seed:02d}"\n'
+                     '[axes.engine]\nmj = { "physics.engine" = "mujoco" }\n'
+                     'pb = { "physics.engine" = "pybullet" }\n'
+                     '[quick]\n"optimizer.population" = 4\n"optimizer.generations" = 1\n')
+    out = tmp_path / "out"
+    proc = without_pybullet(blocked, "sweep", str(sweep), "--quick", "--out", str(out))
+    assert proc.returncode == 2, proc.stderr
+    want = PYBULLET_LINE.format(what=f"{sweep}: run pb01: physics.engine = 'pybullet'")
+    assert proc.stderr.strip() == want
+    assert not out.exists()  # nothing written, no run recorded failed

@@ -102,6 +102,21 @@ def cell_configs(sweep: Sweep, cells: list[Cell], quick: bool) -> dict[str, Any]
     return configs
 
 
+def check_engines(sweep: Sweep, configs: dict[str, Any]) -> None:
+    """A cell whose physics engine this install lacks (PyBullet without its extra) is one
+    line naming the run and the extra, before the first run starts; not, hours later, every
+    such run recorded failed."""
+    from ..sim.backend import require_engine
+
+    for name, (config, _) in configs.items():
+        engine = getattr(getattr(config, "physics", None), "engine", None)
+        if isinstance(engine, str):
+            try:
+                require_engine(engine, f"physics.engine = {engine!r}")
+            except UserError as e:
+                raise UserError(f"{sweep.source}: run {name}: {e}") from None
+
+
 def execute_sweep(sweep: Sweep, out: Path, *, seeds: int | None = None, quick: bool = False,
                   workers: int | None = None, report: Report | None = None,
                   executor: str = "local", address: str | None = None,
@@ -125,6 +140,8 @@ def execute_sweep(sweep: Sweep, out: Path, *, seeds: int | None = None, quick: b
 
     cells = sweep.cells(seeds, quick, max_runs)
     configs = cell_configs(sweep, cells, quick)
+    if executor == "local":  # a cluster's machines have their own installs
+        check_engines(sweep, configs)
     url = database_url(db, out)
     check_out(sweep, out, force)
     check_runs(sweep, out, cells, configs, quick)
