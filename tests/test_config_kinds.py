@@ -199,3 +199,11 @@ def test_every_preset_has_a_quick_table_that_makes_it_small():
     for name in preset_names():
         full, quick = build_config(name)[0], build_config(name, quick=True)[0]
         assert quick.optimizer.generations < full.optimizer.generations, name
+
+
+def test_validating_a_preset_s_raw_data_leaves_its_quick_table_out():
+    from evobots.config import load_source
+
+    data, source = load_source("quadruped-sine")
+    assert "quick" in data
+    assert validate(data, source) == build_config("quadruped-sine")[0]

@@ -152,7 +152,9 @@ def validate(data: dict[str, Any], source: str,
              set_keys: Mapping[str, str] | None = None) -> BaseConfig:
     """Validate a raw config. ``set_keys`` maps keys given on the command line to the option
     that gave them (``--set``...): errors in them are blamed on it, the rest on ``source``.
-    A config of the earlier form is translated first (:func:`upgrade`)."""
+    A config of the earlier form is translated first (:func:`upgrade`). Its ``[quick]``
+    table is what ``--quick`` would apply (:func:`resolve`), not a part of this config."""
+    data = {k: v for k, v in data.items() if k != "quick"}
     data, keys = upgrade(data, source, set_keys)
     _drop_swapped(data, keys)
     set_keys = keys
