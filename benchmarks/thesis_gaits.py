@@ -71,12 +71,10 @@ def angles(replay: Any) -> dict[str, tuple[np.ndarray, float]]:
     return out
 
 
-def swings(replay_path: Path) -> dict[str, float]:
-    """Each joint's peak-to-peak swing over the replay, as a share of its range."""
-    from evobots.sim.replay import Replay
-
+def swings(ang: dict[str, tuple[np.ndarray, float]]) -> dict[str, float]:
+    """Each joint's peak-to-peak swing (of :func:`angles`), as a share of its range."""
     return {name: float((a.max() - a.min()) / span) if span > 0 else 0.0
-            for name, (a, span) in angles(Replay.load(replay_path)).items()}
+            for name, (a, span) in ang.items()}
 
 
 def _corr(a: np.ndarray, b: np.ndarray) -> float:
@@ -86,10 +84,10 @@ def _corr(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.corrcoef(a, b)[0, 1])
 
 
-def coupling(replay: Any) -> dict[str, float]:
-    """``diag`` and ``lr``: the mean correlation of the hips of the diagonal and of the
-    left/right pairs (all hips turn about +y, so one motion has one sign on every leg)."""
-    ang = angles(replay)
+def coupling(ang: dict[str, tuple[np.ndarray, float]]) -> dict[str, float]:
+    """``diag`` and ``lr``: the mean correlation of the hips (of :func:`angles`) of the
+    diagonal and of the left/right pairs (all hips turn about +y, so one motion has one
+    sign on every leg)."""
     hip = {leg: ang[f"{leg}_hip"][0] for leg in LEGS if f"{leg}_hip" in ang}
     if len(hip) < 4:
         return {"diag": float("nan"), "lr": float("nan")}
@@ -121,8 +119,9 @@ def summarise(folder: Path, longer: float | None = None) -> list[dict[str, Any]]
     for run in sorted(p for p in folder.iterdir() if (p / "replay.npz").exists()
                       and (p / "best.json").exists()):
         best = json.loads((run / "best.json").read_text())
-        sw = swings(run / "replay.npz")
         replay = Replay.load(run / "replay.npz")
+        ang = angles(replay)
+        sw = swings(ang)
         legs = {leg: float(np.mean([sw.get(f"{leg}_hip", 0.0), sw.get(f"{leg}_knee", 0.0)]))
                 for leg in LEGS}
         busiest = max(legs.values())
@@ -135,7 +134,7 @@ def summarise(folder: Path, longer: float | None = None) -> list[dict[str, Any]]
             "knees": float(np.mean([v for k, v in sw.items() if k.endswith("knee")])),
             **{f"leg_{leg}": v for leg, v in legs.items()},
             "legs": sum(v >= busiest / 2 for v in legs.values()) if busiest > 0 else 0,
-            **coupling(replay),
+            **coupling(ang),
             "rise_cm": float(100 * (height.max() - height[0])),
         }
         if longer is not None:

@@ -95,11 +95,15 @@ class Run:
         if not self.finished:
             return None
         from .runs.experiment import build_environment
+
+        config = self.config
+        return self._champion(config, build_environment(config).space)
+
+    def _champion(self, config: Any, space: Any) -> Champion:
+        """The champion best.json keeps, its genome read in ``space``."""
         from .runs.store import fitness_value
 
         data = self.store.read_best()
-        config = self.config
-        space = build_environment(config).space
         gen, idx = int(data.get("generation", -1)), int(data.get("index", -1))
         return Champion(space.from_json(data.get("genome") or []),
                         fitness_value(data.get("fitness")), gen, idx,
@@ -136,10 +140,11 @@ class Run:
         from .runs import RunLoop
         from .runs.experiment import build_environment
 
-        champion = self.champion
-        if champion is not None:
+        champion: Champion | None = None
+        if self.finished:
             config = self.config
             env = build_environment(config)
+            champion = self._champion(config, env.space)
         else:
             runner = RunLoop.open(self.path, hint="Run.resume(trust=True)")
             config, env = runner.config, runner.environment

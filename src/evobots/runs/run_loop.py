@@ -15,7 +15,6 @@ one history, and re-scoring the champion under other settings would describe ano
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import math
 import sys
@@ -248,7 +247,7 @@ class RunLoop:
             # A checkpoint of an earlier evobots records its config in the earlier form
             # (``environment = "quadruped"``, ``[ga]``...): translated, it may be this one.
             try:
-                translated, sha = config_record(validate(copy.deepcopy(recorded), str(where)))
+                translated, sha = config_record(validate(recorded, str(where)))
             except UserError:
                 translated, sha = recorded, ""
             if sha == self.config_sha256:
