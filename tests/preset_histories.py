@@ -30,6 +30,9 @@ SHORT: dict[str, list[str]] = {
     "creature-walk": ["ga.population=6", "ga.generations=3", "sim.seconds=1.0"],
     "creature-climb": ["ga.population=6", "ga.generations=3", "sim.seconds=1.0"],
     "creature-climb-compat": ["ga.population=6", "ga.generations=3", "sim.seconds=1.0"],
+    "quadruped-map-elites": ["optimizer.population=8", "optimizer.generations=3",
+                             "optimizer.cells=30", "optimizer.cvt_samples=1000",
+                             "physics.seconds=1.0"],
 }
 
 

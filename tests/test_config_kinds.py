@@ -79,7 +79,8 @@ def test_set_kind_swaps_the_optimizer_of_any_preset_and_keeps_only_its_keys():
     old = tomllib.loads(OLD)
     swapped = validate(old | {"optimizer": "ga"}, "old.toml", {"optimizer": "--set"})
     assert swapped.optimizer.kind == "ga" and swapped.optimizer.population == 100
-    with pytest.raises(UserError, match="optimizer.kind = 'nope': must be one of cma-es, es, ga"):
+    with pytest.raises(UserError, match="optimizer.kind = 'nope': must be one of cma-es, "
+                                        "cma-me, es, ga, map-elites"):
         build_config("quadruped-sine", ["optimizer.kind=nope"])
 
 

@@ -76,9 +76,7 @@ class Run:
     @property
     def history(self) -> dict[str, np.ndarray]:
         rows = self.store.read_history()
-        from .runs.store import HISTORY_COLUMNS
-
-        return {c: np.array([r[c] for r in rows]) for c in HISTORY_COLUMNS}
+        return {c: np.array([r[c] for r in rows]) for c in self.store.columns}
 
     @property
     def individuals(self) -> list[np.ndarray]:

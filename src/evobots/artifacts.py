@@ -48,6 +48,15 @@ class ReplayMedia(Artifact):
     basename: str = "champion"
 
 
+@dataclass(frozen=True)
+class ArchiveMap(Artifact):
+    """A map of elites saved in the run directory (``archive.npz``: the elites' fitness
+    and measures, the measure names and ranges, the cells), to draw: ``archive.png``."""
+
+    archive: Path
+    title: str = ""
+
+
 #: What a run hands over: files a part wrote itself (data: robot.json, replay.npz) pass
 #: through as they are, in order with the artifacts to render.
 Output = Path | Artifact

@@ -38,24 +38,59 @@ if TYPE_CHECKING:
 
 @dataclass
 class EvalResult:
-    """Fitness of a batch, plus optional per-individual details (distance, labels, ...)."""
+    """Fitness of a batch, plus optional per-individual details (distance, labels, ...) and
+    behaviour measures (``measures[i]``: row i's point in the measure space the config
+    picked, from the same rollout as its fitness; None when it picked none)."""
 
     fitness: np.ndarray
     info: list[dict[str, Any]] | None = None
+    measures: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         self.fitness = np.asarray(self.fitness, dtype=np.float64)
+        if self.measures is not None:
+            self.measures = np.asarray(self.measures, dtype=np.float64).reshape(
+                self.fitness.size, -1)
 
     @staticmethod
     def concat(parts: list[EvalResult]) -> EvalResult:
         fit = np.concatenate([p.fitness for p in parts]) if parts else np.zeros(0)
+        measures = (np.concatenate([p.measures for p in parts])
+                    if parts and all(p.measures is not None for p in parts) else None)
         if any(p.info is None for p in parts):
-            return EvalResult(fit, None)
+            return EvalResult(fit, None, measures)
         info: list[dict[str, Any]] = []
         for p in parts:
             assert p.info is not None
             info.extend(p.info)
-        return EvalResult(fit, info)
+        return EvalResult(fit, info, measures)
+
+
+def label_bits(info: list[dict[str, Any]] | None, names: Sequence[str], n: int) -> np.ndarray:
+    """Each individual's labels (``info[i]["labels"]``) as bits of ``names`` (bit k:
+    ``names[k]``), int64; 0 where there are none."""
+    bits = np.zeros(n, dtype=np.int64)
+    if not info or not names:
+        return bits
+    where = {name: 1 << k for k, name in enumerate(names)}
+    for i, d in enumerate(info):
+        for label in d.get("labels") or ():
+            bits[i] |= where.get(label, 0)
+    return bits
+
+
+@dataclass(frozen=True)
+class Measure:
+    """A behaviour measure an environment can compute: the names of its dimensions and the
+    range each usually spans (a QD archive's bounds unless the optimizer sets its own)."""
+
+    dims: tuple[str, ...]
+    ranges: tuple[tuple[float, float], ...]
+    doc: str = ""
+
+    def __post_init__(self) -> None:
+        if len(self.dims) != len(self.ranges):
+            raise ValueError("a Measure needs one range per dimension")
 
 
 @dataclass
@@ -104,6 +139,12 @@ class Environment(ABC):
     #: only on the settings and each individual's key. False lets the runs of one sweep
     #: cell share one environment and be scored in one batch (evobots.runs.lockstep).
     seeded: ClassVar[bool] = True
+    #: The behaviour measures this environment computes, by name; ``[environment]
+    #: measures`` picks some, and :meth:`evaluate` then returns them with the fitness.
+    measures: ClassVar[dict[str, Measure]] = {}
+    #: The labels its evaluations may give (``info["labels"]``: cheats, failures), in a
+    #: fixed order: a map keeps each elite's as bits of this tuple.
+    label_names: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, settings: Any, seed: int) -> None:
         # The whole validated run config: the environment reads its own sections from it.
@@ -115,6 +156,24 @@ class Environment(ABC):
         #: builds its own from. Empty for one made by hand.
         self.data: dict[str, Any] = {}
         self.parts: dict[str, str] = {}
+
+    # ------------------------------------------------------------------ measures
+    @property
+    def measure_names(self) -> list[str]:
+        """The measures the config picked (``[environment] measures``), in order."""
+        section = getattr(self.settings, "environment", None)
+        return list(getattr(section, "measures", None) or [])
+
+    def measure_space(self) -> tuple[list[str], np.ndarray]:
+        """The picked measures' dimensions, named ``measure.dim`` (``duty-factor.FL``), and
+        their (low, high) ranges, one row per dimension."""
+        names: list[str] = []
+        ranges: list[tuple[float, float]] = []
+        for m in self.measure_names:
+            spec = type(self).measures[m]
+            names += [f"{m}.{d}" if d else m for d in spec.dims]
+            ranges += spec.ranges
+        return names, np.array(ranges, dtype=np.float64).reshape(-1, 2)
 
     # ------------------------------------------------------------------ genome
     def controller_io(self) -> ControllerIO:

@@ -107,6 +107,8 @@ OPTIMIZERS: Registry[Any] = Registry("optimizer", {
     "ga": "evobots.algorithms.ga:GA",
     "es": "evobots.algorithms.es:ES",
     "cma-es": "evobots.algorithms.cmaes:CMAES",
+    "map-elites": "evobots.algorithms.map_elites:MapElites",
+    "cma-me": "evobots.algorithms.map_elites:CMAME",
 })
 ENVIRONMENTS: Registry[Any] = Registry("environment", {
     "x-squared": "evobots.environments.x_squared:XSquared",

@@ -27,6 +27,12 @@ subclass writes:
 - optionally ``_incumbent()`` (which individual is its best now) and ``_stop_reason()``
   (its own stopping rules).
 
+A quality-diversity optimizer sets ``needs_measures``: it is built with the measure space
+the environment computes (``measure_space``: dimension names and ranges) and reads each
+batch's behaviour measures from :attr:`~Optimizer.measures` in ``_tell``. Columns it adds
+to the history (coverage, QD-score) are named in ``history_columns`` and computed by
+:meth:`~Optimizer.metrics`.
+
 It knows genome spaces and fitness, nothing of robots or run directories. Optimizers are
 registered by name (:data:`evobots.registry.OPTIMIZERS`).
 """
@@ -94,6 +100,10 @@ class Optimizer(ABC):
     Settings: ClassVar[type[OptimizerSettings]] = OptimizerSettings
     #: The subclass's own checkpointed attributes: name -> how to read it back from data.
     state_fields: ClassVar[Mapping[str, Callable[[Any], Any]]] = {}
+    #: True for an optimizer that maps behaviour measures (it is told them with fitness).
+    needs_measures: ClassVar[bool] = False
+    #: The history columns this optimizer adds, after the shared ones (see :meth:`metrics`).
+    history_columns: ClassVar[tuple[str, ...]] = ()
 
     space: GenomeSpace
     s: Any
@@ -112,6 +122,12 @@ class Optimizer(ABC):
     best_origin: tuple[int, int]
     #: The generation of the last new best (-1 before any).
     last_improvement: int
+    #: The behaviour measures of the genomes being told (one row each), during ``_tell``;
+    #: None when the environment computes none.
+    measures: np.ndarray | None
+    #: Their labels (cheats, failures) as bits of the environment's label names, during
+    #: ``_tell``; None when not told.
+    labels: np.ndarray | None
 
     def __init__(self, space: GenomeSpace, settings: Any, rng: np.random.Generator, *,
                  reevaluate: bool = False, initial: np.ndarray | None = None) -> None:
@@ -127,6 +143,7 @@ class Optimizer(ABC):
         self.best_fitness = -np.inf
         self.best_origin = (-1, -1)
         self.last_improvement = -1
+        self.measures = self.labels = None
         self._pending: dict[str, Any] | None = None
 
     @property
@@ -157,6 +174,15 @@ class Optimizer(ABC):
         """A stopping rule of the subclass's own (checked after the shared ones)."""
         return None
 
+    def metrics(self) -> dict[str, float]:
+        """The values of :attr:`history_columns` after the last tell."""
+        return {}
+
+    def archive_data(self) -> dict[str, np.ndarray] | None:
+        """A map of elites as named arrays (the run's ``archive.npz``), for an optimizer
+        that keeps one; None for the others."""
+        return None
+
     # ------------------------------------------------------------------ ask / tell
     def ask(self) -> np.ndarray:
         """Genomes to evaluate next (asking again before telling returns the same)."""
@@ -167,14 +193,24 @@ class Optimizer(ABC):
         asked: np.ndarray = self._pending["asked"]
         return asked
 
-    def tell(self, fitness: np.ndarray) -> None:
-        """Fitness of the genomes of the last :meth:`ask`, in the same order."""
+    def tell(self, fitness: np.ndarray, measures: np.ndarray | None = None,
+             labels: np.ndarray | None = None) -> None:
+        """Fitness of the genomes of the last :meth:`ask`, in the same order, their
+        behaviour measures (one row each) where the environment computes them, and their
+        labels as bits (see :func:`evobots.problem.label_bits`) where known."""
         if self._pending is None:
             raise RuntimeError("tell() without ask()")
         proposal = self._pending
         f = np.asarray(fitness, dtype=np.float64).reshape(-1)
         if f.size != len(proposal["asked"]):
             raise ValueError(f"expected {len(proposal['asked'])} fitness values, got {f.size}")
+        if measures is not None:
+            measures = np.asarray(measures, dtype=np.float64).reshape(f.size, -1)
+        elif self.needs_measures:
+            raise ValueError(f"{self.registered_name or type(self).__name__} needs the "
+                             "behaviour measures of every batch told")
+        self.measures = measures
+        self.labels = None if labels is None else np.asarray(labels, np.int64).reshape(f.size)
         self.generation += 1
         self.evaluations += f.size
         self._pending = None

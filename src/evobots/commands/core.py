@@ -293,7 +293,25 @@ def cmd_show(args: argparse.Namespace) -> int:
             print(f"details:      {_brief(', '.join(details))}")
         if "labels" in info:
             print(f"labels:       {', '.join(info['labels']) or 'none'}")
+    if finished and store.archive.exists():
+        _show_map(store)
     return 0
+
+
+def _show_map(store: Any, top: int = 10) -> None:
+    """A map's size and its best elites (number, cell, fitness, measures): what
+    ``evobots replay RUN --elite N`` or ``--cell C`` picks from."""
+    arrays = store.read_archive()
+    n, cells = len(arrays["fitness"]), int(arrays["cells"])
+    names = [str(x) for x in arrays["measure_names"]]
+    print(f"map:          {n} elites in {cells} cells ({100 * n / max(cells, 1):.1f}%, "
+          f"{arrays['kind']}), measures {', '.join(names)}")
+    for i in range(min(top, n)):
+        m = ", ".join(f"{v:.3g}" for v in arrays["measures"][i])
+        print(f"  elite {i:<4} cell {int(arrays['cell'][i]):<6} fitness "
+              f"{_num(float(arrays['fitness'][i]))}  measures ({m})")
+    if n > top:
+        print(f"  ... {n - top} more (evobots replay {store.root} --elite N)")
 
 
 def _unfinished_status(store: Any, run_dir: Path) -> str:

@@ -28,6 +28,11 @@ def register(sub: Any) -> None:
                    help="simulated seconds (default: the environment's evaluation time)")
     p.add_argument("--width", type=whole(16, 4096), default=640)
     p.add_argument("--height", type=whole(16, 4096), default=480)
+    pick = p.add_mutually_exclusive_group()
+    pick.add_argument("--elite", type=whole(0, 10**9), metavar="N",
+                      help="a map's N-th best elite instead of the champion (0: the best)")
+    pick.add_argument("--cell", type=whole(0, 10**9), metavar="C",
+                      help="the elite in cell C of a map (archive.npz)")
     p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("view", help="play a run's champion in MuJoCo's viewer (needs a display)")
@@ -54,11 +59,20 @@ def open_replayable(run_dir: Path) -> Any:
     return runner
 
 
-def load_replay(run_dir: Path, seconds: float | None, runner: Any = None) -> Any:
-    """The champion's :class:`~evobots.sim.replay.Replay` for a finished (or running) run."""
+def load_replay(run_dir: Path, seconds: float | None, runner: Any = None, *,
+                elite: int | None = None, cell: int | None = None) -> Any:
+    """The champion's :class:`~evobots.sim.replay.Replay` for a finished (or running) run,
+    or that of one elite of its map (``elite``: the N-th best; ``cell``: the one there)."""
     runner = runner or open_replayable(run_dir)
     try:
-        return runner.environment.replay(runner.champion(), seconds=seconds)
+        if elite is None and cell is None:
+            who = runner.champion()
+        else:
+            from ..runs.elites import elite_champion
+
+            who = elite_champion(runner.store, runner.config.seed, runner.optimizer.space,
+                                 elite=elite, cell=cell)
+        return runner.environment.replay(who, seconds=seconds)
     finally:
         runner.environment.close()
 
@@ -72,7 +86,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
         out = writable_video(video, "--video")
     except UserError as e:
         raise UserError(str(e) if str(e).startswith("--video") else f"--video {e}") from None
-    replay = load_replay(args.run_dir, args.seconds)
+    replay = load_replay(args.run_dir, args.seconds, elite=args.elite, cell=args.cell)
     written = render_video(replay, out, width=args.width, height=args.height)
     if written is None:
         return 1

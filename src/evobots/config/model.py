@@ -6,7 +6,7 @@ from __future__ import annotations
 import re
 from typing import Any, Literal, cast
 
-from pydantic import Field, create_model, field_validator
+from pydantic import Field, create_model, field_validator, model_validator
 
 from ..errors import UserError
 from ..registry import CONTROLLERS, ENVIRONMENTS, EVALUATORS, OPTIMIZERS, STORES
@@ -54,9 +54,27 @@ class StoreSection(Section):
 
 
 class EnvironmentSection(Section):
-    """``[environment]``: which environment scores the genomes."""
+    """``[environment]``: which environment scores the genomes, and the behaviour measures
+    it returns with each fitness (names it declares; a quality-diversity optimizer maps
+    them)."""
 
     kind: str
+    #: Unset (the default): none, and config.toml says nothing of them.
+    measures: list[str] | None = None
+
+    @model_validator(mode="after")
+    def _known_measures(self) -> EnvironmentSection:
+        if not self.measures:
+            return self
+        declared = ENVIRONMENTS.get(self.kind).measures
+        for name in self.measures:
+            if name not in declared:
+                have = ", ".join(declared) if declared else "none"
+                raise ValueError(f"environment.measures: {self.kind} computes no measure "
+                                 f"{name!r} (its measures: {have})")
+        if len(set(self.measures)) != len(self.measures):
+            raise ValueError("environment.measures: a measure is named twice")
+        return self
 
 
 class BaseConfig(Section):

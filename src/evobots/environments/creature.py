@@ -47,13 +47,15 @@ import numpy as np
 
 from ..artifacts import Output, ReplayMedia
 from ..controllers.base import Controller
-from ..problem import Champion, EvalResult, rng_for
+from ..problem import Champion, EvalResult, Measure, rng_for
 from ..settings import Section
+from ..sim import measures as behaviour
 from ..sim.backend import (
     Trajectory,
     World,
 )
 from ..sim.labels import (
+    CREATURE_LABELS,
     CreatureThresholds,
     creature_labels,
     creature_measure,
@@ -103,6 +105,14 @@ class Creature(PhysicsEnvironment):
     Settings: ClassVar[type[Section]] = CreatureSettings
     export_formats: ClassVar[tuple[str, ...]] = ("dna-csv", "urdf", "mjcf")
     thresholds: ClassVar[CreatureThresholds] = CreatureThresholds()
+    label_names: ClassVar[tuple[str, ...]] = CREATURE_LABELS
+    measures: ClassVar[dict[str, Measure]] = {
+        "final-xy": Measure(("x", "y"), ((-5.0, 5.0),) * 2,
+                            "where the creature's root got to (m)"),
+        "max-height": Measure(("",), ((0.0, 3.0),),
+                              "its root's highest point after settling (m), as the "
+                              "fitness measure of that name"),
+    }
 
     def __init__(self, settings: Any, seed: int) -> None:
         self._worlds: OrderedDict[str, World]
@@ -281,8 +291,27 @@ class Creature(PhysicsEnvironment):
         return run.trajectory(self.physics.timestep), world, notes
 
     def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
-        scored = [self.score(t, w, notes) for t, w, notes in self.simulate(genomes, keys)]
-        return EvalResult(np.array([f for f, _ in scored]), [info for _, info in scored])
+        runs = self.simulate(genomes, keys)
+        scored = [self.score(t, w, notes) for t, w, notes in runs]
+        names = self.measure_names
+        measures = (np.array([self.measured(t, w, names) for t, w, _ in runs]) if names
+                    else None)
+        return EvalResult(np.array([f for f, _ in scored]), [info for _, info in scored],
+                          measures)
+
+    def measured(self, traj: Trajectory | None, world: World | None,
+                 names: list[str]) -> np.ndarray:
+        """The measures ``names`` of one creature's run (its start, 0, where it has none)."""
+        if traj is None or world is None:
+            return np.zeros(sum(len(type(self).measures[m].dims) for m in names))
+        finite = bool(np.isfinite(traj.root_pos).all())
+        if finite:
+            pos = traj.root_pos
+            height = measures(traj, world.terrain.ground_height(pos[:, 0], pos[:, 1]),
+                              self.settings.fitness.settle)["max-height"]
+        parts = {"final-xy": lambda: behaviour.final_xy(traj),
+                 "max-height": lambda: np.array([height if finite else 0.0])}
+        return np.concatenate([parts[m]() for m in names])
 
     def score(self, traj: Trajectory | None, world: World | None,
               notes: list[str]) -> tuple[float, dict[str, Any]]:

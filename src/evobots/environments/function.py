@@ -17,7 +17,9 @@ kept by reference:
   opened only with ``evobots resume --trust`` (``trust=True`` in Python).
 
 The function receives a ``(n, genes)`` array (float64 for reals, uint8 for bits, int64 for
-integers) and returns ``n`` fitness values, higher is better.
+integers) and returns ``n`` fitness values, higher is better. With ``function.measures = D``
+it returns ``(fitness, measures)``, the second ``(n, D)``: the behaviour a quality-diversity
+optimizer maps, within ``function.measure_ranges`` ([0, 1] each unless given).
 """
 
 from __future__ import annotations
@@ -64,6 +66,10 @@ class FunctionSection(Section):
     sigma: float = Field(0.1, gt=0, le=1)
     #: Integer genes: symbols 0..values-1.
     values: int = Field(2, ge=1, le=2**31)
+    #: Behaviour measures the function returns with the fitness (0: it returns fitness only).
+    measures: int = Field(0, ge=0, le=1000)
+    #: Each measure's [low, high] (unset: [0, 1] each).
+    measure_ranges: list[tuple[float, float]] | None = None
 
     @model_validator(mode="after")
     def _bounds(self) -> FunctionSection:
@@ -72,6 +78,13 @@ class FunctionSection(Section):
             if isinstance(v, list) and len(v) != self.genes:
                 raise ValueError(f"function.{key}: has {len(v)} bounds for "
                                  f"function.genes = {self.genes}")
+        if self.measure_ranges is not None and len(self.measure_ranges) != self.measures:
+            raise ValueError(f"function.measure_ranges: {len(self.measure_ranges)} ranges for "
+                             f"function.measures = {self.measures}")
+        for i, (a, b) in enumerate(self.measure_ranges or []):
+            if not (np.isfinite(a) and np.isfinite(b) and a < b):
+                raise ValueError(f"function.measure_ranges[{i}] = [{a:g}, {b:g}]: must be "
+                                 "finite [low, high] with low < high")
         lo, hi = self._vector(self.low), self._vector(self.high)
         bad = np.flatnonzero(~(np.isfinite(lo) & np.isfinite(hi) & (lo <= hi)))
         if bad.size:
@@ -298,9 +311,32 @@ class FunctionEnvironment(Environment):
     def space(self) -> GenomeSpace:
         return self.settings.function.genome_space()
 
+    @property
+    def measure_names(self) -> list[str]:
+        return [f"m{i}" for i in range(self.settings.function.measures)]
+
+    def measure_space(self) -> tuple[list[str], np.ndarray]:
+        f = self.settings.function
+        ranges = f.measure_ranges or [(0.0, 1.0)] * f.measures
+        return self.measure_names, np.array(ranges, dtype=np.float64).reshape(-1, 2)
+
     def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
         name = self.settings.function.name
         out = self.fn(genomes)
+        dims = self.settings.function.measures
+        measures = None
+        if dims:
+            if not (isinstance(out, tuple) and len(out) == 2):
+                raise UserError(f"{name}: returned {type(out).__name__}; with "
+                                f"function.measures = {dims} it returns (fitness, measures)")
+            out, raw = out
+            try:
+                measures = np.asarray(raw, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise UserError(f"{name}: its measures are not numbers") from None
+            if measures.shape != (len(genomes), dims):
+                raise UserError(f"{name}: returned measures of shape {measures.shape}; "
+                                f"({len(genomes)}, {dims}) is needed")
         try:
             fit = np.asarray(out, dtype=np.float64).reshape(-1)
         except (TypeError, ValueError):
@@ -308,7 +344,7 @@ class FunctionEnvironment(Environment):
         if fit.size != len(genomes):
             raise UserError(f"{name}: returned {fit.size} fitness values for a batch of "
                             f"{len(genomes)} genomes (one per row is needed)")
-        return EvalResult(fit)
+        return EvalResult(fit, measures=measures)
 
     def decode(self, genome: np.ndarray) -> dict[str, Any]:
         return {"function": self.settings.function.name}

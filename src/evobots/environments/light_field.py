@@ -32,7 +32,7 @@ from ..controllers.base import ControllerIO
 from ..controllers.block_program import BlockProgram, BlocksEncoding
 from ..controllers.blocks import BlockSet
 from ..genomes import PAD
-from ..problem import Champion, Environment, EvalResult
+from ..problem import Champion, Environment, EvalResult, Measure
 from ..settings import Section
 from ..sim.field2d import DT, Arena, Rollout, World, path_fitness, simulate
 
@@ -142,6 +142,11 @@ class LightField(Environment):
     #: A pure function of the settings and each individual's key (its random numbers).
     seeded: ClassVar[bool] = False
     export_formats = ("lasm",)
+    measures: ClassVar[dict[str, Measure]] = {
+        "final-position": Measure(("x", "y"), ((0.0, 1.0), (0.0, 1.0)),
+                                  "where the robot ends, as fractions of the field's width "
+                                  "and height (the mean over the lights it is scored on)"),
+    }
 
     def __init__(self, settings: Any, seed: int) -> None:
         super().__init__(settings, seed)
@@ -202,19 +207,30 @@ class LightField(Environment):
         """(n, P) fitness of each genome on every light position, in one batch."""
         return self.on_lights(genomes, keys, np.arange(len(self.arena.positions)))[0]
 
+    def final_positions(self, rollout: Rollout, per_genome: int = 1) -> np.ndarray:
+        """Where each robot ended, as fractions of the field (the mean over each genome's
+        ``per_genome`` consecutive rows)."""
+        last = np.asarray(rollout.pixels)[:, -1]
+        w, h = self.world.width, self.world.height
+        xy = np.column_stack([(last % w + 0.5) / w, (last // w + 0.5) / h])
+        return xy.reshape(-1, per_genome, 2).mean(axis=1)
+
     def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
         genomes = np.asarray(genomes)
+        measured = bool(self.measure_names)
         if self.mode == "all":
-            per = self.score_all(genomes, keys)
+            lights = np.arange(len(self.arena.positions))
+            per, rollout = self.on_lights(genomes, keys, lights)
             fit = per.mean(axis=1)
             info = [{"behaviour": self.behaviour(g), "fitness_per_light": row.tolist()}
                     for g, row in zip(genomes, per, strict=True)]
-            return EvalResult(fit, info)
+            return EvalResult(fit, info, self.final_positions(rollout, len(lights))
+                              if measured else None)
         idx = self.light_indices(keys)
-        fit = self.score(genomes, keys, idx)
+        fit, rollout = run_programs(self.arena, self._blocks().controller(genomes, keys), idx)
         info = [{"behaviour": self.behaviour(g), "light": list(self.arena.positions[i])}
                 for g, i in zip(genomes, idx, strict=True)]
-        return EvalResult(fit, info)
+        return EvalResult(fit, info, self.final_positions(rollout) if measured else None)
 
     # ------------------------------------------------------------------ outputs
     def panels(self) -> list[int]:

@@ -27,9 +27,10 @@ from pydantic import Field, ValidationInfo, field_validator, model_validator
 from ..artifacts import Artifact, Output, ReplayMedia
 from ..controllers.base import Controller, ControllerIO
 from ..errors import UserError
-from ..problem import Champion, EvalResult, rng_for
+from ..problem import Champion, EvalResult, Measure, rng_for
 from ..robots.quadruped import QuadrupedOptions, quadruped_plan
 from ..settings import Section
+from ..sim import measures as behaviour
 from ..sim.backend import (
     Integrator,
     PhysicsOptions,
@@ -223,6 +224,20 @@ class Quadruped(PhysicsEnvironment):
     renamed: ClassVar[dict[str, str]] = {"physics.backend": "physics.engine"}
     export_formats: ClassVar[tuple[str, ...]] = ("mjcf",)
     thresholds: ClassVar[LabelThresholds] = LabelThresholds()
+    label_names: ClassVar[tuple[str, ...]] = LABELS
+    measures: ClassVar[dict[str, Measure]] = {
+        "duty-factor": Measure(("FL", "FR", "RL", "RR"), ((0.0, 1.0),) * 4,
+                               "the fraction of the time each foot touches the ground"),
+        "final-xy": Measure(("x", "y"), ((-3.0, 3.0),) * 2,
+                            "the displacement of the torso (m)"),
+        "heading": Measure(("",), ((-180.0, 180.0),), "how far it turned (degrees)"),
+        "body-height": Measure(("",), ((0.0, 0.3),), "the torso's mean height (m)"),
+    }
+    #: Each measure's function of a trajectory.
+    _measure_of: ClassVar[dict[str, Any]] = {
+        "duty-factor": behaviour.duty_factor, "final-xy": behaviour.final_xy,
+        "heading": behaviour.heading, "body-height": behaviour.body_height,
+    }
 
     def __init__(self, settings: Any, seed: int) -> None:
         self._world: World | None
@@ -333,7 +348,11 @@ class Quadruped(PhysicsEnvironment):
 
     def _scored(self, trajs: list[Trajectory]) -> EvalResult:
         scored = [self.score(t) for t in trajs]
-        return EvalResult(np.array([f for f, _ in scored]), [info for _, info in scored])
+        names = self.measure_names
+        measures = (np.array([np.concatenate([self._measure_of[m](t) for m in names])
+                              for t in trajs]) if names else None)
+        return EvalResult(np.array([f for f, _ in scored]), [info for _, info in scored],
+                          measures)
 
     def score(self, traj: Trajectory) -> tuple[float, dict[str, Any]]:
         """(fitness, info) of one trajectory."""

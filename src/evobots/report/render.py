@@ -5,8 +5,9 @@ Environments, controller encodings and the run loop hand back :mod:`evobots.arti
 (a fitness history, a replay, paths on a field, a behaviour program, a CGP graph) and never
 import this package; :func:`render` writes each into the run directory under the names
 runs have always had (``fitness.png``, ``champion.png`` and ``champion.mp4``,
-``path.png``/``path.gif``, ``best.lasm``, ``cgp.svg``/``cgp.png``, ``controller.c`` and
-``controller.py``), and :func:`export` writes one in a format of ``evobots export``.
+``path.png``/``path.gif``, ``archive.png``, ``best.lasm``, ``cgp.svg``/``cgp.png``,
+``controller.c`` and ``controller.py``), and :func:`export` writes one in a format of
+``evobots export``.
 :mod:`evobots.api` installs :func:`render` as the renderer runs use
 (:func:`evobots.artifacts.install_renderer`).
 
@@ -19,7 +20,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from ..artifacts import Artifact, FitnessHistory, Output, ReplayMedia
+from ..artifacts import ArchiveMap, Artifact, FitnessHistory, Output, ReplayMedia
 
 
 def render(items: Sequence[Output], run_dir: Path, *, quiet: bool = True,
@@ -47,6 +48,14 @@ def render_artifact(artifact: Artifact, run_dir: Path, *, quiet: bool = True,
 
         return [plot_fitness(artifact.rows, artifact.individuals, run_dir / "fitness.png",
                              title=artifact.title)]
+    if isinstance(artifact, ArchiveMap):
+        import numpy as np
+
+        from .archive_map import plot_archive
+
+        with np.load(artifact.archive, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+        return [plot_archive(arrays, run_dir / "archive.png", title=artifact.title)]
     if isinstance(artifact, ReplayMedia):
         from ..sim.replay import Replay
         from .video import champion_media

@@ -22,7 +22,8 @@ import numpy as np
 
 from ..algorithms import Optimizer, rank_values
 from ..config import BaseConfig
-from ..problem import Champion, Environment, EvalResult, environment_for, eval_keys
+from ..errors import UserError
+from ..problem import Champion, Environment, EvalResult, environment_for, eval_keys, label_bits
 from ..registry import OPTIMIZERS
 from .generation_stats import fitness_stats, nan_count
 
@@ -51,13 +52,30 @@ def build_environment(config: BaseConfig) -> Environment:
 
 
 def build_optimizer(config: BaseConfig, environment: Environment) -> Optimizer:
-    """The optimizer a config names, over the environment's genome space."""
+    """The optimizer a config names, over the environment's genome space (and, for one
+    that maps behaviour, the measure space the environment computes)."""
     opt_seed, initial_seed = run_seed_sequences(config.seed)
     initial = environment.initial_population(np.random.default_rng(initial_seed),
                                              config.optimizer.population)
-    optimizer: Optimizer = OPTIMIZERS.get(config.optimizer.kind)(
-        environment.space, config.optimizer, np.random.default_rng(opt_seed),
-        reevaluate=environment.dynamic, initial=initial)
+    cls = OPTIMIZERS.get(config.optimizer.kind)
+    extra: dict[str, Any] = {}
+    if cls.needs_measures:
+        space = environment.measure_space()
+        if not space[0]:
+            have = ", ".join(type(environment).measures)
+            how = (f"set environment.measures to some of {config.environment.kind}'s "
+                   f"measures ({have})" if have else
+                   "set function.measures to how many the function returns with the "
+                   "fitness, as (fitness, measures)"
+                   if config.environment.kind == "function" else
+                   f"{config.environment.kind} computes no measures")
+            raise UserError(f"optimizer.kind = {config.optimizer.kind!r} maps behaviour: "
+                            f"{how}")
+        extra["measure_space"] = space
+        extra["label_names"] = type(environment).label_names
+    optimizer: Optimizer = cls(environment.space, config.optimizer,
+                               np.random.default_rng(opt_seed), reevaluate=environment.dynamic,
+                               initial=initial, **extra)
     return optimizer
 
 
@@ -80,6 +98,7 @@ def history_row(optimizer: Optimizer, wall: float) -> dict[str, Any]:
         "diversity": round(optimizer.space.diversity(optimizer.population), 12),
         "best_ever": float(optimizer.best_fitness),
         "wall_s": round(wall, 6),
+        **optimizer.metrics(),
     }
 
 
@@ -120,9 +139,17 @@ class Experiment:
         t0 = time.perf_counter()
         genomes, keys = self.ask()
         # An optimizer may ask for nothing (every CGP child was neutral): no work to send.
-        fitness = ((evaluate or self.environment.evaluate)(genomes, keys).fitness
-                   if len(genomes) else np.zeros(0))
-        return self.tell(fitness, time.perf_counter() - t0)
+        result = ((evaluate or self.environment.evaluate)(genomes, keys) if len(genomes)
+                  else EvalResult(np.zeros(0)))
+        return self.tell(result.fitness, time.perf_counter() - t0, result.measures,
+                         self.labels_of(result))
+
+    def labels_of(self, result: EvalResult) -> np.ndarray | None:
+        """The batch's labels as bits, for an optimizer that keeps them with its elites."""
+        if not self.optimizer.needs_measures:
+            return None
+        return label_bits(result.info, type(self.environment).label_names,
+                          len(result.fitness))
 
     def ask(self) -> tuple[np.ndarray, np.ndarray]:
         """The genomes the optimizer wants scored next, and their evaluation keys."""
@@ -130,10 +157,15 @@ class Experiment:
         genomes = opt.ask()
         return genomes, eval_keys(self.config.seed, opt.generation + 1, len(genomes))
 
-    def tell(self, fitness: np.ndarray, wall: float) -> dict[str, Any]:
-        """Tell the optimizer the fitness of what it asked for; returns the history row
+    def tell(self, fitness: np.ndarray, wall: float, measures: np.ndarray | None = None,
+             labels: np.ndarray | None = None) -> dict[str, Any]:
+        """Tell the optimizer the fitness (and the behaviour measures and labels, where
+        the environment gives them) of what it asked for; returns the history row
         (``wall``: the generation's seconds)."""
-        self.optimizer.tell(fitness)
+        if measures is None and self.optimizer.needs_measures and len(fitness):
+            raise UserError(f"environment {self.config.environment.kind} returned no "
+                            "behaviour measures, which the optimizer maps")
+        self.optimizer.tell(fitness, measures, labels)
         row = history_row(self.optimizer, wall)
         if self.history is not None:
             self.history.append(row)
@@ -185,16 +217,22 @@ def step_together(experiments: Sequence[Experiment], evaluate: Evaluate,
     asked = [e.ask() for e in experiments]
     sizes = [len(g) for g, _ in asked]
     total = sum(sizes)
-    if total:
-        fitness = evaluate(np.concatenate([g for g, _ in asked]),
-                           np.concatenate([k for _, k in asked])).fitness
-    else:
-        fitness = np.zeros(0)
-    parts = np.split(fitness, np.cumsum(sizes)[:-1])
+    result = (evaluate(np.concatenate([g for g, _ in asked]),
+                       np.concatenate([k for _, k in asked])) if total
+              else EvalResult(np.zeros(0)))
+    cuts = np.cumsum(sizes)[:-1]
+    parts = np.split(result.fitness, cuts)
+    measures: list[np.ndarray | None] = (
+        list(np.split(result.measures, cuts)) if result.measures is not None
+        else [None] * len(experiments))
+    bits = experiments[0].labels_of(result) if experiments else None
+    labels: list[np.ndarray | None] = (list(np.split(bits, cuts)) if bits is not None
+                                       else [None] * len(experiments))
     if not history:
-        for e, part in zip(experiments, parts, strict=True):
-            e.optimizer.tell(part)
+        for e, part, m, lb in zip(experiments, parts, measures, labels, strict=True):
+            e.optimizer.tell(part, m, lb)
         return []
     wall = time.perf_counter() - t0
-    return [e.tell(part, wall * (n / total if total else 1 / len(experiments)))
-            for e, part, n in zip(experiments, parts, sizes, strict=True)]
+    return [e.tell(part, wall * (n / total if total else 1 / len(experiments)), m, lb)
+            for e, part, n, m, lb in zip(experiments, parts, sizes, measures, labels,
+                                         strict=True)]

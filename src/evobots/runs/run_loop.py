@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..algorithms import Optimizer
-from ..artifacts import FitnessHistory, Output, render
+from ..artifacts import ArchiveMap, FitnessHistory, Output, render
 from ..config import BaseConfig, load_run_config, run_config_header, to_toml, validate
 from ..environments.function import code_by_value
 from ..errors import UserError
@@ -103,6 +103,8 @@ class RunLoop:
         self.experiment = (Experiment.assemble(config) if environment is None else
                            Experiment(config, environment,
                                       build_optimizer(config, environment)))
+        # The history columns this run's optimizer adds (a map's coverage, QD-score).
+        self.store.extra_columns = self.optimizer.history_columns
         #: What of the config the checkpoint keeps, to tell an edited config.toml.
         self.config_data, self.config_sha256 = config_record(config)
         self.rows: list[dict[str, Any]] = []
@@ -163,7 +165,7 @@ class RunLoop:
         # file, never a value TOML cannot hold as given, reads as a change.
         runner.config_data, runner.config_sha256 = config_record(
             load_run_config(store.config)[0])
-        runner._logged(store.start_files())
+        runner._logged(store.start_files(runner.optimizer.history_columns))
         return runner
 
     @classmethod
@@ -215,7 +217,7 @@ class RunLoop:
                 if lost > 1 or store.best.exists():
                     raise store.damaged(f"{store.checkpoint}: missing, yet history.csv holds "
                                         f"{lost} generations (resuming would start over)")
-                runner._logged(store.start_files())
+                runner._logged(store.start_files(runner.optimizer.history_columns))
         else:
             try:
                 runner.optimizer.load_state(state["optimizer"])
@@ -393,6 +395,9 @@ class RunLoop:
             history = FitnessHistory(self.rows, self.store.read_fitness_log(self.sizes),
                                      title=f"{self.preset} (seed {self.config.seed})")
             items: list[Output] = [history]
+            if (archive := self.optimizer.archive_data()) is not None:
+                saved = self.store.write_archive(archive)
+                items += [saved, ArchiveMap(saved, title=history.title)]
             items += self.environment.write_outputs(root, champ, quiet=quiet)
             items += self.environment.controller_outputs(champ)
             outputs = render(items, root, quiet=quiet, video=self.config.run.video)

@@ -73,7 +73,9 @@ def encode(state: dict[str, Any]) -> bytes:
         z.writestr(STATE_MEMBER, json.dumps(plain, separators=(",", ":"), allow_nan=False))
         for name, arr in arrays.items():
             with z.open(f"{name}.npy", "w") as f:
-                np.lib.format.write_array(f, np.ascontiguousarray(arr), allow_pickle=False)
+                # ascontiguousarray would make a 0-d array 1-d.
+                flat = arr if arr.flags.c_contiguous else np.ascontiguousarray(arr)
+                np.lib.format.write_array(f, flat, allow_pickle=False)
     return buf.getvalue()
 
 

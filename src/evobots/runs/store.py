@@ -12,10 +12,12 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import io
 import json
 import os
 import pickle
 import sys
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
@@ -50,7 +52,7 @@ OWNED = (
     "robot.json", "replay.npz", "champion.png", "champion.mp4", "champion.gif",
     "cgp.svg", "cgp.png", "controller.c", "controller.py",
     "replay.mp4", "replay.gif", "champion.xml", "champion.urdf", "dna.csv", "best.dna-csv",
-    "crosscheck.json",
+    "crosscheck.json", "archive.npz", "archive.png",
 )
 #: The first line of a run's config.toml (see :func:`evobots.config.run_config_header`).
 RUN_CONFIG_HEADER = "# evobots run config"
@@ -116,9 +118,16 @@ def _fmt(v: Any) -> str:
 
 @dataclass
 class RunStore:
-    """Paths and file operations of one run directory."""
+    """Paths and file operations of one run directory. ``extra_columns``: the history
+    columns the run's optimizer adds after :data:`HISTORY_COLUMNS` (a map's coverage), as
+    :meth:`start_files` wrote them or :meth:`read_history` read them from the header."""
 
     root: Path
+    extra_columns: tuple[str, ...] = ()
+
+    @property
+    def columns(self) -> list[str]:
+        return [*HISTORY_COLUMNS, *self.extra_columns]
 
     @property
     def config(self) -> Path:
@@ -227,17 +236,18 @@ class RunStore:
         lock.close()
 
     # ---------------------------------------------------------------- appends
-    def start_files(self) -> bytes:
+    def start_files(self, extra_columns: tuple[str, ...] = ()) -> bytes:
         """Empty logs; returns history.csv's first bytes (its header line)."""
         self.root.mkdir(parents=True, exist_ok=True)
-        header = (",".join(HISTORY_COLUMNS) + "\n").encode()
+        self.extra_columns = tuple(extra_columns)
+        header = (",".join(self.columns) + "\n").encode()
         atomic_write(self.history, header)
         atomic_write(self.fitness_log, b"")
         return header
 
     def append_generation(self, row: dict[str, Any], fitness: np.ndarray) -> bytes:
         """Append one generation to the logs; returns the bytes added to history.csv."""
-        line = (",".join(_fmt(row[c]) for c in HISTORY_COLUMNS) + "\n").encode()
+        line = (",".join(_fmt(row[c]) for c in self.columns) + "\n").encode()
         with open(self.fitness_log, "ab") as f:
             f.write(np.asarray(fitness, dtype="<f8").tobytes())
         with open(self.history, "ab") as f:
@@ -366,9 +376,15 @@ class RunStore:
         if lines[-1]:
             self._bad_history(len(lines), "cut short (no newline at the end)")
         lines.pop()
-        header = ",".join(HISTORY_COLUMNS).encode()
-        if not lines or lines[0].rstrip(b"\r") != header:
+        base = ",".join(HISTORY_COLUMNS).encode()
+        head = lines[0].rstrip(b"\r") if lines else b""
+        if head != base and not head.startswith(base + b","):
             self._bad_history(1, "not the history header")
+        extra = head[len(base) + 1:].decode("ascii", "replace").split(",") if head != base else []
+        if any(not c.replace("_", "").isalnum() for c in extra):
+            self._bad_history(1, "not the history header")
+        self.extra_columns = tuple(extra)
+        columns = self.columns
         rows = []
         for n, raw in enumerate(lines[1:], start=2):
             try:
@@ -376,10 +392,10 @@ class RunStore:
             except UnicodeDecodeError:
                 self._bad_history(n, "not text")
             cells = text.split(",")
-            if len(cells) != len(HISTORY_COLUMNS):
-                self._bad_history(n, f"{len(cells)} values, not {len(HISTORY_COLUMNS)}")
+            if len(cells) != len(columns):
+                self._bad_history(n, f"{len(cells)} values, not {len(columns)}")
             row = {}
-            for key, cell in zip(HISTORY_COLUMNS, cells, strict=True):
+            for key, cell in zip(columns, cells, strict=True):
                 try:
                     row[key] = float(cell)
                 except ValueError:
@@ -433,6 +449,29 @@ class RunStore:
             raise UserError(f"{self.best}: not a champion record; `evobots resume {self.root}` "
                             "writes it again")
         return data
+
+    @property
+    def archive(self) -> Path:
+        return self.root / "archive.npz"
+
+    def write_archive(self, arrays: dict[str, np.ndarray]) -> Path:
+        """``archive.npz``: a map of elites as plain arrays (no object arrays: it is read
+        back with ``allow_pickle=False``)."""
+        buf = io.BytesIO()
+        np.savez(buf, **arrays)  # type: ignore[arg-type]
+        atomic_write(self.archive, buf.getvalue())
+        return self.archive
+
+    def read_archive(self) -> dict[str, np.ndarray]:
+        """What :meth:`write_archive` wrote; a one-line error when the run has no map."""
+        try:
+            with np.load(self.archive, allow_pickle=False) as z:
+                return {k: z[k] for k in z.files}
+        except FileNotFoundError:
+            raise UserError(f"{self.root}: no archive.npz (a run of a quality-diversity "
+                            "optimizer, map-elites or cma-me, writes one)") from None
+        except (OSError, ValueError, zipfile.BadZipFile) as e:
+            raise UserError(f"{self.archive}: not an archive of elites ({e})") from None
 
     def write_best(self, data: dict[str, Any]) -> None:
         atomic_write_text(self.best, json.dumps(data, indent=2) + "\n")

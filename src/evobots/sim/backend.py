@@ -99,6 +99,9 @@ class Trajectory:
     #: The root position after every physics step, where a backend records it (PyBullet's
     #: framework runs do: the framework measures its distance from these).
     positions: np.ndarray | None = None
+    #: The root's yaw (rad, about +z, unwrapped) at every sample, where a backend records it
+    #: (MuJoCo's and PyBullet's own runs do): how far the robot turned.
+    yaw: np.ndarray | None = None
 
     @property
     def seconds(self) -> float:

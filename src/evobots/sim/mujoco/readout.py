@@ -79,7 +79,10 @@ def trajectory(world: MujocoWorld, states: np.ndarray, sensordata: np.ndarray,
     qvel = states[:, sl["qvel"]]
     w, x, y = qpos[:, 3], qpos[:, 4], qpos[:, 5]
     norm2 = w * w + x * x + y * y + qpos[:, 6] ** 2
-    up_z = 1.0 - 2.0 * (x * x + y * y) / np.where(norm2 > 0, norm2, 1.0)
+    safe = np.where(norm2 > 0, norm2, 1.0)
+    up_z = 1.0 - 2.0 * (x * x + y * y) / safe
+    z = qpos[:, 6]
+    yaw = np.unwrap(np.arctan2(2.0 * (w * z + x * y), safe - 2.0 * (y * y + z * z)))
     idx = world.index
     finite = bool(np.isfinite(states).all() and np.isfinite(sensordata).all())
     return Trajectory(
@@ -98,4 +101,5 @@ def trajectory(world: MujocoWorld, states: np.ndarray, sensordata: np.ndarray,
         root_speed=np.linalg.norm(qvel[:, :3], axis=1),
         sensors=world.layout.process(sensordata[:, idx.control]),
         diverged=diverged or not finite or world.unstable_start,
+        yaw=yaw,
     )

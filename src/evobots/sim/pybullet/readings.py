@@ -93,7 +93,8 @@ def read(world: PybulletWorld) -> Reading:
         root_pos=origin, up_z=float(rot[2, 2]), root_speed=math.hypot(*vel.tolist()),
         joint_speed=max([abs(s[1]) for s in js], default=0.0),
         foot=touching[sn.feet], body=bool(touching[sn.body].any()) if len(sn.body) else False,
-        sensors=np.array(values[:n]), cheat=any(v > TOUCH_THRESHOLD for v in values[n:]))
+        sensors=np.array(values[:n]), cheat=any(v > TOUCH_THRESHOLD for v in values[n:]),
+        yaw=math.atan2(float(rot[1, 0]), float(rot[0, 0])))
 
 
 def _touch(world: PybulletWorld, contacts: Any, link: int, at: list[float],

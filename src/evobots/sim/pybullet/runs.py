@@ -28,6 +28,7 @@ class Run:
         self.world = world
         self.root_pos = np.empty((t, 3))
         self.up_z = np.empty(t)
+        self.yaw = np.empty(t)
         self.root_speed = np.empty(t)
         self.joint_speed = np.empty(t)
         self.foot = np.zeros((t, len(sn.feet)), dtype=bool)
@@ -40,14 +41,14 @@ class Run:
         self.put(0, world.start)
 
     def put(self, s: int, r: Reading) -> None:
-        self.root_pos[s], self.up_z[s] = r.root_pos, r.up_z
+        self.root_pos[s], self.up_z[s], self.yaw[s] = r.root_pos, r.up_z, r.yaw
         self.root_speed[s], self.joint_speed[s] = r.root_speed, r.joint_speed
         self.foot[s], self.body[s], self.cheat[s] = r.foot, r.body, r.cheat
         self.raw[s] = r.sensors
 
     def hold(self, s: int) -> None:
         """After a divergence: samples from ``s`` on repeat the last good one."""
-        for a in (self.root_pos, self.up_z, self.root_speed, self.joint_speed, self.foot,
+        for a in (self.root_pos, self.up_z, self.yaw, self.root_speed, self.joint_speed, self.foot,
                   self.body, self.cheat, self.raw):
             a[s:] = a[s - 1]
 
@@ -58,7 +59,8 @@ class Run:
             time=np.arange(len(self.up_z)) * dt, root_pos=self.root_pos, up_z=self.up_z,
             foot_contact=self.foot, body_contact=self.body, cheat=self.cheat,
             targets=self.targets, joint_speed=self.joint_speed, root_speed=self.root_speed,
-            sensors=w.layout.process(self.raw), diverged=self.diverged)
+            sensors=w.layout.process(self.raw), diverged=self.diverged,
+            yaw=np.unwrap(self.yaw))
 
 
 @dataclass

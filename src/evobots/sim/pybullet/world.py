@@ -73,6 +73,8 @@ class Reading:
     body: bool
     sensors: np.ndarray  # raw control sensor values
     cheat: bool
+    #: The root's yaw (rad, about +z), wrapped to [-pi, pi].
+    yaw: float = 0.0
 
     def finite(self) -> bool:
         """No NaN or infinity, and nothing beyond :data:`HUGE` (a NaN fails every test)."""
