@@ -5,7 +5,8 @@ Three problems, each maximised:
 * ``sphere``: the 10-D sphere ``-sum(x²)`` on [-5.12, 5.12]¹⁰;
 * ``rastrigin``: the 10-D Rastrigin function (negated) on the same box, many local optima;
 * ``quadruped-sine``: the thesis quadruped's sine gait (seed 002) as the ``quadruped-sine``
-  preset scores it (28 genes, cm/s), with its own GA settings.
+  presets score it (28 genes, cm/s), with the GA of ``quadruped-sine-ga`` (``quadruped-sine``
+  itself now runs CMA-ES, on this benchmark's evidence).
 
 The GA is the preset's (the function problems use the GA a user would set up for real
 genes: 50 individuals, tournaments of 3, uniform crossover, per-gene Gaussian mutation,
@@ -49,6 +50,8 @@ from evobots.runs.experiment import build_environment, run_seed_sequences
 
 DIM = 10
 BOX = 5.12
+#: The preset whose GA a robot problem is run with (the problem's world is the same).
+GA_PRESETS = {"quadruped-sine": "quadruped-sine-ga"}
 FUNCTION_GA = {"population": 50, "generations": 200, "selection": "tournament",
                "tournament_size": 3, "crossover": "uniform", "crossover_rate": 0.5,
                "mutation_rate": 0.1, "elitism": 2}
@@ -97,7 +100,7 @@ def run_one(problem: str, side: str, seed: int) -> dict[str, Any]:
         def evaluate(genomes: np.ndarray, gen: int) -> np.ndarray:
             return f(genomes)
     else:
-        config, _ = build_config(problem, seed=seed)
+        config, _ = build_config(GA_PRESETS.get(problem, problem), seed=seed)
         env = build_environment(config)
         space = env.space  # type: ignore[assignment]
         ga = config.optimizer

@@ -2,7 +2,7 @@
 the driver and the results database cost, to say how far more nodes help.
 
 The workload is fixed: one batch of ``--individuals`` random sine-gait genomes of the
-``quadruped-sine`` preset (7 s of simulated walking each, one physics thread per process),
+``quadruped-sine-ga`` preset (7 s of simulated walking each, one physics thread per process),
 scored side by side, the evaluators interleaved so that load drifts hit all alike, best of
 ``--repeats``:
 
@@ -59,7 +59,7 @@ WORKERS = 2
 def _config(individuals: int, seconds: float, generations: int = 60) -> Any:
     from evobots.config import build_config
 
-    config, _ = build_config("quadruped-sine", [
+    config, _ = build_config("quadruped-sine-ga", [
         f"physics.seconds={seconds}", "physics.threads=1", f"ga.population={individuals}",
         f"ga.generations={generations}", f"run.workers={WORKERS}"])
     return config
@@ -186,7 +186,7 @@ def driver(individuals: int, seconds: float, generations: int,
 
     with tempfile.TemporaryDirectory(prefix="evobots-scaling-") as tmp:
         run_dir = Path(tmp) / "run"
-        runner = RunLoop.create(config, run_dir, preset="quadruped-sine")
+        runner = RunLoop.create(config, run_dir, preset="quadruped-sine-ga")
         times = []
         while not runner.optimizer.done:
             t0 = time.perf_counter()
@@ -199,7 +199,7 @@ def driver(individuals: int, seconds: float, generations: int,
             # A sweep of its own in a shared database: a new identity every time.
             sweep = db.ensure_sweep(f"scaling-{secrets.token_hex(8)}", name="scaling",
                                     description="benchmarks/scaling.py", source="", spec="",
-                                    base="quadruped-sine", metrics=[], out=Path(tmp))
+                                    base="quadruped-sine-ga", metrics=[], out=Path(tmp))
             cells = [SimpleNamespace(name=f"r{i}", cell_label="c", overrides={}, labels={},
                                      seed=i) for i in range(5)]
             ids = db.ensure_runs(sweep, cells)

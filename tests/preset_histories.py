@@ -15,7 +15,9 @@ SHORT: dict[str, list[str]] = {
     "onemax": ["ga.population=40", "ga.generations=8"],
     "light-seeker": ["ga.population=20", "ga.generations=6"],
     "light-seeker-fixed": ["ga.population=20", "ga.generations=6"],
-    "quadruped-sine": ["ga.population=6", "ga.generations=3", "physics.seconds=1.0"],
+    "quadruped-sine": ["optimizer.population=6", "optimizer.generations=3",
+                       "physics.seconds=1.0"],
+    "quadruped-sine-ga": ["ga.population=6", "ga.generations=3", "physics.seconds=1.0"],
     "quadruped-sine-stairs": ["ga.population=6", "ga.generations=3", "physics.seconds=1.0"],
     "quadruped-cgp": ["ga.population=6", "ga.generations=3", "physics.seconds=1.0"],
     "quadruped-cgp-sensors": ["ga.population=6", "ga.generations=3", "physics.seconds=1.0"],
@@ -33,6 +35,11 @@ SHORT: dict[str, list[str]] = {
     "quadruped-map-elites": ["optimizer.population=8", "optimizer.generations=3",
                              "optimizer.cells=30", "optimizer.cvt_samples=1000",
                              "physics.seconds=1.0"],
+    "quadruped-cgp-map-elites": ["optimizer.population=8", "optimizer.generations=3",
+                                 "optimizer.cells=30", "optimizer.cvt_samples=1000",
+                                 "physics.seconds=1.0"],
+    "creature-map-elites": ["optimizer.population=6", "optimizer.generations=3",
+                            "physics.seconds=1.0"],
 }
 
 

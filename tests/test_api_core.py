@@ -45,7 +45,7 @@ def test_make_steps_any_config_form_without_io(tmp_path, monkeypatch):
 
 
 def test_make_swaps_the_optimizer_and_names_bad_input_in_its_own_words():
-    exp = evobots.make("quadruped-sine", overrides={"optimizer.kind": "cma-es",
+    exp = evobots.make("quadruped-sine-ga", overrides={"optimizer.kind": "cma-es",
                                                     "optimizer.generations": 2,
                                                     "physics.seconds": 0.5})
     assert exp.optimizer.registered_name == "cma-es" and exp.optimizer.s.population == 50

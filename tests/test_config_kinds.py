@@ -54,17 +54,17 @@ def test_a_config_of_the_earlier_form_is_today_s_and_written_so(tmp_path):
 
 
 def test_old_keys_on_the_command_line_reach_today_s_sections():
-    config, _ = build_config("quadruped-sine", ["ga.population=7", "run.evaluator=pool"])
+    config, _ = build_config("quadruped-sine-ga", ["ga.population=7", "run.evaluator=pool"])
     assert (config.optimizer.population, config.evaluator.kind) == (7, "pool")
     with pytest.raises(UserError, match=r"^--set: optimizer.population = 1: must be in"):
-        build_config("quadruped-sine", ["ga.population=1"])
+        build_config("quadruped-sine-ga", ["ga.population=1"])
     with pytest.raises(UserError, match=r"es.population: the optimizer is ga \(optimizer.kind\)"):
-        build_config("quadruped-sine", ["es.population=3"])
+        build_config("quadruped-sine-ga", ["es.population=3"])
 
 
 def test_set_kind_swaps_the_optimizer_of_any_preset_and_keeps_only_its_keys():
-    config, _ = build_config("quadruped-sine", ["optimizer.kind=cma-es"])
-    preset, _ = build_config("quadruped-sine")
+    config, _ = build_config("quadruped-sine-ga", ["optimizer.kind=cma-es"])
+    preset, _ = build_config("quadruped-sine-ga")
     assert config.optimizer.kind == "cma-es"
     # Keys both have stay (population, generations); the GA's own tuning goes.
     assert (config.optimizer.population, config.optimizer.generations) == (
@@ -72,7 +72,7 @@ def test_set_kind_swaps_the_optimizer_of_any_preset_and_keeps_only_its_keys():
     assert config.optimizer.sigma == 0.3 and "crossover_rate" not in to_toml(config)
     # A key given with the swap is checked against the new kind.
     with pytest.raises(UserError, match=r"^--set: optimizer.crossover_rate = 0.5: unknown key"):
-        build_config("quadruped-sine", ["optimizer.kind=cma-es", "optimizer.crossover_rate=0.5"])
+        build_config("quadruped-sine-ga", ["optimizer.kind=cma-es", "optimizer.crossover_rate=0.5"])
     es, _ = build_config("cgp-parity3", ["optimizer.kind=ga"])
     assert es.optimizer.kind == "ga" and es.optimizer.population == 4
     # A file of the earlier form swaps as well: its [es] keys were the old kind's.
@@ -81,7 +81,7 @@ def test_set_kind_swaps_the_optimizer_of_any_preset_and_keeps_only_its_keys():
     assert swapped.optimizer.kind == "ga" and swapped.optimizer.population == 100
     with pytest.raises(UserError, match="optimizer.kind = 'nope': must be one of cma-es, "
                                         "cma-me, es, ga, map-elites"):
-        build_config("quadruped-sine", ["optimizer.kind=nope"])
+        build_config("quadruped-sine-ga", ["optimizer.kind=nope"])
 
 
 def test_cma_es_on_genes_that_are_not_real_is_one_line():
@@ -172,8 +172,8 @@ def test_a_checkpoint_recording_the_earlier_form_resumes_and_still_catches_edits
 
 
 def test_quick_applies_the_config_s_quick_table_before_the_command_line(tmp_path, run_cli):
-    full, _ = build_config("quadruped-sine")
-    quick, _ = build_config("quadruped-sine", ["optimizer.population=12"], quick=True)
+    full, _ = build_config("quadruped-sine-ga")
+    quick, _ = build_config("quadruped-sine-ga", ["optimizer.population=12"], quick=True)
     assert (full.optimizer.generations, full.physics.seconds) == (60, 7.0)
     assert (quick.optimizer.generations, quick.physics.seconds) == (2, 1.0)
     assert quick.optimizer.population == 12  # --set wins over [quick]

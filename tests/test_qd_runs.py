@@ -66,6 +66,16 @@ def test_the_quadruped_map_preset_writes_its_map_and_every_elite_scores_as_it_ho
     assert np.array_equal(res.measures, maps["measures"][rows_of])
     shown = run_cli("show", str(out))
     assert f"map:          {n} elites in 40 cells" in shown.stdout
+    # The gallery: six different elites replayed, the first two filmed; the report shows
+    # the map, the gallery and how many elites carry labels.
+    stills = sorted((out / "elites").glob("elite-*.png"))
+    assert len(stills) == min(6, (n + 1) // 2) and (out / "elites" / "elite-0.png").exists()
+    assert len(list((out / "elites").glob("elite-*.mp4"))) == 2
+    r = run_cli("report", str(out), "--out", str(tmp_path / "report.html"))
+    assert r.returncode == 0, r.stderr
+    page = (tmp_path / "report.html").read_text()
+    assert "Map of elites" in page and 'id="archive"' in page and page.count('class="elite"') \
+        == len(stills) and f"of {n} elites carry labels" in page
 
 
 def test_a_map_killed_at_any_moment_resumes_to_the_same_map(run_cli, tmp_path):

@@ -207,9 +207,9 @@ def test_mujoco_warnings_go_to_stderr_not_to_a_log_file(tmp_path, monkeypatch, c
 def test_a_run_whose_individuals_blow_up_still_finishes():
     sets = ["robot.kp=1e7", "robot.stall_torque=1000", "robot.no_load_speed=1000",
             "physics.seconds=0.3", "ga.population=4", "ga.generations=2"]
-    ga = evolve("quadruped-sine", sets, seed=1)
+    ga = evolve("quadruped-sine-ga", sets, seed=1)
     assert ga.done and ga.best_fitness == 0.0
-    task = task_for(*sets)
+    task = task_for(*sets, preset="quadruped-sine-ga")
     assert task.world().unstable_start  # here even standing still explodes
     res = task.evaluate(task.space.sample(np.random.default_rng(0), 4), eval_keys(1, 3, 4))
     assert all("unstable" in i["labels"] for i in res.info)
@@ -254,7 +254,7 @@ def test_same_fitness_with_one_or_two_workers_and_any_thread_count():
 def test_acceptance_run_replay_and_export(run_cli, tmp_path):
     gl.require()  # the run's champion.png and the replay need headless GL
     out = tmp_path / "q"
-    r = run_cli("run", "quadruped-sine", "--seed", "2", "--set", "ga.population=6",
+    r = run_cli("run", "quadruped-sine-ga", "--seed", "2", "--set", "ga.population=6",
                 "--set", "ga.generations=2", "--set", "physics.seconds=1.5", "--out", str(out),
                 "--quiet")
     assert r.returncode == 0, r.stderr

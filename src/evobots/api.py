@@ -158,6 +158,18 @@ class Run:
         finally:
             env.close()
 
+    def adapt(self, damage: str, trials: int = 20, engine: str | None = None,
+              out: str | Path | None = None, video: bool = True) -> Any:
+        """Recover from ``damage`` (``"missing:FL"``, ``"weak:RR_hip=0.3,friction=0.3"``...)
+        by Intelligent Trial and Error over this finished run's map of elites, as
+        ``evobots adapt`` does; returns the :class:`~evobots.runs.adapt.Recovery` (its
+        trials, the best, the files written to ``out``, default the run directory)."""
+        from .runs.adapt import adapt
+
+        with _api_words("Run.adapt()", self.path, "Run.resume()"):
+            return adapt(self.path, damage, trials=trials, engine=engine,
+                         out=Path(out) if out is not None else None, video=video)
+
     def resume(self, workers: int | None = None, quiet: bool = True,
                trust: bool = False) -> Run:
         """Continue the run to its end (rewrites the outputs of a finished one).

@@ -46,6 +46,8 @@ class ReplayMedia(Artifact):
 
     replay: Path
     basename: str = "champion"
+    #: False: its still only, even where the run films its replays.
+    video: bool = True
 
 
 @dataclass(frozen=True)

@@ -220,6 +220,13 @@ class Environment(ABC):
         render files of their own and say what is slow."""
         return []
 
+    def elite_outputs(self, run_dir: Path, elites: Sequence[tuple[int, Champion]],
+                      videos: int = 0) -> Sequence[Output]:
+        """A map's gallery: outputs of the elites given as (number, champion), the first
+        ``videos`` of them filmed (physics environments replay them into ``elites/``);
+        none by default."""
+        return []
+
     def controller_outputs(self, champion: Champion) -> list[Artifact]:
         """What the champion's controller shows of itself (a CGP graph: its diagram and
         code), as artifacts."""

@@ -11,11 +11,13 @@ the evaluation's length.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, ClassVar
 
 from pydantic import Field, field_validator
 
+from ..artifacts import Output, ReplayMedia
 from ..problem import Champion, Environment
 from ..settings import Section
 from ..sim.backend import (
@@ -31,6 +33,8 @@ from ..sim.labels import known_labels
 from ..sim.plan import BodyPlan
 from ..sim.replay import Replay
 
+#: Where a map's gallery of elites goes in a run directory.
+ELITES_FOLDER = "elites"
 
 class EngineSection(Section):
     """The keys of ``[physics]`` every physics environment has."""
@@ -126,6 +130,19 @@ class PhysicsEnvironment(Environment):
         robot = run_dir / "robot.json"
         robot.write_text(plan.to_json() + "\n")
         return robot, self.replay(champion).save(run_dir / "replay.npz")
+
+    def elite_outputs(self, run_dir: Path, elites: Sequence[tuple[int, Champion]],
+                      videos: int = 0) -> list[Output]:
+        """``elites/elite-N.npz`` (each elite's replay, with its own key) and its still
+        ``elite-N.png``, the first ``videos`` also filmed (``elite-N.mp4``)."""
+        folder = run_dir / ELITES_FOLDER
+        folder.mkdir(parents=True, exist_ok=True)
+        out: list[Output] = []
+        for i, (number, champion) in enumerate(elites):
+            saved = self.replay(champion).save(folder / f"elite-{number}.npz")
+            out += [saved, ReplayMedia(saved, basename=f"{ELITES_FOLDER}/elite-{number}",
+                                       video=i < videos)]
+        return out
 
     def replay(self, champion: Champion, seconds: float | None = None,
                fps: int = 30) -> Replay:

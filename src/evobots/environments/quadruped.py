@@ -28,8 +28,9 @@ from ..artifacts import Artifact, Output, ReplayMedia
 from ..controllers.base import Controller, ControllerIO
 from ..errors import UserError
 from ..problem import Champion, EvalResult, Measure, rng_for
-from ..robots.quadruped import QuadrupedOptions, quadruped_plan
+from ..robots.quadruped import LEGS, QuadrupedOptions, quadruped_plan
 from ..settings import Section
+from ..sim import damage as harm
 from ..sim import measures as behaviour
 from ..sim.backend import (
     Integrator,
@@ -173,11 +174,20 @@ class FitnessSection(ZeroOnSection):
     zero_on: list[str] = Field(default_factory=lambda: ["back-contact", "unstable"])
 
 
+class DamageSection(Section):
+    """``[damage]``: what is broken (see :mod:`evobots.sim.damage`): ``spec`` such as
+    ``"missing:FL"`` or ``"weak:RR_hip=0.3,friction=0.3"``."""
+
+    spec: str
+
+
 class QuadrupedSettings(Section):
     physics: PhysicsSection = Field(default_factory=PhysicsSection)  # type: ignore[arg-type]
     robot: RobotSection = Field(default_factory=RobotSection)  # type: ignore[arg-type]
     terrain: TerrainSection = Field(default_factory=TerrainSection)  # type: ignore[arg-type]
     fitness: FitnessSection = Field(default_factory=FitnessSection)  # type: ignore[arg-type]
+    #: Unset (the default): the robot is whole.
+    damage: DamageSection | None = None
 
 
 @dataclass(frozen=True)
@@ -279,9 +289,24 @@ class Quadruped(PhysicsEnvironment):
     # ------------------------------------------------------------------ body
     @property
     def plan(self) -> BodyPlan:
+        """The robot, damaged as ``[damage]`` says."""
         if self._plan is None:
-            self._plan = quadruped_plan(self.settings.robot.options())
+            plan = quadruped_plan(self.settings.robot.options())
+            section = self.settings.damage
+            if section is not None:
+                plan = harm.apply(plan, self.damages(section.spec, plan))
+            self._plan = plan
         return self._plan
+
+    @staticmethod
+    def damages(spec: str, plan: BodyPlan | None = None) -> tuple[harm.Damage, ...]:
+        """The damages of ``spec`` on the quadruped (legs FL, FR, RL, RR; servos FL_hip, ...,
+        spine), or a one-line :class:`UserError` naming ``damage.spec``."""
+        plan = plan or quadruped_plan(QuadrupedOptions())
+        try:
+            return harm.parse(spec, plan, {leg: f"{leg}_shin" for leg in LEGS})
+        except harm.DamageError as e:
+            raise UserError(f"damage.spec: {e}") from None
 
     def terrain(self, key: np.ndarray | None = None) -> Terrain:
         """The terrain an individual with ``key`` is evaluated on."""

@@ -27,6 +27,7 @@ from .html_blocks import (
     escape,
     html_page,
     html_table,
+    map_html,
     svg_img,
 )
 from .sweep_data import (
@@ -158,6 +159,8 @@ def run_page(run: RunData) -> str:
     champion = champion_html(run)
     if champion:
         body += ["<h2>Champion</h2>", champion]
+    if run.media.map is not None:
+        body += map_html(run)
     for code in run.media.code:
         text = code.read_text(errors="replace")
         body += [f"<h2>{escape(code.name)}</h2>", f'<pre class="code">{escape(text)}</pre>']

@@ -45,6 +45,8 @@ img, video { max-width: 100%; height: auto; border: 1px solid #ddd; }
 .labels span { background: #fde2e2; color: #8a1c1c; border-radius: 3px; padding: 1px 6px;
                margin-right: 4px; }
 .clean { color: #2a7a2a; }
+.gallery { display: flex; flex-wrap: wrap; gap: 10px; }
+.elite { width: 300px; font-size: 13px; } .elite p { margin: 4px 0; }
 pre { background: #f6f6f6; border: 1px solid #ddd; padding: 0.6em; overflow: auto;
       max-height: 30em; font-size: 12px; }
 """
@@ -164,3 +166,43 @@ def champion_html(run: RunData) -> str:
                      f'alt="{escape(run.name)}: CGP graph">')
     media = f'<div class="champion">{"".join(parts)}</div>' if parts else ""
     return _labels(run) + media
+
+
+def map_html(run: RunData) -> list[str]:
+    """A QD run's map: its size and labelled share (in red when labels are many), the
+    picture, a gallery of elites (still or video, fitness, measures, labels) and a damage
+    recovery's plot."""
+    m = run.media.map
+    if m is None:
+        return []
+    share = m.labelled / m.elites if m.elites else 0.0
+    warn = ' class="labels"' if share >= 0.25 else ' class="labels clean"'
+    out = ["<h2>Map of elites</h2>",
+           f"<p>{m.elites} elites in {m.cells} cells ({100 * m.elites / max(m.cells, 1):.1f}%), "
+           f"measures {escape(', '.join(m.measure_names))}</p>",
+           f"<p{warn}>{m.labelled} of {m.elites} elites carry labels "
+           f"({100 * share:.0f}%)</p>"]
+    if m.picture:
+        out.append(f'<div class="figure"><img id="archive" src="{data_uri(m.picture)}" '
+                   'alt="map of elites"></div>')
+    if m.gallery:
+        cards = []
+        for e in m.gallery:
+            shown = e.video or e.still
+            media = ("" if shown is None else
+                     f'<video controls muted preload="auto" src="{data_uri(shown)}"></video>'
+                     if shown.suffix == ".mp4" else
+                     f'<img class="still" src="{data_uri(shown)}" alt="elite {e.number}">')
+            tags = ("".join(f"<span>{escape(x)}</span>" for x in e.labels)
+                    if e.labels else "no labels")
+            measures = ", ".join(f"{v:.3g}" for v in e.measures)
+            cards.append(f'<div class="elite">{media}<p>elite {e.number}: fitness '
+                         f'{e.fitness:.4g}<br>measures ({escape(measures)})</p>'
+                         f'<p class="labels{" clean" if not e.labels else ""}">{tags}</p>'
+                         "</div>")
+        out += ["<h3>Gallery</h3>", f'<div class="gallery">{"".join(cards)}</div>']
+    if m.adapt_plot:
+        out += ["<h3>Damage recovery</h3>",
+                f'<div class="figure"><img id="adapt" src="{data_uri(m.adapt_plot)}" '
+                'alt="damage recovery trials"></div>']
+    return out

@@ -48,6 +48,13 @@ def render_artifact(artifact: Artifact, run_dir: Path, *, quiet: bool = True,
 
         return [plot_fitness(artifact.rows, artifact.individuals, run_dir / "fitness.png",
                              title=artifact.title)]
+    from ..runs.adapt import AdaptTrials
+
+    if isinstance(artifact, AdaptTrials):
+        from .adapt_plot import plot_trials
+
+        return [plot_trials(artifact.trials, run_dir / "adapt.png", damage=artifact.damage,
+                            baseline=artifact.baseline, title=artifact.title)]
     if isinstance(artifact, ArchiveMap):
         import numpy as np
 
@@ -61,7 +68,8 @@ def render_artifact(artifact: Artifact, run_dir: Path, *, quiet: bool = True,
         from .video import champion_media
 
         return champion_media(Replay.load(artifact.replay), run_dir,
-                              basename=artifact.basename, quiet=quiet, video=video)
+                              basename=artifact.basename, quiet=quiet,
+                              video=video and artifact.video)
     if isinstance(artifact, FieldPaths):
         from .paths import plot_paths, write_path_gif
 

@@ -14,6 +14,7 @@ import csv
 import io
 import json
 import math
+import zipfile
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -41,6 +42,33 @@ METRIC_KEYS = {"best": "fitness", "evaluations": "evaluations",
 
 
 @dataclass(frozen=True)
+class Elite:
+    """One elite of a map's gallery: its number (``--elite N``), fitness, measures,
+    labels and media."""
+
+    number: int
+    fitness: float
+    measures: tuple[float, ...]
+    labels: tuple[str, ...]
+    still: Path | None = None
+    video: Path | None = None
+
+
+@dataclass(frozen=True)
+class MapData:
+    """A QD run's map: its size, picture and gallery, and a damage recovery's plot."""
+
+    elites: int
+    cells: int
+    measure_names: tuple[str, ...]
+    #: How many elites carry any label (cheats, falls).
+    labelled: int
+    picture: Path | None = None
+    gallery: tuple[Elite, ...] = ()
+    adapt_plot: Path | None = None
+
+
+@dataclass(frozen=True)
 class Media:
     """The files a run directory has for people to look at (None: not there)."""
 
@@ -49,6 +77,8 @@ class Media:
     diagram: Path | None = None
     fitness_plot: Path | None = None
     code: tuple[Path, ...] = ()
+    #: A quality-diversity run's map (None for the others).
+    map: MapData | None = None
 
 
 @dataclass(frozen=True)
@@ -179,7 +209,42 @@ def _media(root: Path) -> Media:
         return next((root / n for n in names if (root / n).is_file()), None)
 
     return Media(first(STILLS), first(VIDEOS), first(DIAGRAMS), first(["fitness.png"]),
-                 tuple(root / n for n in CODE if (root / n).is_file()))
+                 tuple(root / n for n in CODE if (root / n).is_file()), _map(root))
+
+
+def _map(root: Path) -> MapData | None:
+    """The map of a QD run directory (archive.npz: data, read without pickles), with the
+    gallery's files under elites/; None without one or where it cannot be read."""
+    try:
+        with np.load(root / "archive.npz", allow_pickle=False) as z:
+            a = {k: z[k] for k in ("fitness", "measures", "cells", "measure_names",
+                                   "labels", "label_names") if k in z.files}
+    except (OSError, ValueError, zipfile.BadZipFile, KeyError):
+        return None
+    if "fitness" not in a or "cells" not in a:
+        return None
+    n = len(a["fitness"])
+    labels = np.asarray(a.get("labels", np.zeros((n, 0))), dtype=bool).reshape(n, -1)
+    names = [str(x) for x in a.get("label_names", [])]
+    gallery = []
+    for still in sorted((root / "elites").glob("elite-*.png"),
+                        key=lambda p: int(p.stem.partition("-")[2] or 0)):
+        number = still.stem.partition("-")[2]
+        if not number.isdigit() or int(number) >= n:
+            continue
+        k = int(number)
+        video = next((still.with_suffix(s) for s in (".mp4", ".gif")
+                      if still.with_suffix(s).is_file()), None)
+        gallery.append(Elite(k, float(a["fitness"][k]),
+                             tuple(float(v) for v in np.ravel(a["measures"][k])),
+                             tuple(nm for nm, on in zip(names, labels[k], strict=False) if on),
+                             still, video))
+    adapt = root / "adapt.png"
+    picture = root / "archive.png"
+    return MapData(n, int(a["cells"]), tuple(str(x) for x in a.get("measure_names", [])),
+                   int(labels.any(axis=1).sum()) if labels.size else 0,
+                   picture if picture.is_file() else None, tuple(gallery),
+                   adapt if adapt.is_file() else None)
 
 
 def load_run(run_dir: Path, name: str | None = None, root: Path | None = None,

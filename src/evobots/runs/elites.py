@@ -52,3 +52,22 @@ def elite_at(arrays: dict[str, np.ndarray], i: int, seed: int,
     }
     return Champion(genome, float(arrays["fitness"][i]), gen, idx,
                     np.array([seed, gen, idx], dtype=np.int64), info)
+
+
+def gallery_rows(arrays: dict[str, np.ndarray], k: int = 6) -> list[int]:
+    """Up to ``k`` elites (rows, best first in the archive) to show: the best, then, among
+    the better half, each the farthest in measure space from those already picked, so the
+    gallery shows different behaviours rather than the best one's neighbours."""
+    n = len(arrays["fitness"])
+    if not n or k <= 0:
+        return []
+    lo, hi = arrays["ranges"][:, 0], arrays["ranges"][:, 1]
+    points = (np.asarray(arrays["measures"]) - lo) / np.where(hi > lo, hi - lo, 1.0)
+    pool = np.arange(max(1, (n + 1) // 2))
+    picked = [0]
+    while len(picked) < min(k, len(pool)):
+        dist = np.min(np.linalg.norm(points[pool, None, :] - points[None, picked, :], axis=2),
+                      axis=1)
+        dist[picked] = -1.0
+        picked.append(int(pool[int(np.argmax(dist))]))
+    return picked

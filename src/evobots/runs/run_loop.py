@@ -39,6 +39,7 @@ from ..registry import STORES
 from ..sim.backend import available_cores
 from .config_record import UNRESULTED_KEYS as UNRESULTED_KEYS  # read from here too
 from .config_record import config_record, first_change, shown_value
+from .elites import elite_at, gallery_rows
 from .experiment import Evaluate, Experiment, build_optimizer
 from .generation_stats import nan_count
 from .store import RunStore, atomic_write_text, compress_sizes, expand_sizes
@@ -46,6 +47,8 @@ from .store import RunStore, atomic_write_text, compress_sizes, expand_sizes
 #: Seconds between two checkpoints: a run of many short generations (a (1+4)-ES) spends
 #: its time evolving, not rewriting the checkpoint; resuming cuts the logs back to it.
 CHECKPOINT_SECONDS = 1.0
+#: A map's gallery: how many elites a finished QD run replays (stills), and films.
+GALLERY, GALLERY_VIDEOS = 6, 2
 
 
 def default_run_dir(name: str) -> Path:
@@ -399,6 +402,11 @@ class RunLoop:
                 saved = self.store.write_archive(archive)
                 items += [saved, ArchiveMap(saved, title=history.title)]
             items += self.environment.write_outputs(root, champ, quiet=quiet)
+            if archive is not None:
+                rows = gallery_rows(archive, GALLERY)
+                items += self.environment.elite_outputs(
+                    root, [(r, elite_at(archive, r, self.config.seed, space)) for r in rows],
+                    videos=GALLERY_VIDEOS)
             items += self.environment.controller_outputs(champ)
             outputs = render(items, root, quiet=quiet, video=self.config.run.video)
             # best.json last: it marks the run finished, so a run killed while its video

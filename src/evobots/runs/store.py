@@ -52,7 +52,8 @@ OWNED = (
     "robot.json", "replay.npz", "champion.png", "champion.mp4", "champion.gif",
     "cgp.svg", "cgp.png", "controller.c", "controller.py",
     "replay.mp4", "replay.gif", "champion.xml", "champion.urdf", "dna.csv", "best.dna-csv",
-    "crosscheck.json", "archive.npz", "archive.png",
+    "crosscheck.json", "archive.npz", "archive.png", "adapt.json", "adapt.png",
+    "recovered.npz", "recovered.png", "recovered.mp4",
 )
 #: The first line of a run's config.toml (see :func:`evobots.config.run_config_header`).
 RUN_CONFIG_HEADER = "# evobots run config"
@@ -179,6 +180,14 @@ class RunStore:
             for path in (self.root / name, self.root / f".{name}.tmp"):
                 if path.is_file() or path.is_symlink():
                     path.unlink()
+        # A map's gallery (elites/elite-N.npz, .png, .mp4, .gif), and its folder if empty.
+        gallery = self.root / "elites"
+        if gallery.is_dir() and not gallery.is_symlink():
+            for path in gallery.glob("elite-*"):
+                if path.suffix in (".npz", ".png", ".mp4", ".gif") and path.is_file():
+                    path.unlink()
+            with contextlib.suppress(OSError):
+                gallery.rmdir()
 
     def damaged(self, what: str) -> UserError:
         """The one-line refusal of a damaged run directory."""

@@ -261,6 +261,9 @@ class Actuator:
     - ``mode="velocity"``: a velocity motor (PyBullet's ``VELOCITY_CONTROL``, seed 001's
       motors): torque = clip(kp · (target speed − speed), ±torque_limit), the target speed
       being the controller's target in [-1, 1] times ``speed_limit`` rad/s.
+
+    ``locked``: the servo is stuck at target 0 (mid-range; a velocity servo holds still)
+    whatever the controller asks, a broken motor (:mod:`evobots.sim.damage`).
     """
 
     name: str
@@ -269,6 +272,7 @@ class Actuator:
     torque_limit: float
     speed_limit: float
     mode: ServoMode = "position"
+    locked: bool = False
 
     def __post_init__(self) -> None:
         if self.kp <= 0 or self.torque_limit <= 0 or self.speed_limit <= 0:

@@ -227,7 +227,9 @@ def ctrl_maps(plan: BodyPlan) -> tuple[np.ndarray, np.ndarray]:
     (mid 0, half its speed limit)."""
     mid, half = np.zeros(len(plan.actuators)), np.zeros(len(plan.actuators))
     for i, a in enumerate(plan.actuators):
-        if a.mode == "velocity":
+        if a.locked:  # stuck at target 0 (mid-range, or standing still)
+            mid[i] = 0.0 if a.mode == "velocity" else plan.joint(a.joint).mid
+        elif a.mode == "velocity":
             half[i] = a.speed_limit
         else:
             j = plan.joint(a.joint)

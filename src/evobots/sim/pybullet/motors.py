@@ -43,7 +43,8 @@ def apply_targets(world: PybulletWorld, targets: np.ndarray) -> None:
         # as one setJointMotorControl2 each, so the same motors when the step runs.
         p.setJointMotorControlArray(
             robot, [hinge_index[sv.joint[i]] for i in sv.velocities], p.VELOCITY_CONTROL,
-            targetVelocities=[ut[i] * sv.speed[i] for i in sv.velocities],
+            targetVelocities=[0.0 if i in sv.locked else ut[i] * sv.speed[i]
+                              for i in sv.velocities],
             forces=[sv.torque[i] for i in sv.velocities], physicsClientId=c)
     if not sv.positions:
         return

@@ -35,6 +35,8 @@ class Servos:
     torque: tuple[float, ...]
     speed: tuple[float, ...]
     gain: tuple[float, ...]  # POSITION_CONTROL positionGain
+    #: Actuator indices of the locked servos (stuck at target 0, see Actuator.locked).
+    locked: tuple[int, ...] = ()
     #: Actuator indices of the position servos and of the velocity servos.
     positions: tuple[int, ...] = ()
     velocities: tuple[int, ...] = ()
@@ -126,7 +128,9 @@ def plan_servos(plan: BodyPlan, physics: PhysicsOptions) -> Servos:
         joint=tuple(hinges.index(a.joint) for a in plan.actuators),
         position=tuple(a.mode == "position" for a in plan.actuators),
         mid=np.array([j.mid for j in joints]),
-        half=np.array([j.half_range for j in joints]),
+        # A locked servo is stuck at target 0 (see Actuator.locked).
+        half=np.array([0.0 if a.locked else j.half_range
+                       for a, j in zip(plan.actuators, joints, strict=True)]),
         lower=np.array([j.lower for j in joints]),
         upper=np.array([j.upper for j in joints]),
         torque=tuple(a.torque_limit for a in plan.actuators),
@@ -136,6 +140,7 @@ def plan_servos(plan: BodyPlan, physics: PhysicsOptions) -> Servos:
         gain=tuple(a.kp * physics.timestep / a.back_emf_damping for a in plan.actuators),
         positions=tuple(i for i, a in enumerate(plan.actuators) if a.mode == "position"),
         velocities=tuple(i for i, a in enumerate(plan.actuators) if a.mode != "position"),
+        locked=tuple(i for i, a in enumerate(plan.actuators) if a.locked),
     )
 
 
