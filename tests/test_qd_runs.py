@@ -4,6 +4,7 @@ it holds; and a map asked of an environment without measures says what to set.""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -139,3 +140,24 @@ def test_sets_of_measures_reach_the_environment():
     env = build_environment(config)
     names, ranges = env.measure_space()
     assert names == ["heading", "body-height"] and ranges.shape == (2, 2)
+
+
+def test_a_sweep_of_maps_compares_their_coverage_and_qd_score(run_cli, tmp_path):
+    spec = tmp_path / "maps.toml"
+    spec.write_text('base = "light-seeker-fixed"\nseeds = 2\nname = "e{emitters}-{seed:02d}"\n'
+                    'metrics = ["best", "coverage", "qd_score"]\n[set]\n'
+                    '"optimizer.kind" = "map-elites"\n'
+                    '"environment.measures" = ["final-position"]\n'
+                    '"optimizer.population" = 20\n"optimizer.generations" = 8\n'
+                    '"optimizer.cells" = 50\n[grid]\n'
+                    '"optimizer.emitters" = [2, 4]\n')
+    out = tmp_path / "sweep"
+    r = run_cli("sweep", str(spec), "--out", str(out), "--quiet")
+    assert r.returncode == 0, r.stderr
+    r = run_cli("report", str(out))
+    assert r.returncode == 0, r.stderr
+    page = (out / "report.html").read_text()
+    assert "coverage" in page and "qd_score" in page
+    best = [json.loads(p.read_text()) for p in out.glob("*/best.json")]
+    assert len(best) == 4 and all(0 < b["coverage"] <= 1 and b["archive_size"] >= 1
+                                  for b in best)

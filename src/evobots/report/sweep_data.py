@@ -38,7 +38,8 @@ FINISHED = "finished"
 #: The best.json key of each metric a sweep may compare (sweep.json's ``metrics``).
 METRIC_KEYS = {"best": "fitness", "evaluations": "evaluations",
                "evaluations_to_success": "evaluations_to_success",
-               "generations": "generations", "wall_s": "wall_s"}
+               "generations": "generations", "wall_s": "wall_s",
+               "coverage": "coverage", "qd_score": "qd_score", "archive_size": "archive_size"}
 
 
 @dataclass(frozen=True)

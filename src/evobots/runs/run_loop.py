@@ -392,6 +392,8 @@ class RunLoop:
             "stop_reason": self.stop_reason,
             "evaluations_to_success": self.evaluations_to_success(),
             "wall_s": round(sum(r["wall_s"] for r in self.rows), 3),
+            # A map's coverage, QD-score and size (a QD optimizer's history columns).
+            **self.optimizer.metrics(),
         }
         root = self.store.root
         try:

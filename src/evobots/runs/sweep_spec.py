@@ -158,6 +158,9 @@ METRICS = {
                               "target_fitness, empty without success (runs.evaluations_to_success)",
     "generations": "generations the run took (runs.generations)",
     "wall_s": "the run's evaluation time in seconds (runs.wall_s)",
+    "coverage": "a map's share of cells filled (best.json; map-elites and cma-me runs)",
+    "qd_score": "a map's QD-score, the sum of its elites' fitness (best.json)",
+    "archive_size": "how many elites a map holds (best.json)",
 }
 
 
