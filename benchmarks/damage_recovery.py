@@ -56,7 +56,7 @@ def make_map(seed: int, work: Path, quick: bool, workers: int,
     if (out / "checkpoint").exists():
         evobots.open_run(out).resume(workers=workers)
         return out
-    overrides: dict[str, Any] = {"run.video": False}
+    overrides: dict[str, Any] = {"run.video": False, "run.gallery": 0}
     if generations:
         overrides["optimizer.generations"] = generations
     evobots.run("quadruped-map-elites", seed=seed, out=out, workers=workers, quick=quick,

@@ -33,13 +33,16 @@ from typing import Any
 import numpy as np
 
 
-def overhead(generations: int, seconds: float) -> dict[str, Any]:
+def overhead(generations: int, seconds: float, quick: bool = False) -> dict[str, Any]:
     import mujoco
 
     import evobots
 
-    exp = evobots.make("quadruped-map-elites", seed=0, overrides={
-        "physics.seconds": seconds, "physics.threads": 1})
+    overrides: dict[str, Any] = {"physics.seconds": seconds, "physics.threads": 1}
+    if quick:
+        overrides |= {"optimizer.population": 20, "optimizer.cells": 50,
+                      "optimizer.cvt_samples": 2000}
+    exp = evobots.make("quadruped-map-elites", seed=0, overrides=overrides)
     env = exp.environment
     # Once per run, outside the steady state: the CVT's k-means, and a first generation
     # (ribs' numba kernels compile at their first call, MuJoCo's model at its first use).
@@ -92,7 +95,8 @@ def overhead(generations: int, seconds: float) -> dict[str, Any]:
 def mapped(kind: str, seed: int, generations: int, workers: int, quick: bool) -> dict[str, Any]:
     import evobots
 
-    overrides: dict[str, Any] = {"optimizer.generations": generations, "run.video": False}
+    overrides: dict[str, Any] = {"optimizer.generations": generations, "run.video": False,
+                                 "run.gallery": 0}
     if kind == "cma-me":
         overrides |= {"optimizer.kind": "cma-me", "optimizer.emitters": 5,
                       "optimizer.sigma": 0.1}
@@ -121,7 +125,8 @@ def main(argv: list[str] | None = None) -> int:
     out: dict[str, Any] = {"machine": {"cpus": __import__("os").cpu_count(),
                                        "python": platform.python_version()}}
     if args.part in ("overhead", "both"):
-        o = overhead(2 if args.quick else args.generations, 0.5 if args.quick else 7.0)
+        o = overhead(2 if args.quick else args.generations, 0.5 if args.quick else 7.0,
+                     args.quick)
         out["overhead"] = o
         print(f"overhead: {o['evaluations']} evaluations of {o['seconds']:g} s, 1 thread: "
               f"optimizer {o['optimizer_s']:.3f} s, environment {o['environment_s']:.2f} s, "

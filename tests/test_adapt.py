@@ -144,7 +144,7 @@ def quick_map(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("map") / "run"
     assert main(["run", "quadruped-map-elites", "--quick", "--out", str(out), "--quiet",
-                 "--set", "run.video=false"]) == 0
+                 "--set", "run.video=false", "--set", "run.gallery=0"]) == 0
     return out
 
 

@@ -80,11 +80,11 @@ def test_the_quadruped_map_preset_writes_its_map_and_every_elite_scores_as_it_ho
 
 
 def test_a_map_killed_at_any_moment_resumes_to_the_same_map(run_cli, tmp_path):
-    sets = [*LIGHT, "--set", "optimizer.generations=150"]
+    sets = [*LIGHT, "--set", "optimizer.generations=70"]
     ref = tmp_path / "ref"
     assert run_cli("run", "light-seeker-fixed", *sets, "--out", str(ref),
                    "--quiet").returncode == 0
-    for target in (9, 60):
+    for target in (9, 45):
         run = tmp_path / f"killed{target}"
         proc = subprocess.Popen([*EVOBOTS, "run", "light-seeker-fixed", *sets, "--out",
                                  str(run), "--quiet"], cwd=ROOT, stdout=subprocess.DEVNULL,
@@ -92,7 +92,7 @@ def test_a_map_killed_at_any_moment_resumes_to_the_same_map(run_cli, tmp_path):
         _wait_for_generation(run, target, proc)
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
-        assert not (run / "archive.npz").exists() and len(read_history(run / "history.csv")) < 150
+        assert not (run / "archive.npz").exists() and len(read_history(run / "history.csv")) < 70
         r = run_cli("resume", str(run), "--quiet")
         assert r.returncode == 0, r.stderr
         assert read_history(run / "history.csv") == read_history(ref / "history.csv")

@@ -20,6 +20,9 @@ class RunSection(Section):
     #: Render the champion's video (false: its still only; software GL renders a 10 s
     #: video in tens of seconds, too slow for every run of a quick sweep).
     video: bool = True
+    #: A map's gallery: how many of its elites a finished QD run replays into elites/
+    #: (stills; the first two filmed too, with ``video``); 0: none.
+    gallery: int = Field(6, ge=0, le=1000)
 
 
 class EvaluatorSection(Section):

@@ -130,7 +130,7 @@ def adapt(run_dir: Path, damage: str, *, trials: int = 20, engine: str | None = 
                             time.perf_counter() - t0)
         recovery.outputs = _write(recovery, env, elite_at(arrays, best_row, seed, space),
                                   out or run_dir, video=video, quiet=quiet,
-                                  title=f"{runner.preset} (seed {seed}), {damage}")
+                                  title=f"{runner.preset} (seed {seed})")
     finally:
         env.close()
         runner.environment.close()

@@ -47,8 +47,8 @@ from .store import RunStore, atomic_write_text, compress_sizes, expand_sizes
 #: Seconds between two checkpoints: a run of many short generations (a (1+4)-ES) spends
 #: its time evolving, not rewriting the checkpoint; resuming cuts the logs back to it.
 CHECKPOINT_SECONDS = 1.0
-#: A map's gallery: how many elites a finished QD run replays (stills), and films.
-GALLERY, GALLERY_VIDEOS = 6, 2
+#: How many of a map's gallery (``run.gallery`` elites, replayed as stills) are filmed.
+GALLERY_VIDEOS = 2
 
 
 def default_run_dir(name: str) -> Path:
@@ -404,8 +404,8 @@ class RunLoop:
                 saved = self.store.write_archive(archive)
                 items += [saved, ArchiveMap(saved, title=history.title)]
             items += self.environment.write_outputs(root, champ, quiet=quiet)
-            if archive is not None:
-                rows = gallery_rows(archive, GALLERY)
+            if archive is not None and self.config.run.gallery:
+                rows = gallery_rows(archive, self.config.run.gallery)
                 items += self.environment.elite_outputs(
                     root, [(r, elite_at(archive, r, self.config.seed, space)) for r in rows],
                     videos=GALLERY_VIDEOS)
