@@ -169,7 +169,8 @@ def test_adapt_prints_its_trials_and_writes_the_recovery(run_cli, quick_map, tmp
 
 def test_adapt_refuses_what_it_cannot_do_in_one_line(run_cli, quick_map, tmp_path):
     r = run_cli("adapt", str(quick_map), "--damage", "missing:XX")
-    assert r.returncode == 2 and "no leg 'XX'" in r.stderr and r.stderr.count("\n") == 1
+    assert r.returncode == 2 and r.stderr.count("\n") == 1
+    assert "--damage missing:XX: no leg 'XX'" in r.stderr
     ga = tmp_path / "ga"
     assert run_cli("run", "onemax", "--quick", "--out", str(ga), "--quiet").returncode == 0
     r = run_cli("adapt", str(ga), "--damage", "missing:FL")

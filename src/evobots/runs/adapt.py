@@ -75,7 +75,11 @@ def damaged_environment(runner: RunLoop, damage: str, engine: str | None = None
     data["damage"] = {"spec": damage}
     if engine is not None:
         data.setdefault("physics", {})["engine"] = engine
-    env = environment_for(validate(data, "--damage"), data)
+    try:
+        env = environment_for(validate(data, "--damage"), data)
+    except UserError as e:
+        # The spec was given as --damage, not written in a config.
+        raise UserError(str(e).replace("damage.spec: ", "--damage ", 1)) from None
     env.require()
     return env
 
