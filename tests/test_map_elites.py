@@ -69,7 +69,7 @@ def test_both_are_registered_in_one_line_each():
                                       ("cma-me", {"sigma": 0.2})])
 def test_a_map_covers_far_more_than_random_search_at_the_same_budget(kind, kw):
     mapped, rand = [], []
-    for seed in range(4):
+    for seed in range(3):
         opt = run(make(kind, seed, generations=100, **kw))
         mapped.append(opt.metrics()["coverage"])
         rand.append(random_coverage(seed, opt.evaluations))

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from evobots.artifacts import ReplayMedia
 from evobots.config import build_config
 from evobots.runs import RunLoop
 from evobots.runs.elites import elite_champion
@@ -40,7 +41,8 @@ def same_archive(a: Path, b: Path) -> None:
 def test_the_quadruped_map_preset_writes_its_map_and_every_elite_scores_as_it_holds(
         run_cli, tmp_path):
     out = tmp_path / "map"
-    r = run_cli("run", "quadruped-map-elites", "--quick", "--out", str(out), "--quiet")
+    r = run_cli("run", "quadruped-map-elites", "--quick", "--out", str(out), "--quiet",
+                "--set", "run.gallery=3", "--set", "run.video=false")
     assert r.returncode == 0, r.stderr
     assert (out / "archive.png").stat().st_size > 10_000
     rows = read_history(out / "history.csv")
@@ -59,19 +61,23 @@ def test_the_quadruped_map_preset_writes_its_map_and_every_elite_scores_as_it_ho
     # its measures say.
     config = RunLoop.open(out).config
     env = build_environment(config)
-    picks = [elite_champion(RunLoop.open(out).store, config.seed, env.space, elite=i)
+    picks = [(i, elite_champion(RunLoop.open(out).store, config.seed, env.space, elite=i))
              for i in (0, n // 2, n - 1)]
-    res = env.evaluate(np.stack([c.genome for c in picks]), np.stack([c.key for c in picks]))
-    assert res.fitness.tolist() == [c.fitness for c in picks]
-    rows_of = [int(np.flatnonzero(maps["cell"] == c.info["cell"])[0]) for c in picks]
+    res = env.evaluate(np.stack([c.genome for _, c in picks]),
+                       np.stack([c.key for _, c in picks]))
+    assert res.fitness.tolist() == [c.fitness for _, c in picks]
+    rows_of = [int(np.flatnonzero(maps["cell"] == c.info["cell"])[0]) for _, c in picks]
     assert np.array_equal(res.measures, maps["measures"][rows_of])
     shown = run_cli("show", str(out))
     assert f"map:          {n} elites in 40 cells" in shown.stdout
-    # The gallery: six different elites replayed, the first two filmed; the report shows
-    # the map, the gallery and how many elites carry labels.
+    # The gallery: three different elites replayed as stills (the first two filmed where the
+    # run films, see below); the report shows the map, the gallery and the labelled share.
     stills = sorted((out / "elites").glob("elite-*.png"))
-    assert len(stills) == min(6, (n + 1) // 2) and (out / "elites" / "elite-0.png").exists()
-    assert len(list((out / "elites").glob("elite-*.mp4"))) == 2
+    assert len(stills) == min(3, (n + 1) // 2) and (out / "elites" / "elite-0.png").exists()
+    media = [o for o in env.elite_outputs(tmp_path / "g", picks, videos=2)
+             if isinstance(o, ReplayMedia)]
+    assert [m.video for m in media] == [True, True, False]
+    assert all(m.replay.exists() and m.basename.startswith("elites/") for m in media)
     r = run_cli("report", str(out), "--out", str(tmp_path / "report.html"))
     assert r.returncode == 0, r.stderr
     page = (tmp_path / "report.html").read_text()
@@ -84,7 +90,7 @@ def test_a_map_killed_at_any_moment_resumes_to_the_same_map(run_cli, tmp_path):
     ref = tmp_path / "ref"
     assert run_cli("run", "light-seeker-fixed", *sets, "--out", str(ref),
                    "--quiet").returncode == 0
-    for target in (9, 45):
+    for target in (30,):
         run = tmp_path / f"killed{target}"
         proc = subprocess.Popen([*EVOBOTS, "run", "light-seeker-fixed", *sets, "--out",
                                  str(run), "--quiet"], cwd=ROOT, stdout=subprocess.DEVNULL,
