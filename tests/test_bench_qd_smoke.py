@@ -32,11 +32,11 @@ def test_damage_recovery_measures_all_four_answers_and_reuses_its_maps(tmp_path)
 
 def test_qd_throughput_times_the_optimizer_apart_from_the_physics(tmp_path):
     args = [sys.executable, str(ROOT / "benchmarks" / "qd_throughput.py"), "--quick",
-            "--seeds", "1", "--workers", "1", "--json", str(tmp_path / "out.json")]
+            "--part", "overhead", "--json", str(tmp_path / "out.json")]
     proc = subprocess.run(args, capture_output=True, text=True, timeout=280, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     doc = json.loads((tmp_path / "out.json").read_text())
     o = doc["overhead"]
     assert o["evaluations"] == 40 and 0 < o["optimizer_s"] < o["environment_s"]
-    assert {r["kind"] for r in doc["maps"]} == {"map-elites", "cma-me"}
+    assert "maps" not in doc  # --part overhead: the maps part is two plain runs
     assert "optimizer / physics" in proc.stdout

@@ -70,7 +70,7 @@ def test_evaluate_prints_the_frameworks_own_distance(tmp_path, capsys):
     csv = write_dna_csv(dna, tmp_path / "elite_0.csv")
     assert main(["import-dna", str(csv), "--gene-spec", spec, "--out", str(tmp_path / "d"),
                  "--engine", "pybullet", "--mode", "compat", "--terrain", "flat",
-                 "--fitness", "framework-distance"]) == 0
+                 "--fitness", "framework-distance", "--set", "run.video=false"]) == 0
     assert main(["evaluate", str(tmp_path / "d"), "--engine", "pybullet", "--mode",
                  "compat", "--terrain", "flat"]) == 0
     out = capsys.readouterr().out
