@@ -37,9 +37,10 @@ from ..genomes import GenomeSpace
 from .base import Optimizer, OptimizerSettings, as_is
 from .object_state import restore, snapshot
 
-#: The extra per-elite fields the archive keeps: where each elite was measured.
-ORIGIN_FIELDS = {"origin_generation": ((), np.int64), "origin_index": ((), np.int64),
-                 "labels": ((), np.int64)}
+#: The extra per-elite fields the archive keeps: where each elite was measured (its
+#: evaluation key's generation and index) and its labels, as bits.
+ELITE_FIELDS = {"origin_generation": ((), np.int64), "origin_index": ((), np.int64),
+                "labels": ((), np.int64)}
 
 
 class MapElitesSettings(OptimizerSettings):
@@ -180,7 +181,7 @@ class MapElites(Optimizer):
         seed = self._seed()
         common: dict[str, Any] = {"solution_dim": dim, "ranges": ranges, "seed": seed,
                                   "qd_score_offset": s.qd_offset, "dtype": np.float64,
-                                  "extra_fields": ORIGIN_FIELDS}
+                                  "extra_fields": ELITE_FIELDS}
         if s.archive == "grid":
             grid = s.grid or [max(1, round(s.cells ** (1 / len(ranges))))] * len(ranges)
             if len(grid) != len(ranges):

@@ -48,10 +48,18 @@ class IntelligentTrialAndError:
             raise ValueError("one prior fitness per point, and at least one point")
         top = float(np.max(np.abs(self.prior)))
         self.scale = top if top > 0 else 1.0
+        #: The posterior of the trials so far (how many, mean, std): ask, stop_reason and
+        #: a caller's prediction all read it, and the GP is fitted once per trial.
+        self._posterior: tuple[int, np.ndarray, np.ndarray] | None = None
 
     # ------------------------------------------------------------------ the model
     def posterior(self) -> tuple[np.ndarray, np.ndarray]:
         """Every elite's expected fitness and its standard deviation, in fitness units."""
+        if self._posterior is None or self._posterior[0] != len(self.tried):
+            self._posterior = (len(self.tried), *self._fit())
+        return self._posterior[1].copy(), self._posterior[2].copy()
+
+    def _fit(self) -> tuple[np.ndarray, np.ndarray]:
         mean = self.prior / self.scale
         std = np.ones(len(mean))
         if self.tried:

@@ -125,7 +125,10 @@ def adapt(run_dir: Path, damage: str, *, trials: int = 20, engine: str | None = 
             if report:
                 report(trial)
         best_row, best_value = ite.best()
-        champ = runner.champion()
+        # The best as the optimizer holds it: a map's environment is static, so that is the
+        # champion, and re-scoring it on the whole robot would only repeat its simulation.
+        champ = runner.experiment.best
+        assert champ is not None
         whole = env.evaluate(champ.genome[None], champ.key[None])
         baseline = {"fitness_intact": float(champ.fitness),
                     "fitness_damaged": float(whole.fitness[0])}
