@@ -19,6 +19,7 @@ with bootstrap 95% intervals, the trials, and the wall time of each answer.
     python benchmarks/damage_recovery.py --generations 100     # smaller maps (10,000 each)
     python benchmarks/damage_recovery.py --quick               # tiny maps, for a smoke test
     python benchmarks/damage_recovery.py --work runs/dr --json out.json
+    python benchmarks/damage_recovery.py --work runs/dr --alpha 0.7   # a variant, same maps
 
 Maps are kept in ``--work`` (default ``runs/damage-recovery``) and reused by a rerun.
 docs/qd.md has the results.
@@ -64,20 +65,29 @@ def make_map(seed: int, work: Path, quick: bool, workers: int,
     return out
 
 
+def variant(alpha: float, length_scale: float) -> str:
+    """The folder-name tag of trial and error's settings: none for the paper's."""
+    return "" if (alpha, length_scale) == (0.9, 0.4) else f"-a{alpha:g}-l{length_scale:g}"
+
+
 def answers(run_dir: Path, damage: str, seed: int, trials: int, work: Path,
-            quick: bool) -> dict[str, Any]:
+            quick: bool, alpha: float = 0.9, length_scale: float = 0.4) -> dict[str, Any]:
     """The four answers to ``damage`` on the map in ``run_dir``: fitness, evaluations and
-    wall time of each."""
+    wall time of each; trial and error stops at ``alpha`` with its kernel's
+    ``length_scale``."""
     import evobots
+    from evobots.algorithms.trial_and_error import TrialSettings
     from evobots.runs import RunLoop
     from evobots.runs.adapt import adapt, damaged_environment
     from evobots.runs.elites import elite_at
 
-    out: dict[str, Any] = {"map": run_dir.name, "seed": seed, "damage": damage}
+    out: dict[str, Any] = {"map": run_dir.name, "seed": seed, "damage": damage,
+                           "alpha": alpha, "length_scale": length_scale}
     t0 = time.perf_counter()
     slug = damage.replace(":", "-").replace("=", "-").replace(",", "+")
-    rec = adapt(run_dir, damage, trials=trials, out=work / f"adapt-{run_dir.name}-{slug}",
-                video=False)
+    rec = adapt(run_dir, damage, trials=trials,
+                out=work / f"adapt-{run_dir.name}-{slug}{variant(alpha, length_scale)}",
+                settings=TrialSettings(alpha=alpha, length_scale=length_scale), video=False)
     k = len(rec.trials)
     out["ite"] = {"fitness": rec.best["measured"], "evaluations": k,
                   "stop": rec.stop_reason, "wall_s": round(time.perf_counter() - t0, 3)}
@@ -186,6 +196,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--maps", type=int, default=5, help="maps (seeds 0..N-1), default 5")
     ap.add_argument("--damages", nargs="+", default=list(DAMAGES))
     ap.add_argument("--trials", type=int, default=20, help="trial and error's limit")
+    ap.add_argument("--alpha", type=float, default=0.9,
+                    help="trial and error stops at this fraction of the best upper bound "
+                    "(default 0.9, the paper's)")
+    ap.add_argument("--length-scale", type=float, default=0.4,
+                    help="the kernel's length scale (default 0.4, the paper's)")
     ap.add_argument("--workers", type=int, default=2, help="workers making each map")
     ap.add_argument("--generations", type=int, help="each map's generations of 100 genomes "
                     "(default the preset's 200)")
@@ -201,13 +216,15 @@ def main(argv: list[str] | None = None) -> int:
     if cache.exists():
         for line in cache.read_text().splitlines():
             r = json.loads(line)
-            done[(r["seed"], r["damage"])] = r
+            done[(r["seed"], r["damage"], r.get("alpha", 0.9),
+                  r.get("length_scale", 0.4))] = r
     for seed in range(args.maps):
         run_dir = make_map(seed, args.work, args.quick, args.workers, args.generations)
         for damage in args.damages:
-            r = done.get((seed, damage))
+            r = done.get((seed, damage, args.alpha, args.length_scale))
             if r is None:
-                r = answers(run_dir, damage, seed, args.trials, args.work, args.quick)
+                r = answers(run_dir, damage, seed, args.trials, args.work, args.quick,
+                            args.alpha, args.length_scale)
                 with cache.open("a") as f:
                     f.write(json.dumps(r) + "\n")
             rows.append(r)
@@ -216,6 +233,8 @@ def main(argv: list[str] | None = None) -> int:
                   f"{r['random']['fitness']:.3g}, re-evolved {r['reevolve']['fitness']:.3g}",
                   file=sys.stderr, flush=True)
     summary = summarise(rows)
+    summary["settings"] = {"alpha": args.alpha, "length_scale": args.length_scale,
+                           "trials": args.trials}
     summary["machine"] = {"cpus": __import__("os").cpu_count(), "python":
                           platform.python_version(), "wall_s": round(time.perf_counter() - t0, 1)}
     print(markdown(summary))

@@ -175,3 +175,7 @@ def test_adapt_refuses_what_it_cannot_do_in_one_line(run_cli, quick_map, tmp_pat
     assert run_cli("run", "onemax", "--quick", "--out", str(ga), "--quiet").returncode == 0
     r = run_cli("adapt", str(ga), "--damage", "missing:FL")
     assert r.returncode == 2 and "no archive.npz" in r.stderr
+    for flag, value in (("--alpha", "1.5"), ("--alpha", "nan"), ("--length-scale", "0")):
+        r = run_cli("adapt", str(quick_map), "--damage", "missing:FL", flag, value)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1
+        assert f"argument {flag}: {value}: must be in" in r.stderr

@@ -12,7 +12,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from .argtypes import whole
+from .argtypes import above, whole
 
 
 def register(sub: Any) -> None:
@@ -24,6 +24,12 @@ def register(sub: Any) -> None:
                    "spine-locked, friction=F (several joined by commas)")
     p.add_argument("--trials", type=whole(1, 100_000), default=20, metavar="N",
                    help="at most this many trials (default 20)")
+    p.add_argument("--alpha", type=above(0.0, 1.0), default=0.9, metavar="A",
+                   help="stop once the best trial reaches this fraction of the highest upper "
+                   "bound left (default 0.9, the paper's)")
+    p.add_argument("--length-scale", type=above(0.0, 100.0), default=0.4, metavar="L",
+                   help="the Matern kernel's length scale in the map's unit measure space "
+                   "(default 0.4, the paper's)")
     p.add_argument("--engine", choices=("mujoco", "pybullet"),
                    help="simulate the damaged robot on this engine (default the run's)")
     p.add_argument("--out", type=Path, metavar="DIR",
@@ -33,6 +39,7 @@ def register(sub: Any) -> None:
 
 
 def cmd_adapt(args: argparse.Namespace) -> int:
+    from ..algorithms.trial_and_error import TrialSettings
     from ..runs.adapt import adapt
 
     def show(t: dict[str, Any]) -> None:
@@ -42,7 +49,9 @@ def cmd_adapt(args: argparse.Namespace) -> int:
               f"{t['intact']:.4g}){labels}", flush=True)
 
     result = adapt(args.run_dir, args.damage, trials=args.trials, engine=args.engine,
-                   out=args.out, report=show, video=not args.no_video, quiet=False)
+                   out=args.out, report=show,
+                   settings=TrialSettings(alpha=args.alpha, length_scale=args.length_scale),
+                   video=not args.no_video, quiet=False)
     b, base = result.best, result.baseline
     print(f"stopped after {len(result.trials)} trials ({result.stop_reason}): elite "
           f"{b['elite']} scores {b['measured']:.4g} on the damaged robot, where the intact "

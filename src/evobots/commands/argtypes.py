@@ -23,16 +23,21 @@ def whole(low: int, high: int | None = None) -> Callable[[str], int]:
     return parse
 
 
-def seconds(high: float) -> Callable[[str], float]:
-    """A duration in seconds, in (0, ``high``]."""
+def above(low: float, high: float) -> Callable[[str], float]:
+    """A number in (``low``, ``high``]."""
 
     def parse(text: str) -> float:
         try:
             v = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-        if not 0 < v <= high:
-            raise argparse.ArgumentTypeError(f"{text}: must be in (0, {high:g}]")
+        if not low < v <= high:
+            raise argparse.ArgumentTypeError(f"{text}: must be in ({low:g}, {high:g}]")
         return v
 
     return parse
+
+
+def seconds(high: float) -> Callable[[str], float]:
+    """A duration in seconds, in (0, ``high``]."""
+    return above(0.0, high)
