@@ -3,9 +3,17 @@ in-process."""
 
 from __future__ import annotations
 
+import os
+
+# OpenBLAS picks its kernels by CPU: on an AVX-512 machine np.linalg.eigh (CMA-ES's
+# covariance) rounds otherwise than on an AVX2 one, and a preset's recorded history
+# (tests/fixtures/histories) parts from the second generation on. The AVX2 kernels run on
+# every x86-64 CI machine; set before numpy loads OpenBLAS, and inherited by every process a
+# test starts. The README says the same to users.
+os.environ.setdefault("OPENBLAS_CORETYPE", "Haswell")
+
 import csv
 import gc
-import os
 import subprocess
 import sys
 import warnings
