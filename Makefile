@@ -31,9 +31,12 @@ demo: system-deps $(STAMP)
 	$(BIN)/evobots run $(DEMO) $(DEMO_ARGS) --out runs/demo --force
 
 # -rfEs: pytest's summary of failures and errors, plus each skip's reason (a GL test names
-# the packages it is missing).
+# the packages it is missing). -n: the suite runs on TEST_WORKERS processes (pytest-xdist),
+# a test file to each in turn, so a file's module fixtures are made once; 2 keeps it under
+# 10 minutes on 2 cores. `make test TEST_WORKERS=0` runs it in this one process.
+TEST_WORKERS ?= 2
 test: system-deps $(STAMP)
-	$(BIN)/python -m pytest -rfEs
+	$(BIN)/python -m pytest -rfEs -n $(TEST_WORKERS) --dist loadfile
 
 # lint-imports checks the layers of docs/architecture.md (the contracts in .importlinter).
 lint: $(STAMP)

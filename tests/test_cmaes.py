@@ -63,12 +63,17 @@ def test_ipop_restarts_double_the_population_and_beat_one_search_on_rastrigin():
     plain, ipop = [], []
     for seed in range(5):
         plain.append(run(make(seed=seed, n=4, population=8, generations=500), rastrigin))
+        asked: list[np.ndarray] = []
         ipop.append(run(make(seed=seed, n=4, population=8, generations=500, restarts=6),
-                        rastrigin))
+                        rastrigin, asked))
+        # Each search asks 8 x 2^k genomes a generation, k = 0, 1, ... in turn (a run may
+        # end just as a restart begins, before its first ask).
+        sizes = [len(a) for a in asked]
+        searches = [sizes[0]] + [b for a, b in zip(sizes, sizes[1:], strict=False) if b != a]
+        assert searches == [8 * 2**k for k in range(len(searches))]
+        assert ipop[-1].restart in (len(searches) - 1, len(searches))
     assert all(o.stop_reason() == "converged" for o in plain)
     assert max(o.restart for o in ipop) >= 1
-    grown = [o for o in ipop if o.restart]
-    assert all(len(o.population) == round(8 * 2.0 ** o.restart) for o in grown)
     # One search stops in a local optimum of the 4-D Rastrigin; restarts find better ones.
     assert all(b.best_fitness >= a.best_fitness for a, b in zip(plain, ipop, strict=True))
     assert np.median([o.best_fitness for o in ipop]) > np.median([o.best_fitness
