@@ -38,6 +38,7 @@ SHORT: dict[str, list[str]] = {
     "quadruped-cgp-map-elites": ["optimizer.population=8", "optimizer.generations=3",
                                  "optimizer.cells=30", "optimizer.cvt_samples=1000",
                                  "physics.seconds=1.0"],
+    "gym-pendulum": ["optimizer.generations=4", "gym.episodes=2", "gym.test_episodes=0"],
     "creature-map-elites": ["optimizer.population=6", "optimizer.generations=3",
                             "physics.seconds=1.0"],
 }

@@ -203,7 +203,10 @@ class Environment(ABC):
         """
 
     def initial_population(self, rng: np.random.Generator, n: int) -> np.ndarray:
-        """Generation 0; random unless the environment's settings seed it."""
+        """Generation 0; random (or as its controller encoding starts) unless the
+        environment's settings seed it."""
+        if self.controllers:
+            return self.encoding.initial_population(rng, n)
         return self.space.sample(rng, n)
 
     def decode(self, genome: np.ndarray) -> dict[str, Any]:

@@ -118,11 +118,14 @@ ENVIRONMENTS: Registry[Any] = Registry("environment", {
     "quadruped": "evobots.environments.quadruped:Quadruped",
     "creature": "evobots.environments.creature:Creature",
     "symbolic": "evobots.environments.symbolic:Symbolic",
+    "gymnasium": "evobots.environments.gymnasium_env:GymnasiumEnvironment",
 })
 CONTROLLERS: Registry[Any] = Registry("controller", {
     "sine": "evobots.controllers.sine:SineEncoding",
     "blocks": "evobots.controllers.block_program:BlocksEncoding",
     "cgp": "evobots.controllers.cgp:CGPEncoding",
+    "linear": "evobots.controllers.policy:LinearEncoding",
+    "mlp": "evobots.controllers.policy:MLPEncoding",
 })
 EVALUATORS: Registry[Any] = Registry("evaluator", {
     "serial": "evobots.evaluation.base:Serial",

@@ -181,6 +181,11 @@ class Encoding(ABC):
         """A human-readable phenotype of one genome, for best.json."""
         return {}
 
+    def initial_population(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """Generation 0 (its first row is where CMA-ES centres its first search): random
+        over the genome space unless the encoding knows a better start."""
+        return self.space.sample(rng, n)
+
     def artifacts(self, genome: np.ndarray, note: str = "") -> list[Artifact]:
         """What shows or carries one genome's controller (a CGP graph, drawn as a diagram
         and written as code for :attr:`export_formats`), for report/ to render; ``note``
