@@ -101,14 +101,17 @@ def test_every_named_sweep_assembles_its_runs():
     """The thesis's matrix (seed 002, chapter 4) and seed 001's Table 1: every cell of every
     named sweep is a valid config, named as the thesis names its runs."""
     names = sweep_names()
-    assert len([n for n in names if n.startswith("thesis-")]) == 10
+    # Chapter 4's ten, and the future work of chapter 5 (symmetry, 5 seeds a cell).
+    future = {"thesis-symmetry"}
+    assert len([n for n in names if n.startswith("thesis-") and n not in future]) == 10
+    assert future <= set(names)
     assert "creature-table1" in names
     assert len(load_sweep("creature-table1").cells()) == 8 * 3
     for name in names:
         sweep = load_sweep(name)
         cells = sweep.cells()
         assert sweep.run_count() == len(cells)  # what --max-runs compares, counted ahead
-        assert len({c.seed for c in cells}) == 3
+        assert len({c.seed for c in cells}) == (5 if name in future else 3)
         for c in cells:
             build_config(sweep.spec.base, seed=c.seed, overrides=c.overrides)
         quick = sweep.cells(quick=True)

@@ -220,7 +220,8 @@ def _sets(functions) -> str:
 
 
 def test_every_thesis_sweep_has_its_stairs_rows_under_its_own_physics():
-    thesis = [n for n in sweep_names() if n.startswith("thesis-")]
+    # Chapter 4's sweeps (thesis-symmetry is chapter 5's future work, tests/test_symmetry.py).
+    thesis = [n for n in sweep_names() if n.startswith("thesis-") and n != "thesis-symmetry"]
     assert set(thesis) == set(TABLE_4_1)
     for name in thesis:
         cells = load_sweep(name).cells()

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
@@ -140,6 +140,10 @@ class ControllerIO:
     #: The inputs are the problem itself (fitness cases: parity rows, regression points),
     #: so a controller always reads them, whatever its settings say about sensors.
     fixed_inputs: bool = False
+    #: Ways the outputs can be coupled (``controller.symmetry``), by name: each follower
+    #: output as (follower, leader, phase offset in cycles), positions in ``outputs``. A
+    #: quadruped offers its legs' trot, pace, bound and mirror.
+    couplings: dict[str, tuple[tuple[int, int, float], ...]] = field(default_factory=dict)
 
     @property
     def n_inputs(self) -> int:

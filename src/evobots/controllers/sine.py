@@ -17,6 +17,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
+from ..errors import UserError
 from ..genomes import RealSpace
 from ..settings import Section
 from .base import ArrayController, Controller, ControllerIO, Encoding, at_most
@@ -151,10 +152,18 @@ class SineGenome:
         return head | {"joints": joints}
 
 
+#: ``controller.symmetry``: free joints, or a coupling the environment offers
+#: (:attr:`ControllerIO.couplings`; the quadruped's legs: seed 002, 5.1.1 and 5.2.1).
+Symmetry = Literal["free", "trot", "pace", "bound", "mirror"]
+
+
 class SineSettings(Section):
     """``[controller] kind = "sine"``: the sine-gait genome."""
 
     kind: Literal["sine"] = "sine"
+    #: Couple the outputs: a follower joint moves as its leader, its phase offset by the
+    #: coupling's (half a cycle between the pairs of a trot), and has no genes of its own.
+    symmetry: Symmetry = "free"
     shared_frequency: bool = True
     offsets: bool = True
     min_hz: float = Field(0.2, gt=0, le=20)
@@ -168,23 +177,65 @@ class SineSettings(Section):
         return self
 
 
+def coupling(io: ControllerIO, symmetry: str) -> tuple[tuple[int, int, float], ...]:
+    """The (follower, leader, phase) rows of ``controller.symmetry``, or a one-line error
+    when the environment offers no such coupling."""
+    if symmetry == "free":
+        return ()
+    if symmetry not in io.couplings:
+        offered = ", ".join(["free", *io.couplings])
+        raise UserError(f"controller.symmetry = {symmetry!r}: this environment's outputs "
+                        f"couple as {offered}")
+    return io.couplings[symmetry]
+
+
 class SineEncoding(Encoding):
-    """An open-loop sine gait per output (it reads no sensors)."""
+    """An open-loop sine gait per output (it reads no sensors); with ``symmetry``, one per
+    free output, the coupled ones following their leaders."""
 
     Settings = SineSettings
 
     def __init__(self, settings: SineSettings, io: ControllerIO) -> None:
         super().__init__(settings, io)
         s = settings
-        self.genome = SineGenome(io.n_outputs, s.shared_frequency, s.offsets,
+        self.coupled = coupling(io, s.symmetry)
+        followers = {f for f, _, _ in self.coupled}
+        #: The outputs with genes of their own, in output order.
+        self.free = np.array([j for j in range(io.n_outputs) if j not in followers],
+                             dtype=np.int64)
+        self.genome = SineGenome(len(self.free), s.shared_frequency, s.offsets,
                                  (s.min_hz, s.max_hz), s.sigma)
 
     @property
     def space(self) -> RealSpace:
         return self.genome.space()
 
+    def parameters(self, genomes: np.ndarray) -> dict[str, np.ndarray]:
+        """Every output's ``(n, J)`` frequency, amplitude, phase and offset: a follower's
+        are its leader's, its phase shifted by the coupling's offset."""
+        p = self.genome.split(genomes)
+        if not self.coupled:
+            return p
+        n, full = len(p["amplitude"]), {}
+        for k, v in p.items():
+            full[k] = np.zeros((n, self.io.n_outputs))
+            full[k][:, self.free] = v
+        for f, lead, phase in self.coupled:
+            for k in full:
+                full[k][:, f] = full[k][:, lead]
+            full["phase"][:, f] = np.mod(full["phase"][:, lead] + phase, 1.0)
+        return full
+
     def controller(self, genomes: np.ndarray, keys: np.ndarray | None = None) -> SineGait:
-        return self.genome.controller(genomes)
+        p = self.parameters(genomes)
+        return SineGait(p["amplitude"], p["frequency"], p["phase"], p["offset"])
 
     def decode(self, genome: np.ndarray) -> dict[str, Any]:
-        return self.genome.describe(genome, self.io.outputs)
+        names = tuple(self.io.outputs[j] for j in self.free)
+        out = self.genome.describe(genome, names)
+        if self.coupled:
+            out["symmetry"] = self.settings.symmetry
+            out["followers"] = {self.io.outputs[f]: {"leader": self.io.outputs[lead],
+                                                     "phase_offset": phase}
+                                for f, lead, phase in self.coupled}
+        return out

@@ -28,7 +28,7 @@ from ..artifacts import Artifact, Output, ReplayMedia
 from ..controllers.base import Controller, ControllerIO
 from ..errors import UserError
 from ..problem import Champion, EvalResult, Measure, rng_for
-from ..robots.quadruped import LEGS, QuadrupedOptions, quadruped_plan
+from ..robots.quadruped import LEGS, QuadrupedOptions, joint_couplings, quadruped_plan
 from ..settings import Section
 from ..sim import damage as harm
 from ..sim import measures as behaviour
@@ -156,6 +156,11 @@ class TerrainSection(Section):
                            length=self.corridor_length)
 
 
+#: The physics labels (sim/labels.py), then the gait's own: ``lame``, a leg that barely
+#: moves (seed 002, 5.1.1: gaits "that somewhat resemble crippled animals").
+QUADRUPED_LABELS = (*LABELS, "lame")
+
+
 class FitnessSection(ZeroOnSection):
     """``[fitness]``: what counts as walking well."""
 
@@ -164,13 +169,17 @@ class FitnessSection(ZeroOnSection):
     #: Score only progress along this heading (degrees from the robot's forward axis, +x);
     #: unset (or "any") = distance in any direction, as in the thesis.
     heading_deg: float | None = Field(None, ge=-360, le=360)
+    #: Reward symmetry (seed 002, 5.2.1): the fitness times (1 - w + w × the gait's
+    #: symmetry score, see sim/measures.py gait_symmetry); 0 leaves it alone, 1 scores
+    #: speed times symmetry.
+    symmetry_reward: float = Field(0.0, ge=0.0, le=1.0)
 
     @field_validator("heading_deg", mode="before")
     @classmethod
     def _any(cls, v: Any) -> Any:
         return None if isinstance(v, str) and v.strip().lower() == "any" else v
     #: The labels ``zero_on`` may name; the anti-cheat sensor's by default (4.4).
-    labels: ClassVar[tuple[str, ...]] = LABELS
+    labels: ClassVar[tuple[str, ...]] = QUADRUPED_LABELS
     zero_on: list[str] = Field(default_factory=lambda: ["back-contact", "unstable"])
 
 
@@ -234,7 +243,7 @@ class Quadruped(PhysicsEnvironment):
     renamed: ClassVar[dict[str, str]] = {"physics.backend": "physics.engine"}
     export_formats: ClassVar[tuple[str, ...]] = ("mjcf",)
     thresholds: ClassVar[LabelThresholds] = LabelThresholds()
-    label_names: ClassVar[tuple[str, ...]] = LABELS
+    label_names: ClassVar[tuple[str, ...]] = QUADRUPED_LABELS
     measures: ClassVar[dict[str, Measure]] = {
         "duty-factor": Measure(("FL", "FR", "RL", "RR"), ((0.0, 1.0),) * 4,
                                "the fraction of the time each foot touches the ground"),
@@ -276,9 +285,11 @@ class Quadruped(PhysicsEnvironment):
         names = SensorLayout.from_plan(self.plan).names
         outputs = tuple(a.joint for a in self.plan.actuators)
         columns = self.sensor_columns()
+        couplings = joint_couplings(outputs)
         if columns is None:
-            return ControllerIO(names, outputs, self.physics.control_dt)
-        return SelectedIO(tuple(names[i] for i in columns), outputs, self.physics.control_dt)
+            return ControllerIO(names, outputs, self.physics.control_dt, couplings=couplings)
+        return SelectedIO(tuple(names[i] for i in columns), outputs, self.physics.control_dt,
+                          couplings=couplings)
 
     def controller(self, genomes: np.ndarray) -> Controller:
         """The controllers of a batch of genomes (reading only the sensors they select)."""
@@ -384,6 +395,9 @@ class Quadruped(PhysicsEnvironment):
         f = self.settings.fitness
         m = measure(traj, self.physics.control_dt, self.thresholds)
         labels = labels_from(m, self.thresholds)
+        symmetry = self.symmetry(traj) if m["finite"] else None
+        if symmetry is not None and symmetry["lame"]:
+            labels.append("lame")
         disp = displacement(traj) if m["finite"] else np.zeros(2)
         if f.heading_deg is None:
             progress = float(np.linalg.norm(disp))
@@ -392,6 +406,9 @@ class Quadruped(PhysicsEnvironment):
             progress = max(0.0, float(disp[0] * math.cos(h) + disp[1] * math.sin(h)))
         seconds = self.settings.physics.seconds
         value = progress if f.measure == "distance" else 100.0 * progress / seconds
+        if f.symmetry_reward:
+            score = symmetry["score"] if symmetry is not None else 0.0
+            value *= 1.0 - f.symmetry_reward + f.symmetry_reward * score
         zeroed = "unstable" in labels or any(lb in labels for lb in f.zero_on)
         info = {
             "distance": round(float(np.linalg.norm(disp)), 5),
@@ -405,7 +422,21 @@ class Quadruped(PhysicsEnvironment):
             "min_up": round(m["min_up"], 4),
             "zeroed": zeroed,
         }
+        if symmetry is not None:
+            info["symmetry"] = symmetry
         return (0.0 if zeroed else value), info
+
+    def symmetry(self, traj: Trajectory) -> dict[str, Any] | None:
+        """How symmetric the walk was (:func:`evobots.sim.measures.gait_symmetry` of the
+        legs' joint angles); None for a robot without every leg's angle sensors."""
+        names = SensorLayout.from_plan(self.plan).names
+        legs = {}
+        for leg in LEGS:
+            cols = [f"{leg}_{part}_angle" for part in ("hip", "knee")]
+            if not all(c in names for c in cols) or traj.sensors.shape[1] != len(names):
+                return None
+            legs[leg] = traj.sensors[:, [names.index(c) for c in cols]]
+        return behaviour.gait_symmetry(legs)
 
     # ------------------------------------------------------------------ outputs
     def replay(self, champion: Champion, seconds: float | None = None, fps: int = 30) -> Replay:

@@ -35,11 +35,22 @@ VIDEOS = ("champion.mp4", "champion.gif", "replay.mp4", "replay.gif", "path.gif"
 DIAGRAMS = ("cgp.svg", "cgp.png")
 CODE = ("controller.c", "controller.py", "best.lasm")
 FINISHED = "finished"
-#: The best.json key of each metric a sweep may compare (sweep.json's ``metrics``).
-METRIC_KEYS = {"best": "fitness", "evaluations": "evaluations",
-               "evaluations_to_success": "evaluations_to_success",
-               "generations": "generations", "wall_s": "wall_s",
-               "coverage": "coverage", "qd_score": "qd_score", "archive_size": "archive_size"}
+#: Where in best.json each metric a sweep may compare is (sweep.json's ``metrics``).
+METRIC_KEYS: dict[str, tuple[str, ...]] = {
+    "best": ("fitness",), "evaluations": ("evaluations",),
+    "evaluations_to_success": ("evaluations_to_success",),
+    "generations": ("generations",), "wall_s": ("wall_s",),
+    "coverage": ("coverage",), "qd_score": ("qd_score",), "archive_size": ("archive_size",),
+    "symmetry": ("info", "symmetry", "score"),
+}
+
+
+def _metric(best: Mapping[str, Any], path: tuple[str, ...]) -> float:
+    """The number at ``path`` in best.json, NaN where there is none."""
+    v: Any = best
+    for key in path:
+        v = v.get(key) if isinstance(v, Mapping) else None
+    return float(v) if isinstance(v, int | float) and not isinstance(v, bool) else math.nan
 
 
 @dataclass(frozen=True)
@@ -270,8 +281,7 @@ def load_run(run_dir: Path, name: str | None = None, root: Path | None = None,
     labels = (tuple(str(x) for x in info["labels"])
               if isinstance(info.get("labels"), list) else None)
     ets = best.get("evaluations_to_success")
-    metrics = {m: float(v) if isinstance(v := best.get(key), int | float) else math.nan
-               for m, key in METRIC_KEYS.items()} if best else {}
+    metrics = {m: _metric(best, path) for m, path in METRIC_KEYS.items()} if best else {}
     return RunData(
         name=label, path=run_dir, seed=summary.seed, status=status,
         fitness=summary.fitness if status == FINISHED else (

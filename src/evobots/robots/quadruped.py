@@ -88,6 +88,31 @@ LEGS = ("FL", "FR", "RL", "RR")
 #: Actuated joints in controller-output order: the 8 leg joints, then the central joint.
 JOINTS = tuple(f"{leg}_{part}" for leg in LEGS for part in ("hip", "knee")) + ("spine",)
 
+#: Couplings of the legs (``controller.symmetry``; seed 002, 5.1.1 and 5.2.1: Miikkulainen
+#: grouped legs into trot, canter and bound to force symmetry): per coupling, each follower
+#: leg as (follower, leader, phase offset in cycles). A follower's joints move as its
+#: leader's, the offset later; the spine stays free.
+LEG_COUPLINGS: dict[str, tuple[tuple[str, str, float], ...]] = {
+    "trot": (("RR", "FL", 0.0), ("FR", "FL", 0.5), ("RL", "FL", 0.5)),
+    "pace": (("RL", "FL", 0.0), ("FR", "FL", 0.5), ("RR", "FL", 0.5)),
+    "bound": (("FR", "FL", 0.0), ("RL", "FL", 0.5), ("RR", "FL", 0.5)),
+    "mirror": (("FR", "FL", 0.5), ("RR", "RL", 0.5)),
+}
+
+
+def joint_couplings(outputs: tuple[str, ...]) -> dict[str, tuple[tuple[int, int, float], ...]]:
+    """:data:`LEG_COUPLINGS` as (follower, leader, phase) positions in ``outputs``, the
+    controller's joint names, for the couplings whose legs are all there."""
+    out = {}
+    for name, legs in LEG_COUPLINGS.items():
+        rows = [(outputs.index(f"{f}_{part}"), outputs.index(f"{lead}_{part}"), phase)
+                for f, lead, phase in legs for part in ("hip", "knee")
+                if f"{f}_{part}" in outputs and f"{lead}_{part}" in outputs]
+        if len(rows) == 2 * len(legs):
+            out[name] = tuple(rows)
+    return out
+
+
 SERVO_MASS = 0.0546
 BODY_RGBA = (0.92, 0.92, 0.88, 1.0)
 REAR_RGBA = (0.85, 0.88, 0.95, 1.0)

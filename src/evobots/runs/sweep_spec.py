@@ -161,6 +161,8 @@ METRICS = {
     "coverage": "a map's share of cells filled (best.json; map-elites and cma-me runs)",
     "qd_score": "a map's QD-score, the sum of its elites' fitness (best.json)",
     "archive_size": "how many elites a map holds (best.json)",
+    "symmetry": "the champion's gait symmetry score, 0 to 1 (best.json info.symmetry; "
+                "quadruped runs)",
 }
 
 

@@ -40,8 +40,9 @@ def write_outputs(sweep: Sweep, out: Path, cells: list[Cell],
     md, text = out / "table.md", out / "table.csv"
     if sweep.spec.table == "cells":
         groups = cell_groups(cells, rows)
-        md.write_text(cells_markdown(sweep, groups))
-        text.write_text(cells_csv(sweep, groups))
+        gait = {r.run: _gait(s.best) for r, s in zip(rows, summaries, strict=True)}
+        md.write_text(cells_markdown(sweep, groups, gait))
+        text.write_text(cells_csv(sweep, groups, gait))
     else:
         md.write_text(table_markdown(sweep, rows))
         text.write_text(table_csv(rows))
@@ -103,6 +104,29 @@ class Group:
                              "counted"] if waiting else [])])
 
 
+def _gait(best: Any) -> tuple[float, bool] | None:
+    """A quadruped champion's gait symmetry score and whether it is lame (best.json's
+    ``info.symmetry``), None for another run or one without best.json."""
+    info = best.get("info") if isinstance(best, dict) else None
+    sym = info.get("symmetry") if isinstance(info, dict) else None
+    if not isinstance(sym, dict) or not isinstance(sym.get("score"), int | float):
+        return None
+    return float(sym["score"]), bool(sym.get("lame"))
+
+
+def _gait_columns(sweep: Sweep, g: Group, gait: dict[str, tuple[float, bool] | None]
+                  ) -> list[str] | None:
+    """A cell's mean symmetry score and how many of its champions are lame, for a sweep
+    whose metrics name ``symmetry``; None for the others."""
+    if "symmetry" not in sweep.spec.metrics:
+        return None
+    seen = [v for r in g.rows if _counted(r) and (v := gait.get(r.run)) is not None]
+    if not seen:
+        return ["-", "-"]
+    return [f"{sum(v[0] for v in seen) / len(seen):.3f}",
+            f"{sum(v[1] for v in seen)} of {len(seen)}"]
+
+
 def cell_groups(cells: list[Cell], rows: list[RunRow]) -> list[Group]:
     groups: dict[tuple[tuple[str, str], ...], Group] = {}
     for c, r in zip(cells, rows, strict=True):
@@ -117,19 +141,27 @@ def _columns(sweep: Sweep, groups: list[Group]) -> dict[str, str]:
             and k not in sweep.spec.quick}
 
 
-def cells_markdown(sweep: Sweep, groups: list[Group]) -> str:
+#: The gait columns a sweep whose metrics name ``symmetry`` adds to its cells table.
+GAIT_HEADS = ["Symmetry (mean)", "Lame champions"]
+
+
+def cells_markdown(sweep: Sweep, groups: list[Group],
+                   gait: dict[str, tuple[float, bool] | None] | None = None) -> str:
     """One row per cell: its columns, the average best fitness over the seeds with its 95%
-    interval, the seeds, and the labels of its champions."""
+    interval, the seeds, and the labels of its champions (and, for a sweep comparing
+    ``symmetry``, its champions' mean symmetry score and how many are lame)."""
     cols = _columns(sweep, groups)
-    heads = [*cols, "Average Best Fitness", "95% CI", "Seeds", "Note"]
+    extra = GAIT_HEADS if "symmetry" in sweep.spec.metrics else []
+    heads = [*cols, "Average Best Fitness", "95% CI", *extra, "Seeds", "Note"]
     lines = [f"# {sweep.spec.description or sweep.label}", "",
              "| " + " | ".join(heads) + " |",
              "|" + "---:|" * (len(heads) - 1) + "---|"]
     for g in groups:
         mean, lo, hi = g.stats()
         vals = [value_label(g.value(k)) for k in cols.values()]
+        more = _gait_columns(sweep, g, gait or {}) or []
         lines.append("| " + " | ".join([*vals, f"{mean:.4g}", f"[{lo:.4g}, {hi:.4g}]",
-                                        _seeds(g), g.note()]) + " |")
+                                        *more, _seeds(g), g.note()]) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -139,15 +171,17 @@ def _seeds(g: Group) -> str:
     return str(n) if n == len(g.rows) else f"{n} of {len(g.rows)}"
 
 
-def cells_csv(sweep: Sweep, groups: list[Group]) -> str:
+def cells_csv(sweep: Sweep, groups: list[Group],
+              gait: dict[str, tuple[float, bool] | None] | None = None) -> str:
     cols = _columns(sweep, groups)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow([*cols, "Average Best Fitness", "CI Low", "CI High", "Seeds", "Note"])
+    extra = GAIT_HEADS if "symmetry" in sweep.spec.metrics else []
+    w.writerow([*cols, "Average Best Fitness", "CI Low", "CI High", *extra, "Seeds", "Note"])
     for g in groups:
         mean, lo, hi = g.stats()
         w.writerow([*(g.value(k) for k in cols.values()), repr(mean), repr(lo), repr(hi),
-                    g.counted(), g.note()])
+                    *(_gait_columns(sweep, g, gait or {}) or []), g.counted(), g.note()])
     return buf.getvalue()
 
 
