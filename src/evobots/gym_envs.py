@@ -65,6 +65,17 @@ class _Stepped(gymnasium.Env[np.ndarray, np.ndarray]):
 
     name = "evobots"
 
+    def _preset(self, preset: str, overrides: dict[str, Any] | None, kind: type,
+                what: str) -> Any:
+        """The evobots environment of ``preset`` with ``overrides``, refused in one line
+        unless it is a ``kind``."""
+        config, _ = build_config(preset, overrides=dict(overrides or {}))
+        env = environment_for(config)
+        if not isinstance(env, kind):
+            raise UserError(f"{self.name}: preset {preset!r} is a "
+                            f"{config.environment.kind}, not {what}")
+        return env
+
     def reset(self, *, seed: int | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         # The start is the settled robot, the same for every episode: the seed has nothing
@@ -135,11 +146,7 @@ class QuadrupedEnv(_Stepped):
                  overrides: dict[str, Any] | None = None) -> None:
         from .environments.quadruped import Quadruped
 
-        config, _ = build_config(preset, overrides=dict(overrides or {}))
-        env = environment_for(config)
-        if not isinstance(env, Quadruped):
-            raise UserError(f"{self.name}: preset {preset!r} is a "
-                            f"{config.environment.kind}, not a quadruped")
+        env = self._preset(preset, overrides, Quadruped, "a quadruped")
         if env.per_individual:
             raise UserError(f"{self.name}: terrain.layout = 'individual' draws a terrain "
                             "per genome; use the run's layout")
@@ -187,11 +194,7 @@ class CreatureEnv(_Stepped):
                  overrides: dict[str, Any] | None = None) -> None:
         from .environments.creature import Creature
 
-        config, _ = build_config(preset, overrides=dict(overrides or {}))
-        env = environment_for(config)
-        if not isinstance(env, Creature):
-            raise UserError(f"{self.name}: preset {preset!r} is a "
-                            f"{config.environment.kind}, not a creature")
+        env = self._preset(preset, overrides, Creature, "a creature")
         if env.framework:
             raise UserError(f"{self.name}: physics.mode = 'compat' runs the framework on "
                             "PyBullet; use a MuJoCo preset")

@@ -157,7 +157,7 @@ class TerrainSection(Section):
 
 
 #: The physics labels (sim/labels.py), then the gait's own: ``lame``, a leg that barely
-#: moves (seed 002, 5.1.1: gaits "that somewhat resemble crippled animals").
+#: moves (seed 002, 2.3.3: gaits that "somewhat resembles crippled animals").
 QUADRUPED_LABELS = (*LABELS, "lame")
 
 
