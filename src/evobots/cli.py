@@ -21,8 +21,8 @@ from . import __version__
 from .errors import Terminated, UserError
 
 #: Command modules under evobots.commands, in help order.
-COMMAND_MODULES = ("core", "viewing", "physics", "adapt", "creatures", "behaviour",
-                   "sweeps", "report")
+COMMAND_MODULES = ("core", "viewing", "physics", "adapt", "robustness", "creatures",
+                   "behaviour", "sweeps", "report")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -32,6 +32,7 @@ from ..robots.quadruped import LEGS, QuadrupedOptions, joint_couplings, quadrupe
 from ..settings import Section
 from ..sim import damage as harm
 from ..sim import measures as behaviour
+from ..sim import reality_gap as reality
 from ..sim.backend import (
     Integrator,
     PhysicsOptions,
@@ -46,6 +47,7 @@ from ..sim.labels import (
     measure,
 )
 from ..sim.plan import BodyPlan
+from ..sim.reality_gap import Gap
 from ..sim.replay import Replay
 from ..sim.sensors import SENSOR_GROUPS, SensorLayout
 from ..sim.terrain import Terrain, TerrainSpec
@@ -53,6 +55,9 @@ from .physics import EngineSection, PhysicsEnvironment, ZeroOnSection
 
 #: Random stream of terrain layouts (apart from anything else seeded by a key or the run).
 TERRAIN_STREAM = 0x7E22
+#: Stream of rng_for that draws an individual's reality gap (its robot's perturbation and
+#: its sensors' noise).
+GAP_STREAM = 0x6A9
 # The config sections take their defaults from the engine-side dataclasses, so every number
 # is written (and documented) once.
 _PHYSICS, _ROBOT, _TERRAIN = PhysicsOptions(), QuadrupedOptions(), TerrainSpec()
@@ -190,6 +195,30 @@ class DamageSection(Section):
     spec: str
 
 
+class RobustnessSection(Section):
+    """``[robustness]``: the reality gap (seed 001, 6.2; Jakobi's noise), see
+    :mod:`evobots.sim.reality_gap`. ``mode = "train"`` perturbs every evaluation (domain
+    randomisation), each individual's draw its own; ``"test"`` leaves training alone and
+    gives ``evobots robustness`` its defaults."""
+
+    mode: Literal["train", "test"] = "test"
+    #: Uniform factors 1 ± this: each link's mass, the ground's friction, each servo's torque.
+    mass: float = Field(0.1, ge=0.0, lt=1.0)
+    friction: float = Field(0.2, ge=0.0, lt=1.0)
+    strength: float = Field(0.2, ge=0.0, lt=1.0)
+    #: Gaussian noise on every sensor reading (std, in the controller's sensor units).
+    sensor_noise: float = Field(0.02, ge=0.0, le=10.0)
+    #: Control steps between a target and the servo acting on it.
+    latency: int = Field(1, ge=0, le=100)
+    #: The servos' dead band, a fraction of each joint's range (an AX-12's compliance
+    #: margin of 1 of its 1,024 steps over 300 degrees, about 1% of a 90 degree joint).
+    dead_band: float = Field(0.01, ge=0.0, le=0.5)
+
+    def gap(self) -> Gap:
+        return Gap(self.mass, self.friction, self.strength, self.sensor_noise, self.latency,
+                   self.dead_band)
+
+
 class QuadrupedSettings(Section):
     physics: PhysicsSection = Field(default_factory=PhysicsSection)  # type: ignore[arg-type]
     robot: RobotSection = Field(default_factory=RobotSection)  # type: ignore[arg-type]
@@ -197,6 +226,8 @@ class QuadrupedSettings(Section):
     fitness: FitnessSection = Field(default_factory=FitnessSection)  # type: ignore[arg-type]
     #: Unset (the default): the robot is whole.
     damage: DamageSection | None = None
+    #: Unset (the default): the nominal physics, always.
+    robustness: RobustnessSection | None = None
 
 
 @dataclass(frozen=True)
@@ -364,13 +395,40 @@ class Quadruped(PhysicsEnvironment):
         return self._world
 
     # ------------------------------------------------------------------ evaluation
+    @property
+    def gap(self) -> Gap | None:
+        """The reality gap every evaluation crosses (``[robustness] mode = "train"``), else
+        None."""
+        section = self.settings.robustness
+        return section.gap() if section is not None and section.mode == "train" else None
+
     def simulate(self, genomes: np.ndarray, keys: np.ndarray,
-                 controller: Controller | None = None) -> list[Trajectory]:
+                 controller: Controller | None = None, gap: Gap | None = None
+                 ) -> list[Trajectory]:
+        """Trajectories of a batch; ``gap`` (default :attr:`gap`): each individual on its
+        own perturbed robot, through imperfect servos, drawn from its key."""
         genomes = np.atleast_2d(genomes)
         ctrl = controller if controller is not None else self.controller(genomes)
-        worlds: World | list[World] = ([self.world(k) for k in keys] if self.per_individual
-                                       else self.world())
+        gap = gap if gap is not None else self.gap
+        if gap is not None:
+            rngs = [rng_for(k, GAP_STREAM) for k in keys]
+            if gap.touches_plan:
+                worlds: World | list[World] = [
+                    self.backend.compile(reality.apply(self.plan, reality.draw(
+                        gap, self.plan, r)), self.terrain(k), self.physics)
+                    for k, r in zip(keys, rngs, strict=True)]
+            else:
+                worlds = [self.world(k) for k in keys] if self.per_individual else self.world()
+            if gap.touches_controller:
+                ctrl = reality.ImperfectServos(ctrl, gap, rngs)
+            return self.backend.simulate(worlds, ctrl, self.settings.physics.seconds)
+        worlds = [self.world(k) for k in keys] if self.per_individual else self.world()
         return self.backend.simulate(worlds, ctrl, self.settings.physics.seconds)
+
+    def evaluate_under(self, genomes: np.ndarray, keys: np.ndarray, gap: Gap) -> EvalResult:
+        """Fitness of a batch across ``gap`` (each row's draw from its key), whatever the
+        config's mode: what ``evobots robustness`` scores a champion by."""
+        return self._scored(self.simulate(genomes, keys, gap=gap))
 
     def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
         return self._scored(self.simulate(genomes, keys))
