@@ -79,6 +79,7 @@ def test_a_walk_reports_its_symmetry_and_the_reward_scales_the_speed():
                           "fitness.symmetry_reward=0.5")
     got = rewarded.evaluate(genomes, keys)
     assert np.allclose(got.fitness, base.fitness * (0.5 + 0.5 * scores))
+    assert [i["unrewarded"] for i in got.info] == [round(f, 6) for f in base.fitness]
 
 
 def test_the_symmetry_sweep_answers_with_speed_symmetry_and_lame_champions(tmp_path):
@@ -87,11 +88,15 @@ def test_the_symmetry_sweep_answers_with_speed_symmetry_and_lame_champions(tmp_p
     out = tmp_path / "sym"
     assert main(["sweep", "thesis-symmetry", "--quick", "--seeds", "1", "--out", str(out)]) == 0
     lines = (out / "table.md").read_text().splitlines()
-    assert "| Legs | Symmetry reward | Average Best Fitness | 95% CI | Symmetry (mean) | " \
-           "Lame champions | Seeds | Note |" in lines
+    assert "| Legs | Symmetry reward | Average Best Fitness | 95% CI | Unrewarded (mean) | " \
+           "Symmetry (mean) | Lame champions | Seeds | Note |" in lines
     rows = {tuple(c.strip() for c in ln.split("|")[1:3]): ln.split("|") for ln in lines
             if ln.startswith("| ") and not ln.startswith("| Legs")}
     assert len(rows) == 10
-    symmetry = {k: float(v[5]) for k, v in rows.items()}
+    symmetry = {k: float(v[6]) for k, v in rows.items()}
     assert symmetry[("trot", "0")] > symmetry[("free", "0")] + 0.3
-    assert all(v[6].strip().endswith("of 1") for v in rows.values())
+    assert all(v[7].strip().endswith("of 1") for v in rows.values())
+    # Without a reward the fitness is the walk's; with it, the walk's is kept beside it.
+    for (legs, w), v in rows.items():
+        best, plain = float(v[3]), float(v[5])
+        assert best == plain if w == "0" else best <= plain + 1e-9

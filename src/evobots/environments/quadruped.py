@@ -464,6 +464,7 @@ class Quadruped(PhysicsEnvironment):
             progress = max(0.0, float(disp[0] * math.cos(h) + disp[1] * math.sin(h)))
         seconds = self.settings.physics.seconds
         value = progress if f.measure == "distance" else 100.0 * progress / seconds
+        unrewarded = value
         if f.symmetry_reward:
             score = symmetry["score"] if symmetry is not None else 0.0
             value *= 1.0 - f.symmetry_reward + f.symmetry_reward * score
@@ -482,6 +483,8 @@ class Quadruped(PhysicsEnvironment):
         }
         if symmetry is not None:
             info["symmetry"] = symmetry
+        if f.symmetry_reward:  # what the walk scores without the reward, for tables
+            info["unrewarded"] = 0.0 if zeroed else round(unrewarded, 6)
         return (0.0 if zeroed else value), info
 
     def symmetry(self, traj: Trajectory) -> dict[str, Any] | None:

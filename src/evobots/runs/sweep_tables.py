@@ -104,26 +104,34 @@ class Group:
                              "counted"] if waiting else [])])
 
 
-def _gait(best: Any) -> tuple[float, bool] | None:
-    """A quadruped champion's gait symmetry score and whether it is lame (best.json's
-    ``info.symmetry``), None for another run or one without best.json."""
+Gait = tuple[float, bool, float]
+
+
+def _gait(best: Any) -> Gait | None:
+    """A quadruped champion's gait symmetry score, whether it is lame, and its fitness
+    without a symmetry reward (best.json's ``info``), None for another run or one without
+    best.json."""
     info = best.get("info") if isinstance(best, dict) else None
     sym = info.get("symmetry") if isinstance(info, dict) else None
-    if not isinstance(sym, dict) or not isinstance(sym.get("score"), int | float):
+    if not isinstance(info, dict) or not isinstance(sym, dict) or not isinstance(
+            sym.get("score"), int | float):
         return None
-    return float(sym["score"]), bool(sym.get("lame"))
+    plain = info.get("unrewarded", best.get("fitness"))
+    return (float(sym["score"]), bool(sym.get("lame")),
+            float(plain) if isinstance(plain, int | float) else math.nan)
 
 
-def _gait_columns(sweep: Sweep, g: Group, gait: dict[str, tuple[float, bool] | None]
-                  ) -> list[str] | None:
-    """A cell's mean symmetry score and how many of its champions are lame, for a sweep
-    whose metrics name ``symmetry``; None for the others."""
+def _gait_columns(sweep: Sweep, g: Group, gait: dict[str, Gait | None]) -> list[str] | None:
+    """A cell's mean fitness without the symmetry reward, its champions' mean symmetry
+    score and how many are lame, for a sweep whose metrics name ``symmetry``; None for the
+    others."""
     if "symmetry" not in sweep.spec.metrics:
         return None
     seen = [v for r in g.rows if _counted(r) and (v := gait.get(r.run)) is not None]
     if not seen:
-        return ["-", "-"]
-    return [f"{sum(v[0] for v in seen) / len(seen):.3f}",
+        return ["-", "-", "-"]
+    return [f"{sum(v[2] for v in seen) / len(seen):.4g}",
+            f"{sum(v[0] for v in seen) / len(seen):.3f}",
             f"{sum(v[1] for v in seen)} of {len(seen)}"]
 
 
@@ -142,11 +150,11 @@ def _columns(sweep: Sweep, groups: list[Group]) -> dict[str, str]:
 
 
 #: The gait columns a sweep whose metrics name ``symmetry`` adds to its cells table.
-GAIT_HEADS = ["Symmetry (mean)", "Lame champions"]
+GAIT_HEADS = ["Unrewarded (mean)", "Symmetry (mean)", "Lame champions"]
 
 
 def cells_markdown(sweep: Sweep, groups: list[Group],
-                   gait: dict[str, tuple[float, bool] | None] | None = None) -> str:
+                   gait: dict[str, Gait | None] | None = None) -> str:
     """One row per cell: its columns, the average best fitness over the seeds with its 95%
     interval, the seeds, and the labels of its champions (and, for a sweep comparing
     ``symmetry``, its champions' mean symmetry score and how many are lame)."""
@@ -172,7 +180,7 @@ def _seeds(g: Group) -> str:
 
 
 def cells_csv(sweep: Sweep, groups: list[Group],
-              gait: dict[str, tuple[float, bool] | None] | None = None) -> str:
+              gait: dict[str, Gait | None] | None = None) -> str:
     cols = _columns(sweep, groups)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
