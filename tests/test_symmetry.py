@@ -97,6 +97,6 @@ def test_the_symmetry_sweep_answers_with_speed_symmetry_and_lame_champions(tmp_p
     assert symmetry[("trot", "0")] > symmetry[("free", "0")] + 0.3
     assert all(v[7].strip().endswith("of 1") for v in rows.values())
     # Without a reward the fitness is the walk's; with it, the walk's is kept beside it.
-    for (legs, w), v in rows.items():
+    for (_legs, w), v in rows.items():
         best, plain = float(v[3]), float(v[5])
         assert best == plain if w == "0" else best <= plain + 1e-9
