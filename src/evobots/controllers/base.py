@@ -59,6 +59,26 @@ class Controller(ABC):
         """The controllers of the given rows, as a batch of their own."""
 
 
+class Wrapped(Controller):
+    """A controller batch around another (``inner``): its size, its outputs, its reset and
+    whether it reads sensors are the inner batch's unless a subclass says otherwise."""
+
+    def __init__(self, inner: Controller) -> None:
+        self.inner = inner
+        self.reads_sensors = inner.reads_sensors
+
+    @property
+    def n(self) -> int:
+        return self.inner.n
+
+    @property
+    def n_outputs(self) -> int:
+        return self.inner.n_outputs
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+
 class ArrayController(Controller):
     """A batch held as ``(n, J)`` parameter arrays, a row per individual and a column per
     output: ``n`` and ``n_outputs`` are their :attr:`shape`, which the subclass sets."""

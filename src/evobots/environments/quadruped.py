@@ -25,7 +25,7 @@ import numpy as np
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from ..artifacts import Artifact, Output, ReplayMedia
-from ..controllers.base import Controller, ControllerIO
+from ..controllers.base import Controller, ControllerIO, Wrapped
 from ..errors import UserError
 from ..problem import Champion, EvalResult, Measure, rng_for
 from ..robots.quadruped import LEGS, QuadrupedOptions, joint_couplings, quadruped_plan
@@ -237,23 +237,12 @@ class SelectedIO(ControllerIO):
     selected: bool = True
 
 
-class SelectedSensors(Controller):
+class SelectedSensors(Wrapped):
     """A controller batch fed only some columns of the robot's sensor vector."""
 
     def __init__(self, inner: Controller, columns: np.ndarray) -> None:
-        self.inner, self.columns = inner, columns
-        self.reads_sensors = inner.reads_sensors
-
-    @property
-    def n(self) -> int:
-        return self.inner.n
-
-    @property
-    def n_outputs(self) -> int:
-        return self.inner.n_outputs
-
-    def reset(self) -> None:
-        self.inner.reset()
+        super().__init__(inner)
+        self.columns = columns
 
     def __call__(self, t: float, sensors: np.ndarray) -> np.ndarray:
         return self.inner(t, np.asarray(sensors)[:, self.columns])

@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..controllers.base import Controller
+from ..controllers.base import Controller, Wrapped
 from .plan import BodyPlan
 
 
@@ -86,24 +86,15 @@ def apply(plan: BodyPlan, p: Perturbation) -> BodyPlan:
     return replace(plan, links=links, actuators=servos)
 
 
-class ImperfectServos(Controller):
+class ImperfectServos(Wrapped):
     """A controller batch seen through noisy sensors and driving servos with a latency and
-    a dead band: row i's noise comes from ``rngs[i]``, so every individual's is its own."""
+    a dead band: row i's noise comes from ``rngs[i]``, so every individual's is its own.
+    An open-loop batch stays open-loop (noise on sensors it never reads changes nothing)."""
 
     def __init__(self, inner: Controller, gap: Gap, rngs: list[np.random.Generator]) -> None:
-        self.inner, self.gap, self.rngs = inner, gap, rngs
-        # Sensor noise makes even an open-loop controller's inputs matter not at all, but a
-        # closed-loop one reads them: only the latter needs calling every step.
-        self.reads_sensors = inner.reads_sensors
+        super().__init__(inner)
+        self.gap, self.rngs = gap, rngs
         self.reset()
-
-    @property
-    def n(self) -> int:
-        return self.inner.n
-
-    @property
-    def n_outputs(self) -> int:
-        return self.inner.n_outputs
 
     def reset(self) -> None:
         self.inner.reset()
