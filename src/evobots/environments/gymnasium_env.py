@@ -96,6 +96,8 @@ class GymnasiumEnvironment(Environment):
     def __init__(self, settings: Any, seed: int) -> None:
         super().__init__(settings, seed)
         self._spaces: tuple[Any, Any] | None = None
+        self._box_obs = self._discrete = False
+        self._action_map: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._norm: tuple[np.ndarray, np.ndarray] | None = None
         self._vector: dict[int, Any] = {}
 
@@ -108,14 +110,19 @@ class GymnasiumEnvironment(Environment):
         self.spaces  # noqa: B018 - an unknown id is a one-line error before the run starts
 
     # ------------------------------------------------------------------ spaces
-    def _make(self, **extra: Any) -> Any:
-        gym = _gymnasium()
+    def _kwargs(self) -> dict[str, Any]:
+        """``gym.kwargs``, and the time limit ``gym.max_steps`` sets."""
         s = self.settings.gym
         kwargs = dict(s.kwargs)
         if s.max_steps is not None:
             kwargs["max_episode_steps"] = s.max_steps
+        return kwargs
+
+    def _make(self) -> Any:
+        gym = _gymnasium()
+        s = self.settings.gym
         try:
-            return gym.make(s.id, **kwargs, **extra)
+            return gym.make(s.id, **self._kwargs())
         except gym.error.Error as e:
             raise UserError(f"gym.id = {s.id!r}: {e}") from None
         except TypeError as e:
@@ -143,16 +150,23 @@ class GymnasiumEnvironment(Environment):
                 raise UserError(f"gym.id = {s.id!r}: its observation space {obs} cannot be "
                                 "flattened into a vector") from None
             self._spaces = (obs, act)
+            # What every step needs, worked out once: whether observations need flattening,
+            # and how controller outputs in [-1, 1] map onto a Box action's bounds.
+            self._box_obs = isinstance(obs, gym.spaces.Box)
+            self._discrete = isinstance(act, gym.spaces.Discrete)
+            if not self._discrete:
+                lo = act.low.astype(np.float64).ravel()
+                hi = act.high.astype(np.float64).ravel()
+                finite = np.isfinite(lo) & np.isfinite(hi)
+                self._action_map = (finite, np.where(finite, lo, 0.0),
+                                    np.where(finite, hi - lo, 0.0))
         return self._spaces
-
-    def _discrete(self) -> bool:
-        return isinstance(self.spaces[1], _gymnasium().spaces.Discrete)
 
     def controller_io(self) -> ControllerIO:
         gym = _gymnasium()
         obs, act = self.spaces
         n_in = gym.spaces.flatdim(obs)
-        n_out = int(act.n) if self._discrete() else int(np.prod(act.shape))
+        n_out = int(act.n) if self._discrete else int(np.prod(act.shape))
         return ControllerIO(tuple(f"obs{i}" for i in range(n_in)),
                             tuple(f"action{i}" for i in range(n_out)), 1.0)
 
@@ -161,27 +175,23 @@ class GymnasiumEnvironment(Environment):
         """A vector environment of ``rows`` sub-environments (kept for the next batch)."""
         if rows not in self._vector:
             gym = _gymnasium()
-            s = self.settings.gym
-            kwargs = dict(s.kwargs)
-            if s.max_steps is not None:
-                kwargs["max_episode_steps"] = s.max_steps
             # "sync": one environment per row, each reset from its own seed. An id's own
             # vectorised implementation (CartPole's) seeds all its rows from one number,
             # so a genome's starts would depend on its place in the batch and the worker
             # count.
-            self._vector[rows] = gym.make_vec(s.id, num_envs=rows, vectorization_mode="sync",
-                                              **kwargs)
+            self._vector[rows] = gym.make_vec(self.settings.gym.id, num_envs=rows,
+                                              vectorization_mode="sync", **self._kwargs())
             # One cached size is what a run uses; a last, smaller chunk adds a second.
             while len(self._vector) > 2:
                 self._vector.pop(next(iter(self._vector))).close()
         return self._vector[rows]
 
     def _observe(self, obs: np.ndarray) -> np.ndarray:
-        gym = _gymnasium()
         space = self.spaces[0]
         x = np.asarray(obs, dtype=np.float64)
-        if not isinstance(space, gym.spaces.Box):
-            x = np.stack([gym.spaces.flatten(space, o) for o in obs]).astype(np.float64)
+        if not self._box_obs:
+            flatten = _gymnasium().spaces.flatten
+            x = np.stack([flatten(space, o) for o in obs]).astype(np.float64)
         x = x.reshape(len(x), -1)
         if self.settings.gym.normalise == "none":
             return x
@@ -190,12 +200,10 @@ class GymnasiumEnvironment(Environment):
 
     def _act(self, out: np.ndarray) -> np.ndarray:
         act = self.spaces[1]
-        if self._discrete():
+        if self._discrete:
             return np.argmax(out, axis=1).astype(act.dtype)
-        lo = np.broadcast_to(act.low.astype(np.float64).ravel(), out.shape[1:])
-        hi = np.broadcast_to(act.high.astype(np.float64).ravel(), out.shape[1:])
-        finite = np.isfinite(lo) & np.isfinite(hi)
-        low, span = np.where(finite, lo, 0.0), np.where(finite, hi - lo, 0.0)
+        assert self._action_map is not None
+        finite, low, span = self._action_map
         mapped = np.where(finite, low + (out + 1) / 2 * span, out * self.settings.gym.action_scale)
         return mapped.reshape(len(out), *act.shape).astype(act.dtype)
 
