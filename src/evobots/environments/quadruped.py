@@ -16,6 +16,7 @@ direction or along ``fitness.heading_deg``. The anti-cheat sensor on the back ze
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -399,19 +400,16 @@ class Quadruped(PhysicsEnvironment):
         genomes = np.atleast_2d(genomes)
         ctrl = controller if controller is not None else self.controller(genomes)
         gap = gap if gap is not None else self.gap
-        if gap is not None:
-            rngs = [rng_for(k, GAP_STREAM) for k in keys]
-            if gap.touches_plan:
-                worlds: World | list[World] = [
-                    self.backend.compile(reality.apply(self.plan, reality.draw(
-                        gap, self.plan, r)), self.terrain(k), self.physics)
-                    for k, r in zip(keys, rngs, strict=True)]
-            else:
-                worlds = [self.world(k) for k in keys] if self.per_individual else self.world()
-            if gap.touches_controller:
-                ctrl = reality.ImperfectServos(ctrl, gap, rngs)
-            return self.backend.simulate(worlds, ctrl, self.settings.physics.seconds)
-        worlds = [self.world(k) for k in keys] if self.per_individual else self.world()
+        rngs = [rng_for(k, GAP_STREAM) for k in keys] if gap is not None else []
+        if gap is not None and gap.touches_plan:
+            worlds: World | list[World] = [
+                self.backend.compile(reality.apply(self.plan, reality.draw(gap, self.plan, r)),
+                                     self.terrain(k), self.physics)
+                for k, r in zip(keys, rngs, strict=True)]
+        else:
+            worlds = [self.world(k) for k in keys] if self.per_individual else self.world()
+        if gap is not None and gap.touches_controller:
+            ctrl = reality.ImperfectServos(ctrl, gap, rngs)
         return self.backend.simulate(worlds, ctrl, self.settings.physics.seconds)
 
     def evaluate_under(self, genomes: np.ndarray, keys: np.ndarray, gap: Gap) -> EvalResult:
@@ -476,17 +474,23 @@ class Quadruped(PhysicsEnvironment):
             info["unrewarded"] = 0.0 if zeroed else round(unrewarded, 6)
         return (0.0 if zeroed else value), info
 
+    @functools.cached_property
+    def _leg_angles(self) -> tuple[int, dict[str, list[int]] | None]:
+        """The sensor vector's width and each leg's hip and knee angle columns in it
+        (None for a robot without every one), found once: every walk's score reads them."""
+        names = SensorLayout.from_plan(self.plan).names
+        cols = {leg: [f"{leg}_{part}_angle" for part in ("hip", "knee")] for leg in LEGS}
+        if not all(c in names for leg in cols.values() for c in leg):
+            return len(names), None
+        return len(names), {leg: [names.index(c) for c in want] for leg, want in cols.items()}
+
     def symmetry(self, traj: Trajectory) -> dict[str, Any] | None:
         """How symmetric the walk was (:func:`evobots.sim.measures.gait_symmetry` of the
         legs' joint angles); None for a robot without every leg's angle sensors."""
-        names = SensorLayout.from_plan(self.plan).names
-        legs = {}
-        for leg in LEGS:
-            cols = [f"{leg}_{part}_angle" for part in ("hip", "knee")]
-            if not all(c in names for c in cols) or traj.sensors.shape[1] != len(names):
-                return None
-            legs[leg] = traj.sensors[:, [names.index(c) for c in cols]]
-        return behaviour.gait_symmetry(legs)
+        width, legs = self._leg_angles
+        if legs is None or traj.sensors.shape[1] != width:
+            return None
+        return behaviour.gait_symmetry({leg: traj.sensors[:, c] for leg, c in legs.items()})
 
     # ------------------------------------------------------------------ outputs
     def replay(self, champion: Champion, seconds: float | None = None, fps: int = 30) -> Replay:
