@@ -164,20 +164,11 @@ class QuadrupedEnv(_Stepped):
         return np.asarray(w.layout.process(raw)[0], dtype=np.float64)
 
     def _progress(self) -> float:
-        import math
-
-        f = self.quadruped.settings.fitness
         sl = self.world.slices["qpos"]
         disp = self._states[-1][sl][:2] - self._states[0][sl][:2]
         if not np.isfinite(disp).all():
             return self._paid
-        if f.heading_deg is None:
-            progress = float(np.linalg.norm(disp))
-        else:
-            h = math.radians(f.heading_deg)
-            progress = max(0.0, float(disp[0] * math.cos(h) + disp[1] * math.sin(h)))
-        seconds = self.quadruped.settings.physics.seconds
-        return progress if f.measure == "distance" else 100.0 * progress / seconds
+        return self.quadruped.progress(disp)
 
     def _final(self, traj: Any) -> tuple[float, dict[str, Any]]:
         fitness, details = self.quadruped.score(traj)

@@ -444,13 +444,8 @@ class Quadruped(PhysicsEnvironment):
         if symmetry is not None and symmetry["lame"]:
             labels.append("lame")
         disp = displacement(traj) if m["finite"] else np.zeros(2)
-        if f.heading_deg is None:
-            progress = float(np.linalg.norm(disp))
-        else:
-            h = math.radians(f.heading_deg)
-            progress = max(0.0, float(disp[0] * math.cos(h) + disp[1] * math.sin(h)))
+        value = self.progress(disp)
         seconds = self.settings.physics.seconds
-        value = progress if f.measure == "distance" else 100.0 * progress / seconds
         unrewarded = value
         if f.symmetry_reward:
             score = symmetry["score"] if symmetry is not None else 0.0
@@ -473,6 +468,18 @@ class Quadruped(PhysicsEnvironment):
         if f.symmetry_reward:  # what the walk scores without the reward, for tables
             info["unrewarded"] = 0.0 if zeroed else round(unrewarded, 6)
         return (0.0 if zeroed else value), info
+
+    def progress(self, disp: np.ndarray) -> float:
+        """The fitness of a horizontal displacement ``disp`` (m) over the walk, before any
+        zeroing or reward: metres or cm/s, in any direction or along ``heading_deg``."""
+        f = self.settings.fitness
+        if f.heading_deg is None:
+            progress = float(np.linalg.norm(disp))
+        else:
+            h = math.radians(f.heading_deg)
+            progress = max(0.0, float(disp[0] * math.cos(h) + disp[1] * math.sin(h)))
+        seconds = self.settings.physics.seconds
+        return progress if f.measure == "distance" else 100.0 * progress / seconds
 
     @functools.cached_property
     def _leg_angles(self) -> tuple[int, dict[str, list[int]] | None]:
