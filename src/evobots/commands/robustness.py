@@ -30,20 +30,14 @@ def register(sub: Any) -> None:
 
 
 def _sets(sets: list[str]) -> dict[str, Any]:
-    import tomllib
-
-    from ..errors import UserError
+    """``--set KEY=VALUE`` items as [robustness] keys (``robustness.`` in front is allowed),
+    values read as TOML as ``evobots run --set`` reads them."""
+    from ..config import parse_set
 
     out: dict[str, Any] = {}
     for s in sets:
-        key, eq, raw = s.partition("=")
-        key = key.strip().removeprefix("robustness.")
-        if not eq or not key:
-            raise UserError(f"--set {s!r}: write KEY=VALUE (a key of [robustness])")
-        try:
-            out[key] = tomllib.loads(f"v = {raw}")["v"]
-        except tomllib.TOMLDecodeError:
-            out[key] = raw
+        path, value = parse_set(s)
+        out[".".join(path[1:] if path[0] == "robustness" else path)] = value
     return out
 
 
