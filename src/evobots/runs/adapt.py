@@ -91,11 +91,8 @@ def adapt(run_dir: Path, damage: str, *, trials: int = 20, engine: str | None = 
     ``adapt.json``, ``adapt.png`` and the recovered gait's replay and video into ``out``
     (default: the run directory). ``report`` is called with each trial as it is made."""
     runner = RunLoop.open(run_dir)
-    store = runner.store
-    if not store.best.exists():
-        raise UserError(f"{run_dir}: the run has not finished; resume it first "
-                        f"(`evobots resume {run_dir}`)")
-    arrays = store.read_archive()
+    champ = runner.finished_champion()
+    arrays = runner.store.read_archive()
     env = damaged_environment(runner, damage, engine)
     t0 = time.perf_counter()
     try:
@@ -127,8 +124,6 @@ def adapt(run_dir: Path, damage: str, *, trials: int = 20, engine: str | None = 
         best_row, best_value = ite.best()
         # The best as the optimizer holds it: a map's environment is static, so that is the
         # champion, and re-scoring it on the whole robot would only repeat its simulation.
-        champ = runner.experiment.best
-        assert champ is not None
         whole = env.evaluate(champ.genome[None], champ.key[None])
         baseline = {"fitness_intact": float(champ.fitness),
                     "fitness_damaged": float(whole.fitness[0])}

@@ -61,10 +61,7 @@ def robustness(run_dir: Path, *, samples: int = 50, engines: list[str] | None = 
     ``robustness.json``."""
     runner = RunLoop.open(run_dir)
     try:
-        champ = runner.experiment.best
-        if not runner.store.best.exists() or champ is None:
-            raise UserError(f"{run_dir}: the run has not finished; resume it first "
-                            f"(`evobots resume {run_dir}`)")
+        champ = runner.finished_champion()
         config = runner.config
         data = config.model_dump(mode="json", exclude_none=True)
         if not isinstance(runner.environment, Quadruped):

@@ -241,6 +241,16 @@ class RunLoop:
                 runner.save()  # the trusted pickle, rewritten as data at once
         return runner
 
+    def finished_champion(self) -> Champion:
+        """The best of a finished run as the optimizer holds it (no re-simulation, unlike
+        :meth:`champion`), or a one-line error saying to resume it: what the commands that
+        take a finished run, ``adapt`` and ``robustness``, start from."""
+        champ = self.experiment.best
+        if not self.store.best.exists() or champ is None:
+            raise UserError(f"{self.store.root}: the run has not finished; resume it first "
+                            f"(`evobots resume {self.store.root}`)")
+        return champ
+
     def _check_config(self, state: dict[str, Any]) -> None:
         """Refuse a config.toml edited since the run started: the checkpoint belongs to the
         config it was made with. (Checkpoints from before this record are not checked.)"""
