@@ -45,9 +45,17 @@ def register(sub: Any) -> None:
     p.set_defaults(func=cmd_import_dna)
 
     p = sub.add_parser("evaluate", help="score one creature (a run's champion or a DNA "
-                       "CSV) and print its fitness, distance and labels")
+                       "CSV) and print its fitness, distance and labels; with --terrains, "
+                       "any physics run's champion on held-out worlds")
     p.add_argument("source", type=Path, metavar="RUN_DIR|DNA.csv")
     _sim_flags(p)
+    p.add_argument("--terrains", type=whole(1, 10_000), metavar="N",
+                   help="score the run's champion on N held-out worlds of its terrain's "
+                   "family (terrain.family ranges) and print the generalisation score: "
+                   "mean, worst and 95%% CI (quadruped and creature runs)")
+    p.add_argument("--family", metavar="KIND",
+                   help="with --terrains: the held-out worlds' terrain kind (default the "
+                   "run's own), e.g. stairs, room, corridor, flat, mountain")
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("crosscheck", help="re-score a run's champion (or top K) in the other "
@@ -194,6 +202,12 @@ def _source(args: argparse.Namespace) -> tuple[Any, np.ndarray, np.ndarray, str]
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
+    if args.terrains is not None:
+        from .generalisation import cmd_generalisation
+
+        return cmd_generalisation(args)
+    if args.family is not None:
+        raise UserError("--family: held-out worlds are asked for with --terrains N")
     config, genome, key, name = _source(args)
     fitness, info = score_genome(config, genome, key)
     physics, fit = config.physics, config.fitness

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import hashlib
 from collections import OrderedDict
+from collections.abc import Sequence
 from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -47,6 +48,7 @@ import numpy as np
 
 from ..artifacts import Output, ReplayMedia
 from ..controllers.base import Controller
+from ..errors import UserError
 from ..problem import Champion, EvalResult, Measure, rng_for
 from ..settings import Section
 from ..sim import measures as behaviour
@@ -62,7 +64,7 @@ from ..sim.labels import (
 )
 from ..sim.plan import BodyPlan
 from ..sim.replay import Replay
-from ..sim.terrain import Terrain
+from ..sim.terrain import Terrain, TerrainSpec
 from .creature_settings import MEASURES, CreatureSettings, Mode
 from .physics import PhysicsEnvironment
 
@@ -106,6 +108,7 @@ class Creature(PhysicsEnvironment):
     export_formats: ClassVar[tuple[str, ...]] = ("dna-csv", "urdf", "mjcf")
     thresholds: ClassVar[CreatureThresholds] = CreatureThresholds()
     label_names: ClassVar[tuple[str, ...]] = CREATURE_LABELS
+    terrain_kinds: ClassVar[tuple[str, ...]] = ("flat", "mountain")
     measures: ClassVar[dict[str, Measure]] = {
         "final-xy": Measure(("x", "y"), ((-5.0, 5.0),) * 2,
                             "where the creature's root got to (m)"),
@@ -118,6 +121,11 @@ class Creature(PhysicsEnvironment):
         self._worlds: OrderedDict[str, World]
         self._terrain: Terrain | None
         super().__init__(settings, seed)
+        if self.vary != "none" and (self.framework or self.settings.terrain.kind
+                                    == "framework-mountain"):
+            raise UserError(f"terrain.vary = {self.vary!r}: the framework's own arena and "
+                            "physics do not vary; use terrain.kind = \"mountain\" or "
+                            "\"flat\" and physics.mode = \"default\"")
 
     def engine_state(self) -> dict[str, Any]:
         return {**super().engine_state(), "_worlds": OrderedDict(), "_terrain": None}
@@ -195,8 +203,15 @@ class Creature(PhysicsEnvironment):
                               start=(x, y, 2.5 if z is None else z), arena=t.arena)
 
     # ------------------------------------------------------------------ engine
+    def terrain_spec(self) -> TerrainSpec:
+        spec: TerrainSpec = self.settings.terrain.spec(self.mode == "compat")
+        return spec
+
     def terrain(self, key: np.ndarray | None = None) -> Terrain:
-        spec = self.settings.terrain.spec(self.mode == "compat")
+        varied = self.varied_terrain(key)
+        if varied is not None:
+            return varied
+        spec = self.terrain_spec()
         if not spec.random:
             if self._terrain is None:
                 self._terrain = spec.build()
@@ -234,23 +249,25 @@ class Creature(PhysicsEnvironment):
         return WaveMotors.batch(motors, self.physics.control_dt)
 
     # ------------------------------------------------------------------ evaluation
-    def simulate(self, genomes: np.ndarray, keys: np.ndarray
+    def simulate(self, genomes: np.ndarray, keys: np.ndarray,
+                 terrains: Sequence[Terrain] | None = None
                  ) -> list[tuple[Trajectory | None, World | None, list[str]]]:
         """Each genome's trajectory (None when its body could not be built), its world and
-        the decoder's notes."""
+        the decoder's notes; ``terrains``: row i's world instead of its key's."""
         genomes = np.atleast_2d(genomes)
         if self.framework:
             return [self._simulate_framework(g, k) for g, k in zip(genomes, keys, strict=True)]
+        grounds = list(terrains) if terrains is not None else [self.terrain(k) for k in keys]
         notes: list[list[str]] = []
-        decoded: list[tuple[int, BodyPlan, Any, np.ndarray, np.ndarray]] = []
-        for i, (g, k) in enumerate(zip(genomes, keys, strict=True)):
+        decoded: list[tuple[int, BodyPlan, Any, Terrain, np.ndarray]] = []
+        for i, (g, ground) in enumerate(zip(genomes, grounds, strict=True)):
             try:
                 plan, motors, why = self.body(g)
             except ValueError as e:  # a body no engine can build: scored 0, the run goes on
                 notes.append([f"invalid: {e}"])
                 continue
             notes.append(why)
-            decoded.append((i, plan, motors, k, g))
+            decoded.append((i, plan, motors, ground, g))
         out: list[tuple[Trajectory | None, World | None, list[str]]] = [
             (None, None, n) for n in notes]
         if not decoded:
@@ -261,8 +278,7 @@ class Creature(PhysicsEnvironment):
         # end together instead of one waiting on the last big body; each individual's
         # result is its own whatever the order.
         decoded.sort(key=lambda d: -len(d[1].links))
-        builders = [partial(self.world, plan, self.terrain(k), g)
-                    for _, plan, _, k, g in decoded]
+        builders = [partial(self.world, plan, ground, g) for _, plan, _, ground, g in decoded]
         ctrl = self.motors([motors for _, _, motors, _, _ in decoded])
         results = self.backend.build_and_simulate(builders, ctrl, self.settings.physics.seconds)
         for (i, _, _, _, _), r in zip(decoded, results, strict=True):
@@ -291,7 +307,16 @@ class Creature(PhysicsEnvironment):
         return run.trajectory(self.physics.timestep), world, notes
 
     def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
-        runs = self.simulate(genomes, keys)
+        return self._scored(self.simulate(genomes, keys))
+
+    def evaluate_on(self, genome: np.ndarray, key: np.ndarray,
+                    terrains: Sequence[Terrain]) -> EvalResult:
+        n = len(terrains)
+        return self._scored(self.simulate(np.repeat(np.atleast_2d(genome), n, 0),
+                                          np.repeat(np.atleast_2d(key), n, 0), terrains))
+
+    def _scored(self, runs: list[tuple[Trajectory | None, World | None, list[str]]]
+                ) -> EvalResult:
         scored = [self.score(t, w, notes) for t, w, notes in runs]
         names = self.measure_names
         measures = (np.array([self.measured(t, w, names) for t, w, _ in runs]) if names

@@ -14,7 +14,7 @@ from ..settings import Section
 from ..sim.backend import PhysicsOptions
 from ..sim.labels import CREATURE_LABELS
 from ..sim.terrain import TerrainSpec
-from .physics import EngineSection, ZeroOnSection
+from .physics import EngineSection, VaryingSection, ZeroOnSection
 
 Mode = Literal["compat", "default"]
 Measure = Literal["distance", "framework-distance", "max-distance", "final-height",
@@ -113,9 +113,9 @@ class CreaturePhysics(EngineSection):
                               self_collision=self.self_collision)
 
 
-class ArenaSection(Section):
+class ArenaSection(VaryingSection):
     """``[terrain]``: flat ground or seed 001's mountain arena (see
-    :mod:`evobots.sim.terrain`)."""
+    :mod:`evobots.sim.terrain`), and how it varies."""
 
     #: ``framework-mountain``: the coursework's own arena and ``gaussian_pyramid`` mesh
     #: (in compat mode on PyBullet, loaded as the framework loads it).

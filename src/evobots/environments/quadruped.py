@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar, Literal
@@ -52,7 +53,7 @@ from ..sim.reality_gap import Gap
 from ..sim.replay import Replay
 from ..sim.sensors import SENSOR_GROUPS, SensorLayout
 from ..sim.terrain import Terrain, TerrainSpec
-from .physics import EngineSection, PhysicsEnvironment, ZeroOnSection
+from .physics import EngineSection, PhysicsEnvironment, VaryingSection, ZeroOnSection
 
 #: Random stream of terrain layouts (apart from anything else seeded by a key or the run).
 TERRAIN_STREAM = 0x7E22
@@ -125,8 +126,8 @@ class RobotSection(Section):
         return QuadrupedOptions(**self.model_dump())
 
 
-class TerrainSection(Section):
-    """``[terrain]``: the world (see :mod:`evobots.sim.terrain`)."""
+class TerrainSection(VaryingSection):
+    """``[terrain]``: the world (see :mod:`evobots.sim.terrain`), and how it varies."""
 
     #: Seed 001's mountain arena is the creatures' (its start lies on a slope, off the
     #: quadruped's flat start).
@@ -153,6 +154,14 @@ class TerrainSection(Section):
             raise ValueError(f"terrain.{info.field_name} = {list(v)}: must be [low, high] "
                              f"with 0 < low <= high")
         return v
+
+    @model_validator(mode="after")
+    def _one_variation(self) -> TerrainSection:
+        if self.vary != "none" and self.layout != "run":
+            raise ValueError(f"terrain.layout = {self.layout!r}: terrain.vary = "
+                             f"{self.vary!r} draws every world's layout itself; leave "
+                             "layout unset")
+        return self
 
     def spec(self) -> TerrainSpec:
         return TerrainSpec(kind=self.kind, start=self.stairs_start, steps=self.steps,
@@ -265,6 +274,7 @@ class Quadruped(PhysicsEnvironment):
     export_formats: ClassVar[tuple[str, ...]] = ("mjcf",)
     thresholds: ClassVar[LabelThresholds] = LabelThresholds()
     label_names: ClassVar[tuple[str, ...]] = QUADRUPED_LABELS
+    terrain_kinds: ClassVar[tuple[str, ...]] = ("flat", "stairs", "room", "corridor", "pile")
     measures: ClassVar[dict[str, Measure]] = {
         "duty-factor": Measure(("FL", "FR", "RL", "RR"), ((0.0, 1.0),) * 4,
                                "the fraction of the time each foot touches the ground"),
@@ -282,11 +292,14 @@ class Quadruped(PhysicsEnvironment):
     def __init__(self, settings: Any, seed: int) -> None:
         self._world: World | None
         self._plan: BodyPlan | None
+        #: The world of the last generation seen, by (seed, generation), when it varies.
+        self._generation_world: tuple[tuple[int, int], World] | None
         super().__init__(settings, seed)
         self.check_terrain()
 
     def engine_state(self) -> dict[str, Any]:
-        return {**super().engine_state(), "_world": None, "_plan": None}
+        return {**super().engine_state(), "_world": None, "_plan": None,
+                "_generation_world": None}
 
     # ------------------------------------------------------------------ controller
     def sensor_columns(self) -> np.ndarray | None:
@@ -340,9 +353,16 @@ class Quadruped(PhysicsEnvironment):
         except harm.DamageError as e:
             raise UserError(f"damage.spec: {e}") from None
 
+    def terrain_spec(self) -> TerrainSpec:
+        spec: TerrainSpec = self.settings.terrain.spec()
+        return spec
+
     def terrain(self, key: np.ndarray | None = None) -> Terrain:
         """The terrain an individual with ``key`` is evaluated on."""
-        spec = self.settings.terrain.spec()
+        varied = self.varied_terrain(key)
+        if varied is not None:
+            return varied
+        spec = self.terrain_spec()
         if not spec.random:
             return spec.build()
         if self.settings.terrain.layout == "individual" and key is not None:
@@ -375,11 +395,26 @@ class Quadruped(PhysicsEnvironment):
 
     @property
     def per_individual(self) -> bool:
-        return self.settings.terrain.spec().random and self.settings.terrain.layout == "individual"
+        """Whether every evaluation has a world of its own."""
+        t = self.settings.terrain
+        return (self.vary == "per-evaluation"
+                or (t.spec().random and t.layout == "individual"))
+
+    @property
+    def keyed(self) -> bool:
+        """Whether the world depends on the evaluation key."""
+        return self.per_individual or self.vary == "per-generation"
 
     def world(self, key: np.ndarray | None = None) -> World:
         if self.per_individual:
             return self.backend.compile(self.plan, self.terrain(key), self.physics)
+        if self.vary == "per-generation" and key is not None:
+            # A generation's individuals share its world: compiled once, when it starts.
+            which = (int(key[0]), int(key[1]))
+            if self._generation_world is None or self._generation_world[0] != which:
+                world = self.backend.compile(self.plan, self.terrain(key), self.physics)
+                self._generation_world = (which, world)
+            return self._generation_world[1]
         if self._world is None:
             self._world = self.backend.compile(self.plan, self.terrain(), self.physics)
         return self._world
@@ -407,7 +442,7 @@ class Quadruped(PhysicsEnvironment):
                                      self.terrain(k), self.physics)
                 for k, r in zip(keys, rngs, strict=True)]
         else:
-            worlds = [self.world(k) for k in keys] if self.per_individual else self.world()
+            worlds = [self.world(k) for k in keys] if self.keyed else self.world()
         if gap is not None and gap.touches_controller:
             ctrl = reality.ImperfectServos(ctrl, gap, rngs)
         return self.backend.simulate(worlds, ctrl, self.settings.physics.seconds)
@@ -419,6 +454,13 @@ class Quadruped(PhysicsEnvironment):
 
     def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
         return self._scored(self.simulate(genomes, keys))
+
+    def evaluate_on(self, genome: np.ndarray, key: np.ndarray,
+                    terrains: Sequence[Terrain]) -> EvalResult:
+        genomes = np.repeat(np.atleast_2d(genome), len(terrains), 0)
+        worlds = [self.backend.compile(self.plan, t, self.physics) for t in terrains]
+        return self._scored(self.backend.simulate(worlds, self.controller(genomes),
+                                                  self.settings.physics.seconds))
 
     def evaluate_controller(self, controller: Controller,
                             keys: np.ndarray | None = None) -> EvalResult:

@@ -42,6 +42,8 @@ METRIC_KEYS: dict[str, tuple[str, ...]] = {
     "generations": ("generations",), "wall_s": ("wall_s",),
     "coverage": ("coverage",), "qd_score": ("qd_score",), "archive_size": ("archive_size",),
     "symmetry": ("info", "symmetry", "score"),
+    # The champion on held-out worlds (terrain.test_terrains): their mean and worst.
+    "test": ("test", "mean"), "test_worst": ("test", "worst"),
 }
 
 

@@ -41,6 +41,7 @@ from .config_record import UNRESULTED_KEYS as UNRESULTED_KEYS  # read from here 
 from .config_record import config_record, first_change, shown_value
 from .elites import elite_at, gallery_rows
 from .experiment import Evaluate, Experiment, build_optimizer
+from .generalisation import held_out_test
 from .generation_stats import nan_count
 from .store import RunStore, atomic_write_text, compress_sizes, expand_sizes
 
@@ -405,6 +406,8 @@ class RunLoop:
             # A map's coverage, QD-score and size (a QD optimizer's history columns).
             **self.optimizer.metrics(),
         }
+        if (test := held_out_test(self.environment, champ)) is not None:
+            best["test"] = test
         root = self.store.root
         try:
             history = FitnessHistory(self.rows, self.store.read_fitness_log(self.sizes),

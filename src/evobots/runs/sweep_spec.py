@@ -163,6 +163,9 @@ METRICS = {
     "archive_size": "how many elites a map holds (best.json)",
     "symmetry": "the champion's gait symmetry score, 0 to 1 (best.json info.symmetry; "
                 "quadruped runs)",
+    "test": "the champion's mean fitness on terrain.test_terrains held-out worlds "
+            "(best.json test.mean)",
+    "test_worst": "the champion's worst fitness on those worlds (best.json test.worst)",
 }
 
 

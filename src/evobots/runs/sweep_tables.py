@@ -40,9 +40,9 @@ def write_outputs(sweep: Sweep, out: Path, cells: list[Cell],
     md, text = out / "table.md", out / "table.csv"
     if sweep.spec.table == "cells":
         groups = cell_groups(cells, rows)
-        gait = {r.run: _gait(s.best) for r, s in zip(rows, summaries, strict=True)}
-        md.write_text(cells_markdown(sweep, groups, gait))
-        text.write_text(cells_csv(sweep, groups, gait))
+        bests = {r.run: s.best for r, s in zip(rows, summaries, strict=True)}
+        md.write_text(cells_markdown(sweep, groups, bests))
+        text.write_text(cells_csv(sweep, groups, bests))
     else:
         md.write_text(table_markdown(sweep, rows))
         text.write_text(table_csv(rows))
@@ -121,18 +121,55 @@ def _gait(best: Any) -> Gait | None:
             float(plain) if isinstance(plain, int | float) else math.nan)
 
 
-def _gait_columns(sweep: Sweep, g: Group, gait: dict[str, Gait | None]) -> list[str] | None:
+def _gait_columns(g: Group, bests: dict[str, Any]) -> list[str]:
     """A cell's mean fitness without the symmetry reward, its champions' mean symmetry
-    score and how many are lame, for a sweep whose metrics name ``symmetry``; None for the
-    others."""
-    if "symmetry" not in sweep.spec.metrics:
-        return None
-    seen = [v for r in g.rows if _counted(r) and (v := gait.get(r.run)) is not None]
+    score and how many are lame."""
+    seen = [v for r in g.rows if _counted(r) and (v := _gait(bests.get(r.run))) is not None]
     if not seen:
         return ["-", "-", "-"]
     return [f"{sum(v[2] for v in seen) / len(seen):.4g}",
             f"{sum(v[0] for v in seen) / len(seen):.3f}",
             f"{sum(v[1] for v in seen)} of {len(seen)}"]
+
+
+def _held_out(best: Any) -> tuple[float, float] | None:
+    """A champion's mean and worst fitness on held-out worlds (best.json's ``test``)."""
+    test = best.get("test") if isinstance(best, dict) else None
+    if not isinstance(test, dict) or not isinstance(test.get("mean"), int | float):
+        return None
+    return float(test["mean"]), float(test.get("worst", math.nan))
+
+
+def _held_out_columns(g: Group, bests: dict[str, Any]) -> list[str]:
+    """A cell's mean held-out fitness over its seeds with the 95% t interval, and the mean
+    of its champions' worst held-out world."""
+    import numpy as np
+
+    seen = [v for r in g.rows if _counted(r) and (v := _held_out(bests.get(r.run))) is not None]
+    if not seen:
+        return ["-", "-", "-"]
+    mean, lo, hi = t_interval(np.array([v[0] for v in seen]))
+    worst = sum(v[1] for v in seen) / len(seen)
+    return [f"{float(mean):.4g}", f"[{float(lo):.4g}, {float(hi):.4g}]", f"{worst:.4g}"]
+
+
+#: The columns a cells table adds for a metric the sweep names: their heads and how a
+#: cell's are worked out from its runs' best.json.
+EXTRA_COLUMNS: dict[str, tuple[list[str], Any]] = {
+    "symmetry": (["Unrewarded (mean)", "Symmetry (mean)", "Lame champions"], _gait_columns),
+    "test": (["Held-out (mean)", "Held-out 95% CI", "Held-out worst (mean)"],
+             _held_out_columns),
+}
+
+
+def _extra_heads(sweep: Sweep) -> list[str]:
+    return [h for m, (heads, _) in EXTRA_COLUMNS.items() if m in sweep.spec.metrics
+            for h in heads]
+
+
+def _extra_cells(sweep: Sweep, g: Group, bests: dict[str, Any]) -> list[str]:
+    return [c for m, (_, cells) in EXTRA_COLUMNS.items() if m in sweep.spec.metrics
+            for c in cells(g, bests)]
 
 
 def cell_groups(cells: list[Cell], rows: list[RunRow]) -> list[Group]:
@@ -149,17 +186,14 @@ def _columns(sweep: Sweep, groups: list[Group]) -> dict[str, str]:
             and k not in sweep.spec.quick}
 
 
-#: The gait columns a sweep whose metrics name ``symmetry`` adds to its cells table.
-GAIT_HEADS = ["Unrewarded (mean)", "Symmetry (mean)", "Lame champions"]
-
-
 def cells_markdown(sweep: Sweep, groups: list[Group],
-                   gait: dict[str, Gait | None] | None = None) -> str:
+                   bests: dict[str, Any] | None = None) -> str:
     """One row per cell: its columns, the average best fitness over the seeds with its 95%
     interval, the seeds, and the labels of its champions (and, for a sweep comparing
-    ``symmetry``, its champions' mean symmetry score and how many are lame)."""
+    ``symmetry``, its champions' mean symmetry score and how many are lame; comparing
+    ``test``, their held-out fitness); ``bests``: each run's best.json."""
     cols = _columns(sweep, groups)
-    extra = GAIT_HEADS if "symmetry" in sweep.spec.metrics else []
+    extra = _extra_heads(sweep)
     heads = [*cols, "Average Best Fitness", "95% CI", *extra, "Seeds", "Note"]
     lines = [f"# {sweep.spec.description or sweep.label}", "",
              "| " + " | ".join(heads) + " |",
@@ -167,7 +201,7 @@ def cells_markdown(sweep: Sweep, groups: list[Group],
     for g in groups:
         mean, lo, hi = g.stats()
         vals = [value_label(g.value(k)) for k in cols.values()]
-        more = _gait_columns(sweep, g, gait or {}) or []
+        more = _extra_cells(sweep, g, bests or {})
         lines.append("| " + " | ".join([*vals, f"{mean:.4g}", f"[{lo:.4g}, {hi:.4g}]",
                                         *more, _seeds(g), g.note()]) + " |")
     return "\n".join(lines) + "\n"
@@ -179,17 +213,16 @@ def _seeds(g: Group) -> str:
     return str(n) if n == len(g.rows) else f"{n} of {len(g.rows)}"
 
 
-def cells_csv(sweep: Sweep, groups: list[Group],
-              gait: dict[str, Gait | None] | None = None) -> str:
+def cells_csv(sweep: Sweep, groups: list[Group], bests: dict[str, Any] | None = None) -> str:
     cols = _columns(sweep, groups)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    extra = GAIT_HEADS if "symmetry" in sweep.spec.metrics else []
+    extra = _extra_heads(sweep)
     w.writerow([*cols, "Average Best Fitness", "CI Low", "CI High", *extra, "Seeds", "Note"])
     for g in groups:
         mean, lo, hi = g.stats()
         w.writerow([*(g.value(k) for k in cols.values()), repr(mean), repr(lo), repr(hi),
-                    *(_gait_columns(sweep, g, gait or {}) or []), g.counted(), g.note()])
+                    *_extra_cells(sweep, g, bests or {}), g.counted(), g.note()])
     return buf.getvalue()
 
 

@@ -20,7 +20,7 @@ half length of the straight part), a box's ``size`` is its half extents, a spher
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -402,6 +402,20 @@ class BodyPlan(JsonDataclass):
                 rot = rot @ quat_to_mat(axis_angle_quat(lk.joint.axis, q))
             frames[lk.name] = (rot, org)
         return frames
+
+    def with_friction(self, factor: float) -> BodyPlan:
+        """This robot on a ground ``factor`` times as grippy: every geom's friction scaled
+        (both engines take a contact's friction from the robot's geoms, the ground carrying
+        none of its own, so a slippery world is a robot with slippery parts)."""
+        if factor == 1.0:
+            return self
+        links = tuple(
+            replace(lk, geoms=tuple(replace(g, friction=g.friction * factor,
+                                            friction_along=None if g.friction_along is None
+                                            else g.friction_along * factor)
+                                    for g in lk.geoms))
+            for lk in self.links)
+        return replace(self, links=links)
 
     def lowest_point(self, angles: dict[str, float] | None = None) -> float:
         """Lowest z of any geom, root at the origin, joints at ``angles`` (default mid)."""

@@ -74,16 +74,12 @@ def draw(gap: Gap, plan: BodyPlan, rng: np.random.Generator) -> Perturbation:
 
 def apply(plan: BodyPlan, p: Perturbation) -> BodyPlan:
     """``plan`` with its masses, frictions and servo torques scaled by ``p``."""
-    links = tuple(
-        replace(lk, mass=lk.mass * m,
-                geoms=tuple(replace(g, friction=g.friction * p.friction,
-                                    friction_along=None if g.friction_along is None
-                                    else g.friction_along * p.friction)
-                            for g in lk.geoms))
-        for lk, m in zip(plan.links, p.mass, strict=True))
+    grippy = plan.with_friction(p.friction)
+    links = tuple(replace(lk, mass=lk.mass * m)
+                  for lk, m in zip(grippy.links, p.mass, strict=True))
     servos = tuple(replace(a, torque_limit=a.torque_limit * s)
                    for a, s in zip(plan.actuators, p.strength, strict=True))
-    return replace(plan, links=links, actuators=servos)
+    return replace(grippy, links=links, actuators=servos)
 
 
 class ImperfectServos(Wrapped):

@@ -122,7 +122,9 @@ class Terrain(JsonDataclass):
     """A concrete world: a ground plane (friction given by the robot's geoms), boxes, an
     optional height field, and where the robot starts: above ``start`` (x, y), its lowest
     point just clear of the ground there, or with its root at ``start_z`` when that is set
-    (the creature framework's absolute spawn height)."""
+    (the creature framework's absolute spawn height). ``friction`` scales the grip of every
+    contact in this world (a drawn world of a family, :mod:`evobots.sim.terrain_family`):
+    the engines apply it to the robot's geoms, which carry the contacts' friction."""
 
     name: str
     boxes: tuple[Box, ...] = ()
@@ -130,6 +132,11 @@ class Terrain(JsonDataclass):
     heightfield: Heightfield | None = None
     start: tuple[float, float] = (0.0, 0.0)
     start_z: float | None = None
+    friction: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (self.friction > 0 and math.isfinite(self.friction)):
+            raise ValueError(f"terrain {self.name}: friction factor {self.friction} must be > 0")
 
     def clearance(self, x: float = 0.0, y: float = 0.0) -> float:
         """Horizontal distance from (x, y) to the nearest box (inf when there are none)."""

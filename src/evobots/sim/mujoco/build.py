@@ -86,6 +86,8 @@ def build_spec(plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions, *,
     generated at every compile). Videos never draw a simulated model (they build their
     own drawing model from the replay), so simulation models are built without them.
     """
+    # The ground's grip is the robot's (its geoms carry every contact's friction).
+    plan = plan.with_friction(terrain.friction)
     spec = mujoco.MjSpec()
     # A simulation model's name is left the same for every body: names are part of the
     # model's buffer size, which decides which worlds may share per-thread data, and two

@@ -374,7 +374,9 @@ def build(client: int, plan: BodyPlan, terrain: Terrain, physics: PhysicsOptions
     simulation never renders through PyBullet (replays are drawn by our own renderer from
     recorded poses), and physics never reads them, so by default they are not made."""
     terrain_ids = _terrain(client, terrain, visuals)
-    robot, plan_link_of, com, rot = _robot(client, plan, physics, visuals)
+    # The ground's grip is the robot's (Bullet multiplies by the terrain's 1).
+    robot, plan_link_of, com, rot = _robot(client, plan.with_friction(terrain.friction),
+                                           physics, visuals)
     link_index = [-1] + [plan_link_of.index(k) for k in range(1, len(plan.links))]
     bodies = Bodies(robot, tuple(terrain_ids), link_index, plan_link_of,
                     [link_index[i] for i, lk in enumerate(plan.links)
