@@ -101,8 +101,9 @@ def test_every_named_sweep_assembles_its_runs():
     """The thesis's matrix (seed 002, chapter 4) and seed 001's Table 1: every cell of every
     named sweep is a valid config, named as the thesis names its runs."""
     names = sweep_names()
-    # Chapter 4's ten, and the future work of chapter 5 (symmetry, 5 seeds a cell).
-    future = {"thesis-symmetry"}
+    # Chapter 4's ten, and the seeds' future work (thesis chapter 5's symmetry, seed
+    # 001's variable worlds: 5 seeds a cell).
+    future = {"thesis-symmetry", "variable-worlds"}
     assert len([n for n in names if n.startswith("thesis-") and n not in future]) == 10
     assert future <= set(names)
     assert "creature-table1" in names
