@@ -202,17 +202,28 @@ class Environment(ABC):
         ``unstable`` label; it never raises.
         """
 
+    @property
+    def drives_controller(self) -> bool:
+        """Whether this run has a ``[controller]`` (an environment whose controller is
+        optional, ``default_controller`` None, may run without one)."""
+        return bool(self.controllers) and getattr(self.settings, "controller", None) is not None
+
+    def controller_genome(self, genome: np.ndarray) -> np.ndarray:
+        """The part of a genome the controller encoding reads: all of it, unless the
+        genome carries more (a creature's body before its brain)."""
+        return genome
+
     def initial_population(self, rng: np.random.Generator, n: int) -> np.ndarray:
         """Generation 0; random (or as its controller encoding starts) unless the
         environment's settings seed it."""
-        if self.controllers:
+        if self.drives_controller:
             return self.encoding.initial_population(rng, n)
         return self.space.sample(rng, n)
 
     def decode(self, genome: np.ndarray) -> dict[str, Any]:
         """A human-readable phenotype of one genome, for best.json."""
-        if self.controllers:
-            return self.encoding.decode(genome)
+        if self.drives_controller:
+            return self.encoding.decode(self.controller_genome(genome))
         return {}
 
     def write_outputs(self, run_dir: Path, champion: Champion,
@@ -233,9 +244,10 @@ class Environment(ABC):
     def controller_outputs(self, champion: Champion) -> list[Artifact]:
         """What the champion's controller shows of itself (a CGP graph: its diagram and
         code), as artifacts."""
-        if not self.controllers:
+        if not self.drives_controller:
             return []
-        return self.encoding.artifacts(champion.genome, self._note(champion))
+        return self.encoding.artifacts(self.controller_genome(champion.genome),
+                                       self._note(champion))
 
     def _note(self, champion: Champion) -> str:
         """Where an exported controller came from, for its header comment."""
@@ -246,15 +258,16 @@ class Environment(ABC):
         """What ``evobots export --format`` can write: the environment's own formats (a
         model file, a robot program) and its controller's (code for a real robot)."""
         own = type(self).export_formats
-        return own + (self.encoding.export_formats if self.controllers else ())
+        return own + (self.encoding.export_formats if self.drives_controller else ())
 
     def export(self, champion: Champion, fmt: str, out: Path) -> Path | Artifact:
         """The champion in an external format: a file written here (a model file) and its
         path, or the artifact report/ renders in ``fmt`` to ``out`` (a program); here the
         controller's formats."""
-        if not self.controllers or fmt not in self.encoding.export_formats:
+        if not self.drives_controller or fmt not in self.encoding.export_formats:
             raise NotImplementedError(fmt)
-        for artifact in self.encoding.artifacts(champion.genome, self._note(champion)):
+        for artifact in self.encoding.artifacts(self.controller_genome(champion.genome),
+                                                self._note(champion)):
             if fmt in artifact.formats:
                 return artifact
         raise NotImplementedError(fmt)

@@ -137,6 +137,8 @@ def _parts(data: dict[str, Any], source: str,
         if "controller" in data:
             raise fail("controller", f"controller: environment {env} drives no controller")
         return env, opt, None
+    if "controller" not in data and env_cls.default_controller is None:
+        return env, opt, None  # a controller it may drive, but need not
     controller = data.get("controller", {})
     if not isinstance(controller, dict):
         raise fail("controller", f"controller = {fmt_value(controller)}: must be a section")

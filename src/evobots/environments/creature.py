@@ -42,12 +42,12 @@ from collections import OrderedDict
 from collections.abc import Sequence
 from functools import partial
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, cast
 
 import numpy as np
 
-from ..artifacts import Output, ReplayMedia
-from ..controllers.base import Controller
+from ..artifacts import Artifact, Output, ReplayMedia
+from ..controllers.base import Controller, ControllerIO
 from ..errors import UserError
 from ..problem import Champion, EvalResult, Measure, rng_for
 from ..settings import Section
@@ -69,6 +69,8 @@ from .creature_settings import MEASURES, CreatureSettings, Mode
 from .physics import PhysicsEnvironment
 
 if TYPE_CHECKING:
+    from ..genomes.base import GenomeSpace
+    from ..genomes.cgp import CGPSpace
     from ..genomes.creature import CreatureSpace
 
 #: Random stream of rock layouts.
@@ -109,6 +111,11 @@ class Creature(PhysicsEnvironment):
     thresholds: ClassVar[CreatureThresholds] = CreatureThresholds()
     label_names: ClassVar[tuple[str, ...]] = CREATURE_LABELS
     terrain_kinds: ClassVar[tuple[str, ...]] = ("flat", "mountain")
+    #: A brain is optional: without ``[controller]`` the DNA's own wave motors drive the
+    #: joints; ``kind = "cgp"`` evolves a closed-loop brain with the body (seed 002,
+    #: 5.2.2), one graph run per joint (:mod:`evobots.controllers.joint_brain`).
+    controllers: ClassVar[tuple[str, ...]] = ("cgp",)
+    default_controller: ClassVar[str | None] = None
     measures: ClassVar[dict[str, Measure]] = {
         "final-xy": Measure(("x", "y"), ((-5.0, 5.0),) * 2,
                             "where the creature's root got to (m)"),
@@ -126,13 +133,23 @@ class Creature(PhysicsEnvironment):
             raise UserError(f"terrain.vary = {self.vary!r}: the framework's own arena and "
                             "physics do not vary; use terrain.kind = \"mountain\" or "
                             "\"flat\" and physics.mode = \"default\"")
+        if self.brain and self.mode != "default":
+            raise UserError("controller.kind = \"cgp\": a brain drives position servos; "
+                            "use physics.mode = \"default\" (compat has the framework's "
+                            "velocity motors)")
 
     def engine_state(self) -> dict[str, Any]:
         return {**super().engine_state(), "_worlds": OrderedDict(), "_terrain": None}
 
     # ------------------------------------------------------------------ genome
     @property
-    def space(self) -> CreatureSpace:
+    def brain(self) -> bool:
+        """Whether a CGP brain evolves with the body (``[controller] kind = "cgp"``)."""
+        return self.drives_controller
+
+    @property
+    def dna_space(self) -> CreatureSpace:
+        """The genome space of the bodies (seed 001's DNA)."""
         from ..genomes.creature import CreatureSpace
 
         d = self.settings.dna
@@ -140,14 +157,47 @@ class Creature(PhysicsEnvironment):
                              max_genes=d.max_genes, shrink_rate=d.shrink_rate,
                              grow_rate=d.grow_rate)
 
+    @property
+    def space(self) -> GenomeSpace:
+        """The DNA, followed by the brain's graph when there is one."""
+        if not self.brain:
+            return self.dna_space
+        from ..genomes.body_brain import BodyBrainSpace
+
+        return BodyBrainSpace(self.dna_space, cast("CGPSpace", self.encoding.space))
+
+    def dna(self, genome: np.ndarray) -> np.ndarray:
+        """The DNA columns of a genome (all of it without a brain)."""
+        return np.asarray(genome)[..., : self.dna_space.width]
+
+    def controller_genome(self, genome: np.ndarray) -> np.ndarray:
+        """The brain's graph of a genome."""
+        return np.asarray(genome)[..., self.dna_space.width :].astype(np.int64)
+
+    def _note(self, champion: Champion) -> str:
+        if not self.brain:
+            return super()._note(champion)
+        return (super()._note(champion) + "; every joint runs this brain: call it once per "
+                "joint, on that joint's inputs, for that joint's target")
+
+    def controller_io(self) -> ControllerIO:
+        from ..controllers.joint_brain import BRAIN_INPUTS
+
+        return ControllerIO(BRAIN_INPUTS, ("target",), self.physics.control_dt,
+                            fixed_inputs=True)
+
     def initial_population(self, rng: np.random.Generator, n: int) -> np.ndarray:
-        pop = self.space.sample(rng, n)
+        dna = self.dna_space
+        pop = dna.sample(rng, n)
         if self.settings.dna.initial:
             genes = np.asarray(self.settings.dna.initial, dtype=np.float64)
             # Values of exactly 1 (allowed in the framework's CSV) fold onto the last bin.
-            row = self.space.from_genes(np.minimum(genes, np.nextafter(1.0, 0.0)))
+            row = dna.from_genes(np.minimum(genes, np.nextafter(1.0, 0.0)))
             pop[:] = row
-        return pop
+        if not self.brain:
+            return pop
+        brains = self.encoding.initial_population(rng, n)
+        return np.concatenate([pop, brains.astype(np.float64)], axis=1)
 
     @property
     def mode(self) -> Mode:
@@ -156,11 +206,13 @@ class Creature(PhysicsEnvironment):
 
     def body(self, genome: np.ndarray) -> tuple[BodyPlan, Any, list[str]]:
         """(plan, motors, notes) of one genome."""
-        from ..robots.creature import creature_plan
+        from ..robots.creature import creature_plan, sensed
 
-        genes = self.space.genes(genome)
-        return creature_plan(genes, mode=self.mode, max_links=self.settings.dna.max_links,
-                             scales=self.settings.dna.scales())
+        genes = self.dna_space.genes(self.dna(genome))
+        plan, motors, notes = creature_plan(genes, mode=self.mode,
+                                            max_links=self.settings.dna.max_links,
+                                            scales=self.settings.dna.scales())
+        return (sensed(plan) if self.brain else plan), motors, notes
 
     @property
     def gene_spec(self) -> str:
@@ -170,9 +222,13 @@ class Creature(PhysicsEnvironment):
 
     def decode(self, genome: np.ndarray) -> dict[str, Any]:
         plan, _, notes = self.body(genome)
-        return {"genes": int(len(self.space.genes(genome))), "links": len(plan.links),
-                "joints": len(plan.hinges), "mass_kg": round(plan.total_mass, 4),
-                "gene_spec": self.gene_spec, "notes": notes}
+        out = {"genes": int(len(self.dna_space.genes(self.dna(genome)))),
+               "links": len(plan.links), "joints": len(plan.hinges),
+               "mass_kg": round(plan.total_mass, 4), "gene_spec": self.gene_spec,
+               "notes": notes}
+        if self.brain:  # one graph, run by every joint
+            out["brain"] = super().decode(genome)
+        return out
 
     @property
     def framework(self) -> bool:
@@ -188,7 +244,7 @@ class Creature(PhysicsEnvironment):
         from ..sim.pybullet.framework import FrameworkWorld
 
         plan, _, _ = self.body(genome)
-        body = framework_body(self.space.genes(genome), self.settings.dna.scales(),
+        body = framework_body(self.dna_space.genes(self.dna(genome)), self.settings.dna.scales(),
                               self.settings.dna.max_links)
         motors = body.motors
         t = self.settings.terrain
@@ -227,7 +283,7 @@ class Creature(PhysicsEnvironment):
         """The compiled world of a body on a terrain (cached by their content; ``genome``:
         the DNA ``plan`` was decoded from, which names the same body and is cheaper to key
         by than the plan's JSON)."""
-        body = (b"dna:" + np.ascontiguousarray(genome).tobytes() if genome is not None
+        body = (b"dna:" + np.ascontiguousarray(self.dna(genome)).tobytes() if genome is not None
                 else plan.to_json(None).encode())
         digest = hashlib.sha256(body + (terrain.name + str(len(terrain.boxes))).encode()
                                 ).hexdigest()
@@ -247,6 +303,27 @@ class Creature(PhysicsEnvironment):
         from ..controllers.creature_motors import WaveMotors
 
         return WaveMotors.batch(motors, self.physics.control_dt)
+
+    def controller(self, genomes: np.ndarray, plans: Sequence[BodyPlan],
+                   motors: list[Any]) -> Controller:
+        """What drives a batch of bodies: their wave motors, or their brains reading their
+        sensors (each joint its own, wired from its body plan) with the wave motors as
+        the brains' rhythm input."""
+        if not self.brain:
+            return self.motors(motors)
+        from ..controllers.creature_motors import WaveMotors
+        from ..controllers.joint_brain import SENSED, JointBrains
+        from ..robots.creature import brain_wiring
+
+        joints = np.array([len(p.actuators) for p in plans], dtype=np.int64)
+        width = max(1, int(joints.max(initial=0)))  # a slot even where no body has a joint
+        waves = WaveMotors.batch(motors, self.physics.control_dt, width=width)
+        wiring = np.full((len(plans), width, SENSED), -1, dtype=np.int64)
+        for i, p in enumerate(plans):
+            wiring[i, : joints[i]] = brain_wiring(p)
+        brains = self.encoding.controller(np.repeat(self.controller_genome(genomes),
+                                                    width, axis=0))
+        return JointBrains(brains, wiring, waves, joints)
 
     # ------------------------------------------------------------------ evaluation
     def simulate(self, genomes: np.ndarray, keys: np.ndarray,
@@ -279,7 +356,9 @@ class Creature(PhysicsEnvironment):
         # result is its own whatever the order.
         decoded.sort(key=lambda d: -len(d[1].links))
         builders = [partial(self.world, plan, ground, g) for _, plan, _, ground, g in decoded]
-        ctrl = self.motors([motors for _, _, motors, _, _ in decoded])
+        ctrl = self.controller(np.stack([g for _, _, _, _, g in decoded]),
+                               [plan for _, plan, _, _, _ in decoded],
+                               [motors for _, _, motors, _, _ in decoded])
         results = self.backend.build_and_simulate(builders, ctrl, self.settings.physics.seconds)
         for (i, _, _, _, _), r in zip(decoded, results, strict=True):
             if isinstance(r, ValueError):
@@ -376,7 +455,7 @@ class Creature(PhysicsEnvironment):
     def champion_world(self, champion: Champion) -> tuple[World, Controller]:
         plan, motors, _ = self.body(champion.genome)
         world = self.world(plan, self.terrain(np.asarray(champion.key)), champion.genome)
-        return world, self.motors([motors])
+        return world, self.controller(np.atleast_2d(champion.genome), [plan], [motors])
 
     def replay(self, champion: Champion, seconds: float | None = None, fps: int = 30) -> Replay:
         """Re-simulate the champion as it was evaluated, recording poses at ``fps``."""
@@ -402,17 +481,19 @@ class Creature(PhysicsEnvironment):
         from ..sim.dna_csv import write_dna_csv
 
         plan, _, _ = self.body(champion.genome)
-        dna = write_dna_csv(self.space.genes(champion.genome), run_dir / "dna.csv",
+        dna = write_dna_csv(self.dna_space.genes(self.dna(champion.genome)), run_dir / "dna.csv",
                             self.settings.dna.gene_spec)
         robot, saved = self.write_body_and_replay(run_dir, plan, champion)
         return [robot, Path(dna), saved, ReplayMedia(saved)]
 
-    def export(self, champion: Champion, fmt: str, out: Path) -> Path:
+    def export(self, champion: Champion, fmt: str, out: Path) -> Path | Artifact:
+        if fmt not in type(self).export_formats:  # the brain's code
+            return super().export(champion, fmt, out)
         out.parent.mkdir(parents=True, exist_ok=True)
         if fmt == "dna-csv":
             from ..sim.dna_csv import write_dna_csv
 
-            return Path(write_dna_csv(self.space.genes(champion.genome), out,
+            return Path(write_dna_csv(self.dna_space.genes(self.dna(champion.genome)), out,
                                       self.settings.dna.gene_spec))
         plan, _, _ = self.body(champion.genome)
         if fmt == "urdf":

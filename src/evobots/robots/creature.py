@@ -35,13 +35,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 import numpy as np
 
 from ..genomes.creature import GENE_INDEX, GENE_SCALES
-from ..sim.plan import Actuator, BodyPlan, Geom, Joint, Link
+from ..sim.plan import Actuator, BodyPlan, Geom, Joint, Link, Sensor
 from .creature_dna import (
     CreatureError,  # noqa: F401
     ExpandedLink,  # noqa: F401
@@ -296,3 +296,54 @@ def creature_plan(
         update_dt=update_dt,
     )
     return plan, motors, notes
+
+
+# ---------------------------------------------------------------------------- brains
+#: How far (m) beyond a link's geom its touch sensor reaches.
+TOUCH_MARGIN = 0.005
+#: The root's tilt sensors: its x axis (pitch) and y axis (roll).
+TILTS = (("root_pitch", (1.0, 0.0, 0.0)), ("root_roll", (0.0, 1.0, 0.0)))
+
+
+def sensed(plan: BodyPlan) -> BodyPlan:
+    """The creature with what a brain reads (:mod:`evobots.controllers.joint_brain`): every
+    hinge's angle and speed, a touch sensor around every link's geom, and the root's tilt."""
+    sensors: list[Sensor] = []
+    for j in plan.hinges:
+        sensors += [Sensor(f"{j.name}_angle", "joint_angle", j.name),
+                    Sensor(f"{j.name}_speed", "joint_speed", j.name)]
+    for lk in plan.links:
+        g = lk.geoms[0]
+        sensors.append(Sensor(f"{lk.name}_touch", "touch", lk.name, pos=g.pos,
+                              size=g.bounding_radius + TOUCH_MARGIN))
+    sensors += [Sensor(name, "tilt", plan.root.name, direction=axis) for name, axis in TILTS]
+    return replace(plan, sensors=(*plan.sensors, *sensors))
+
+
+def brain_wiring(plan: BodyPlan) -> np.ndarray:
+    """``(J, 7)``: for each servo's joint, the positions in :func:`sensed`'s sensor vector
+    of its angle, speed, parent joint's angle and speed (the nearest hinge towards the root;
+    -1 on the root), its link's touch and the root's pitch and roll: the sensed inputs of
+    :data:`evobots.controllers.joint_brain.BRAIN_INPUTS`."""
+    names = [s.name for s in plan.control_sensors()]
+    col = {n: i for i, n in enumerate(names)}
+    link_of = {lk.joint.name: lk for lk in plan.links if lk.joint is not None}
+    by_name = {lk.name: lk for lk in plan.links}
+
+    def parent_hinge(lk: Link) -> str | None:
+        up = by_name.get(lk.parent) if lk.parent is not None else None
+        while up is not None:
+            if up.joint is not None and up.joint.kind == "hinge":
+                return up.joint.name
+            up = by_name.get(up.parent) if up.parent is not None else None
+        return None
+
+    rows = []
+    for a in plan.actuators:
+        lk = link_of[a.joint]
+        parent = parent_hinge(lk)
+        rows.append([col[f"{a.joint}_angle"], col[f"{a.joint}_speed"],
+                     col[f"{parent}_angle"] if parent else -1,
+                     col[f"{parent}_speed"] if parent else -1,
+                     col[f"{lk.name}_touch"], col[TILTS[0][0]], col[TILTS[1][0]]])
+    return np.array(rows, dtype=np.int64).reshape(len(plan.actuators), 7)

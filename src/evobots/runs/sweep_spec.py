@@ -29,7 +29,7 @@ with the rest::
     [zip]
     "optimizer.population" = [10, 20, 30, 40]
     "optimizer.mutation_rate" = [0.1, 0.2, 0.3, 0.4]
-    [columns]                          # table headings -> the key each shows
+    [columns]                          # table headings -> the key (or axis) each shows
     "Population Size" = "optimizer.population"
     [[plots]]                          # mean best fitness (95% CI) against x, a line per value
     x = "optimizer.population"
@@ -219,7 +219,8 @@ class SweepFile(BaseModel):
         known = set(self.grid) | set(self.zip) | set(self.set) | {
             k for values in self.axes.values() for o in values.values() for k in o}
         for heading, key in self.columns.items():
-            if key not in known:
+            # A column may show an axis itself: each cell's label on it.
+            if key not in known and key not in self.axes:
                 raise ValueError(f"columns.{heading} = {key!r}: no axis or [set] key")
         files: dict[str, int] = {}
         for i, plot in enumerate(self.plots):

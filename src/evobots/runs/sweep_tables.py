@@ -76,7 +76,10 @@ class Group:
     rows: list[RunRow]
 
     def value(self, key: str) -> Any:
-        return self.cell.overrides.get(key)
+        """The cell's value of a config key, or its label on an axis of that name."""
+        if key in self.cell.overrides:
+            return self.cell.overrides[key]
+        return self.cell.labels.get(key)
 
     def stats(self) -> tuple[float, float, float]:
         """Mean best fitness over the seeds and its 95% t interval (the mean twice when

@@ -22,7 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import Literal
 
-from .plan import Actuator, BodyPlan, Geom, Link, Sensor
+from .plan import JOINT_SENSORS, Actuator, BodyPlan, Geom, Link, Sensor
 
 DamageKind = Literal["locked", "weak", "short", "missing", "friction"]
 KINDS: tuple[str, ...] = ("locked", "weak", "short", "missing", "friction")
@@ -153,7 +153,7 @@ def _reshaped(plan: BodyPlan, d: Damage) -> BodyPlan:
             for g in lk.geoms))
 
     def sensor(s: Sensor) -> Sensor:
-        if s.target != d.target or s.kind == "joint_angle":
+        if s.target != d.target or s.kind in JOINT_SENSORS:
             return s
         if d.kind == "missing":
             return replace(s, pos=(0.0, 0.0, 0.0), size=STUMP_RADIUS + 0.004)

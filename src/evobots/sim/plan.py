@@ -28,8 +28,12 @@ import numpy as np
 from .jsonable import JsonDataclass
 
 GeomKind = Literal["box", "capsule", "cylinder", "sphere"]
-SensorKind = Literal["joint_angle", "touch", "range"]
+SensorKind = Literal["joint_angle", "joint_speed", "touch", "range", "tilt"]
 SensorRole = Literal["control", "cheat"]
+#: The sensor kinds whose target is a joint (the others' is a link).
+JOINT_SENSORS = ("joint_angle", "joint_speed")
+#: rad/s that a ``joint_speed`` sensor reads as 1 on a joint without a servo.
+DEFAULT_SPEED_SCALE = 10.0
 JointKind = Literal["hinge", "fixed"]
 ServoMode = Literal["position", "velocity"]
 
@@ -289,10 +293,16 @@ class Sensor:
     """What the robot feels.
 
     - ``joint_angle``: ``target`` is a joint; reads the angle scaled to [-1, 1] over its range.
+    - ``joint_speed``: ``target`` is a joint; reads its angular speed as a fraction of its
+      servo's speed limit (of :data:`DEFAULT_SPEED_SCALE` rad/s without one), clipped to
+      [-1, 1].
     - ``touch``: ``target`` is a link; reads 1 while any contact of that link lies inside the
       sphere of radius ``size`` at ``pos`` (link frame), else 0.
     - ``range``: a ray from ``pos`` along ``direction`` (link frame) ignoring its own link;
       reads distance / ``max_range`` clipped to [0, 1] (1 = nothing within range).
+    - ``tilt``: ``target`` is a link; reads the world-vertical component of its link-frame
+      axis ``direction`` (-1 to 1): the link's ``x`` axis gives its pitch, ``y`` its roll,
+      as an inclinometer (or an IMU's gravity vector) would.
 
     ``role="cheat"`` sensors are never shown to the controller; only the fitness reads them.
     """
@@ -341,9 +351,10 @@ class BodyPlan(JsonDataclass):
             if a.joint not in hinges:
                 raise ValueError(f"actuator {a.name}: joint {a.joint!r} is fixed")
         for s in self.sensors:
-            pool = joints if s.kind == "joint_angle" else seen
+            on_joint = s.kind in JOINT_SENSORS
+            pool = joints if on_joint else seen
             if s.target not in pool:
-                what = "joint" if s.kind == "joint_angle" else "link"
+                what = "joint" if on_joint else "link"
                 raise ValueError(f"sensor {s.name}: no {what} {s.target!r}")
         for f in self.feet:
             if f not in seen:

@@ -1,8 +1,10 @@
 """The plan's sensors in an MjSpec, the labels' terrain-contact sensors, and their addresses.
 
 Touch sensors are spheres of sites, rays are ``rangefinder`` sensors, joint angles
-``jointpos`` sensors (a fixed joint's angle, always 0, a ``user`` sensor that nothing
-writes); for the labels every link also gets an internal ``contact`` sensor that counts its
+``jointpos`` and joint speeds ``jointvel`` sensors (a fixed joint's, always 0, a ``user``
+sensor that nothing writes), tilt a ``framezaxis`` sensor of a site whose z axis is the
+link axis (its third value, the world-vertical component, is the reading); for the
+labels every link also gets an internal ``contact`` sensor that counts its
 contacts with the terrain (the world body) only, so a foot resting on another leg is not
 "standing" and a shin folded onto the body is not "body contact".
 """
@@ -14,7 +16,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ..plan import BodyPlan, Sensor, z_to
+from ..plan import JOINT_SENSORS, BodyPlan, Sensor, z_to
 
 CONTACT_PREFIX = "_contact_"
 #: The terrain-contact sensor of a whole body without feet (its root's subtree).
@@ -34,7 +36,11 @@ class SensorIndex:
 def _site_for(spec: mujoco.MjSpec, s: Sensor) -> str:
     body = spec.body(s.target)
     name = f"site_{s.name}"
-    if s.kind == "touch":
+    if s.kind == "tilt":
+        body.add_site(name=name, type=mujoco.mjtGeom.mjGEOM_SPHERE, pos=list(s.pos),
+                      size=[0.002, 0.0, 0.0], quat=list(z_to(s.direction)),
+                      rgba=[0.2, 0.2, 0.9, 0.0])
+    elif s.kind == "touch":
         body.add_site(name=name, type=mujoco.mjtGeom.mjGEOM_SPHERE, pos=list(s.pos),
                       size=[s.size, 0.0, 0.0], rgba=[0.2, 0.9, 0.3, 0.0])
     else:
@@ -47,7 +53,7 @@ def _site_for(spec: mujoco.MjSpec, s: Sensor) -> str:
 def add_sensors(spec: mujoco.MjSpec, plan: BodyPlan, drawing: bool = False) -> None:
     """The plan's control and cheat sensors, then (not for drawing) the contact sensors."""
     for s in plan.control_sensors() + plan.cheat_sensors():
-        if s.kind == "joint_angle":
+        if s.kind in JOINT_SENSORS:
             if drawing:
                 continue  # a drawing model has no joints
             if plan.joint(s.target).kind == "fixed":
@@ -58,8 +64,15 @@ def add_sensors(spec: mujoco.MjSpec, plan: BodyPlan, drawing: bool = False) -> N
                                 needstage=mujoco.mjtStage.mjSTAGE_POS,
                                 datatype=mujoco.mjtDataType.mjDATATYPE_REAL)
                 continue
-            spec.add_sensor(name=s.name, type=mujoco.mjtSensor.mjSENS_JOINTPOS,
-                            objtype=mujoco.mjtObj.mjOBJ_JOINT, objname=s.target)
+            kind = (mujoco.mjtSensor.mjSENS_JOINTPOS if s.kind == "joint_angle"
+                    else mujoco.mjtSensor.mjSENS_JOINTVEL)
+            spec.add_sensor(name=s.name, type=kind, objtype=mujoco.mjtObj.mjOBJ_JOINT,
+                            objname=s.target)
+        elif s.kind == "tilt":
+            if drawing:
+                continue  # nothing to draw
+            spec.add_sensor(name=s.name, type=mujoco.mjtSensor.mjSENS_FRAMEZAXIS,
+                            objtype=mujoco.mjtObj.mjOBJ_SITE, objname=_site_for(spec, s))
         elif s.kind == "touch":
             spec.add_sensor(name=s.name, type=mujoco.mjtSensor.mjSENS_TOUCH,
                             objtype=mujoco.mjtObj.mjOBJ_SITE, objname=_site_for(spec, s))
@@ -95,9 +108,13 @@ def sensor_index(model: mujoco.MjModel, plan: BodyPlan) -> SensorIndex:
     def addr(name: str) -> int:
         return int(model.sensor_adr[model.sensor(name).id])
 
+    def reading(s: Sensor) -> int:
+        # A tilt sensor's axis is (x, y, z) in the world: its z is the reading.
+        return addr(s.name) + (2 if s.kind == "tilt" else 0)
+
     return SensorIndex(
-        control=np.array([addr(s.name) for s in plan.control_sensors()], dtype=np.int64),
-        cheat=np.array([addr(s.name) for s in plan.cheat_sensors()], dtype=np.int64),
+        control=np.array([reading(s) for s in plan.control_sensors()], dtype=np.int64),
+        cheat=np.array([reading(s) for s in plan.cheat_sensors()], dtype=np.int64),
         feet=np.array([addr(f"{CONTACT_PREFIX}{f}") for f in plan.feet], dtype=np.int64),
         body=np.array([addr(f"{CONTACT_PREFIX}{lk.name}") for lk in plan.links
                        if lk.name not in plan.feet] if plan.feet else [addr(BODY_CONTACT)],

@@ -78,7 +78,13 @@ def read(world: PybulletWorld) -> Reading:
         if kind == "joint_angle":
             values[i] = js[target][0] if target >= 0 else 0.0
             continue
+        if kind == "joint_speed":
+            values[i] = js[target][1] if target >= 0 else 0.0
+            continue
         o, r = frames[world.bodies.link_index[target]]
+        if kind == "tilt":  # the link axis's world-vertical component
+            values[i] = float(r[2] @ direction)
+            continue
         at = o + r @ pos
         if kind == "touch":
             values[i] = _touch(world, contacts, target, at.tolist(), size)

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..backend import PhysicsOptions, World
-from ..plan import BodyPlan
+from ..plan import JOINT_SENSORS, BodyPlan
 from ..sensors import SensorLayout
 from ..terrain import Terrain
 from .build import MAX_JOINT_VELOCITY, Bodies
@@ -152,7 +152,7 @@ def plan_sensing(plan: BodyPlan, bodies: Bodies) -> Sensing:
     specs: list[tuple[str, int, np.ndarray, float, np.ndarray]] = []
     frames: set[int] = set()
     for s in plan.control_sensors() + plan.cheat_sensors():
-        if s.kind == "joint_angle":  # (-1: a fixed joint, whose angle is always 0)
+        if s.kind in JOINT_SENSORS:  # (-1: a fixed joint, whose angle is always 0)
             target = hinges.index(s.target) if s.target in hinges else -1
             specs.append((s.kind, target, np.zeros(3), 0.0, np.zeros(3)))
             continue
