@@ -32,6 +32,8 @@ SHORT: dict[str, list[str]] = {
     "creature-walk": ["ga.population=6", "ga.generations=3", "sim.seconds=1.0"],
     "creature-climb": ["ga.population=6", "ga.generations=3", "sim.seconds=1.0"],
     "creature-climb-compat": ["ga.population=6", "ga.generations=3", "sim.seconds=1.0"],
+    "creature-cgp-walk": ["ga.population=6", "ga.generations=3", "physics.seconds=1.0"],
+    "creature-cgp-climb": ["ga.population=6", "ga.generations=3", "physics.seconds=1.0"],
     "quadruped-map-elites": ["optimizer.population=8", "optimizer.generations=3",
                              "optimizer.cells=30", "optimizer.cvt_samples=1000",
                              "physics.seconds=1.0"],
