@@ -35,16 +35,16 @@ def test_a_genome_is_dna_then_a_graph_and_each_part_varies_by_its_own_operators(
     rng = np.random.default_rng(0)
     pop = space.sample(rng, 200)
     bodies, brains = space.parts(pop)
-    assert pop.shape == (200, space.body.width + space.brain.width)
+    assert pop.shape == (200, space.first.width + space.second.width)
     assert np.isnan(bodies).any() and not np.isnan(pop[:, space.cut:]).any()
     mutated = space.mutate_rate(rng, pop, 0.2)
     mb, mg = space.parts(mutated)
     same_nan = np.isnan(mb) == np.isnan(bodies)
     assert same_nan.all()  # padding stays padding
     assert (np.nan_to_num(mb) != np.nan_to_num(bodies)).any() and (mg != brains).any()
-    assert np.array_equal(space.brain.mutate(rng, mg, np.zeros(mg.shape, bool)), mg)
+    assert np.array_equal(space.second.mutate(rng, mg, np.zeros(mg.shape, bool)), mg)
     # Redrawn brain genes are legal CGP genes: a valid graph decodes from every row.
-    space.brain.active(mg)
+    space.second.active(mg)
     # Exactly n point mutations, spread over both parts in proportion to their sizes.
     hits = np.zeros(2)
     for s in range(30):
@@ -52,7 +52,7 @@ def test_a_genome_is_dna_then_a_graph_and_each_part_varies_by_its_own_operators(
         ob, og = space.parts(out)
         hits += [(np.nan_to_num(ob) != np.nan_to_num(bodies)).sum(), (og != brains).sum()]
     values = space.gene_counts(pop).sum() * GENE_LENGTH
-    expect = values / (values + 200 * space.brain.width)
+    expect = values / (values + 200 * space.second.width)
     assert hits.sum() <= 30 * 40 and abs(hits[0] / hits.sum() - expect) < 0.08
 
 
@@ -70,7 +70,7 @@ def test_crossover_keeps_each_childs_brain_with_the_body_it_starts_from(space):
     row = a[3]
     assert np.array_equal(np.nan_to_num(space.from_json(space.to_json(row))),
                           np.nan_to_num(row))
-    with pytest.raises(ValueError, match="brain has 3 genes"):
+    with pytest.raises(ValueError, match="second part has 3 genes"):
         space.from_json([space.to_json(row)[0], [1, 2, 3]])
 
 
