@@ -103,7 +103,7 @@ def test_every_named_sweep_assembles_its_runs():
     names = sweep_names()
     # Chapter 4's ten, and the seeds' future work (thesis chapter 5's symmetry, seed
     # 001's variable worlds: 5 seeds a cell).
-    future = {"thesis-symmetry", "variable-worlds"}
+    future = {"thesis-symmetry", "thesis-sensor-morphology", "variable-worlds"}
     assert len([n for n in names if n.startswith("thesis-") and n not in future]) == 10
     assert future <= set(names)
     assert "creature-table1" in names

@@ -29,8 +29,17 @@ from pydantic import Field, ValidationInfo, field_validator, model_validator
 from ..artifacts import Artifact, Output, ReplayMedia
 from ..controllers.base import Controller, ControllerIO, Wrapped
 from ..errors import UserError
+from ..genomes.base import GenomeSpace
+from ..genomes.pair import PairSpace
+from ..genomes.strings import IntSpace
 from ..problem import Champion, EvalResult, Measure, rng_for
-from ..robots.quadruped import LEGS, QuadrupedOptions, joint_couplings, quadruped_plan
+from ..robots.quadruped import (
+    LEGS,
+    QuadrupedOptions,
+    SensorMorphology,
+    joint_couplings,
+    quadruped_plan,
+)
 from ..settings import Section
 from ..sim import damage as harm
 from ..sim import measures as behaviour
@@ -229,6 +238,37 @@ class RobustnessSection(Section):
                    self.dead_band)
 
 
+_MORPHOLOGY = SensorMorphology()
+
+
+class SensorSection(Section):
+    """``[sensor]``: evolved sensor morphology (seed 002, 5.2.3): with ``evolve``, the two
+    distance rays' mounts on the torso's front face and their aim, and which feet have a
+    touch sensor, are genes next to the controller's (see
+    :class:`evobots.robots.quadruped.SensorMorphology`)."""
+
+    evolve: bool = False
+    #: Values each mount and aim gene may take, evenly spaced over its range.
+    levels: int = Field(_MORPHOLOGY.levels, ge=2, le=4096)
+    #: Ray aims: yaw left of straight ahead and pitch up, each [low, high] degrees.
+    yaw_deg: tuple[float, float] = _MORPHOLOGY.yaw_deg
+    pitch_deg: tuple[float, float] = _MORPHOLOGY.pitch_deg
+    #: Whether each foot's touch sensor is a gene too (there or not).
+    touch: bool = _MORPHOLOGY.touch
+
+    @field_validator("yaw_deg", "pitch_deg")
+    @classmethod
+    def _aim(cls, v: tuple[float, float], info: ValidationInfo) -> tuple[float, float]:
+        limit = 180.0 if info.field_name == "yaw_deg" else 90.0
+        if not -limit <= v[0] <= v[1] <= limit:
+            raise ValueError(f"sensor.{info.field_name} = {list(v)}: must be [low, high] "
+                             f"with -{limit:g} <= low <= high <= {limit:g}")
+        return v
+
+    def morphology(self) -> SensorMorphology:
+        return SensorMorphology(self.levels, self.yaw_deg, self.pitch_deg, self.touch)
+
+
 class QuadrupedSettings(Section):
     physics: PhysicsSection = Field(default_factory=PhysicsSection)  # type: ignore[arg-type]
     robot: RobotSection = Field(default_factory=RobotSection)  # type: ignore[arg-type]
@@ -238,6 +278,7 @@ class QuadrupedSettings(Section):
     damage: DamageSection | None = None
     #: Unset (the default): the nominal physics, always.
     robustness: RobustnessSection | None = None
+    sensor: SensorSection = Field(default_factory=SensorSection)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)
@@ -248,20 +289,28 @@ class SelectedIO(ControllerIO):
 
 
 class SelectedSensors(Wrapped):
-    """A controller batch fed only some columns of the robot's sensor vector."""
+    """A controller batch fed only some columns of the robot's sensor vector: ``columns``
+    ``(S,)`` for every row, or ``(n, S)`` each row its own (a robot whose sensors evolved),
+    where -1 feeds 0 (a sensor that robot does not have)."""
 
     def __init__(self, inner: Controller, columns: np.ndarray) -> None:
         super().__init__(inner)
-        self.columns = columns
+        self.columns = np.asarray(columns, dtype=np.int64)
+        self._rows = np.arange(inner.n)[:, None] if self.columns.ndim == 2 else None
 
     def __call__(self, t: float, sensors: np.ndarray) -> np.ndarray:
-        return self.inner(t, np.asarray(sensors)[:, self.columns])
+        s = np.asarray(sensors)
+        if self._rows is None:
+            return self.inner(t, s[:, self.columns])
+        padded = np.concatenate([s, np.zeros((len(s), 1))], axis=1)  # column -1 reads 0
+        return self.inner(t, padded[self._rows, self.columns])
 
     def open_loop(self, times: np.ndarray) -> np.ndarray | None:
         return self.inner.open_loop(times)
 
     def take(self, rows: np.ndarray) -> SelectedSensors:
-        return SelectedSensors(self.inner.take(rows), self.columns)
+        own = self.columns if self._rows is None else self.columns[np.asarray(rows)]
+        return SelectedSensors(self.inner.take(rows), own)
 
 
 class Quadruped(PhysicsEnvironment):
@@ -296,6 +345,18 @@ class Quadruped(PhysicsEnvironment):
         self._generation_world: tuple[tuple[int, int], World] | None
         super().__init__(settings, seed)
         self.check_terrain()
+        self.check_sensors()
+
+    def check_sensors(self) -> None:
+        """Refuse evolved sensors that no controller reads, in one line."""
+        if not self.settings.sensor.evolve:
+            return
+        reads = getattr(self.settings.controller, "sensors", False)
+        if reads is True or (isinstance(reads, list) and {"rays", "touch"} & set(reads)):
+            return
+        raise UserError(f"sensor.evolve = true: controller.sensors = {reads!r} reads no ray "
+                        "or touch sensor; set controller.sensors = true (or a list with "
+                        "\"rays\" or \"touch\")")
 
     def engine_state(self) -> dict[str, Any]:
         return {**super().engine_state(), "_world": None, "_plan": None,
@@ -326,10 +387,72 @@ class Quadruped(PhysicsEnvironment):
                           couplings=couplings)
 
     def controller(self, genomes: np.ndarray) -> Controller:
-        """The controllers of a batch of genomes (reading only the sensors they select)."""
-        ctrl = self.encoding.controller(genomes)
+        """The controllers of a batch of genomes (reading only the sensors they select,
+        wherever each robot's evolved sensors are)."""
+        genomes = np.atleast_2d(genomes)
+        ctrl = self.encoding.controller(self.controller_genome(genomes))
         columns = self.sensor_columns()
-        return ctrl if columns is None else SelectedSensors(ctrl, columns)
+        if self.morphology is None:
+            return ctrl if columns is None else SelectedSensors(ctrl, columns)
+        full = SensorLayout.from_plan(self.plan).names
+        picked = np.arange(len(full)) if columns is None else columns
+        rows = []
+        for g in genomes:
+            own = {n: i for i, n in enumerate(SensorLayout.from_plan(self.plan_of(g)).names)}
+            rows.append([own.get(full[k], -1) for k in picked])
+        return SelectedSensors(ctrl, np.array(rows, dtype=np.int64).reshape(len(genomes), -1))
+
+    # ------------------------------------------------------------------ evolved sensors
+    @property
+    def morphology(self) -> SensorMorphology | None:
+        """Where the sensors may go when they evolve (``sensor.evolve``), else None."""
+        section = self.settings.sensor
+        return section.morphology() if section.evolve else None
+
+    @property
+    def space(self) -> GenomeSpace:
+        """The controller's genes, followed by the sensors' when they evolve."""
+        morph = self.morphology
+        if morph is None:
+            return self.encoding.space
+        return PairSpace(self.encoding.space, IntSpace(morph.alphabet))
+
+    def controller_genome(self, genome: np.ndarray) -> np.ndarray:
+        if self.morphology is None:
+            return genome
+        return np.asarray(genome)[..., : self.encoding.space.width]
+
+    def initial_population(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        pop = self.encoding.initial_population(rng, n)
+        morph = self.morphology
+        if morph is None:
+            return pop
+        space = self.space
+        assert isinstance(space, PairSpace)
+        return space.join(pop, space.second.sample(rng, n))
+
+    def decode(self, genome: np.ndarray) -> dict[str, Any]:
+        out = super().decode(genome)
+        morph = self.morphology
+        if morph is not None:
+            out = {"controller": out, "sensors": morph.describe(self.plan_of(genome))}
+        return out
+
+    def _note(self, champion: Champion) -> str:
+        morph = self.morphology
+        if morph is None:
+            return super()._note(champion)
+        return (f"{super()._note(champion)}; its sensors: "
+                f"{morph.describe(self.plan_of(champion.genome))}")
+
+    def plan_of(self, genome: np.ndarray) -> BodyPlan:
+        """The robot of one genome: :attr:`plan`, its sensors placed as the genome says when
+        they evolve."""
+        morph = self.morphology
+        if morph is None:
+            return self.plan
+        genes = np.asarray(genome)[self.encoding.space.width :]
+        return morph.placed(self.plan, [int(g) for g in genes])
 
     # ------------------------------------------------------------------ body
     @property
@@ -436,8 +559,17 @@ class Quadruped(PhysicsEnvironment):
         ctrl = controller if controller is not None else self.controller(genomes)
         gap = gap if gap is not None else self.gap
         rngs = [rng_for(k, GAP_STREAM) for k in keys] if gap is not None else []
-        if gap is not None and gap.touches_plan:
+        if self.morphology is not None and controller is None:
+            # Each robot its own: its sensors where its genes put them.
+            plans = [self.plan_of(g) for g in genomes]
+            if gap is not None and gap.touches_plan:
+                plans = [reality.apply(p, reality.draw(gap, p, r))
+                         for p, r in zip(plans, rngs, strict=True)]
             worlds: World | list[World] = [
+                self.backend.compile(p, self.terrain(k), self.physics)
+                for p, k in zip(plans, keys, strict=True)]
+        elif gap is not None and gap.touches_plan:
+            worlds = [
                 self.backend.compile(reality.apply(self.plan, reality.draw(gap, self.plan, r)),
                                      self.terrain(k), self.physics)
                 for k, r in zip(keys, rngs, strict=True)]
@@ -458,7 +590,7 @@ class Quadruped(PhysicsEnvironment):
     def evaluate_on(self, genome: np.ndarray, key: np.ndarray,
                     terrains: Sequence[Terrain]) -> EvalResult:
         genomes = np.repeat(np.atleast_2d(genome), len(terrains), 0)
-        worlds = [self.backend.compile(self.plan, t, self.physics) for t in terrains]
+        worlds = [self.backend.compile(self.plan_of(genome), t, self.physics) for t in terrains]
         return self._scored(self.backend.simulate(worlds, self.controller(genomes),
                                                   self.settings.physics.seconds))
 
@@ -537,7 +669,8 @@ class Quadruped(PhysicsEnvironment):
         """How symmetric the walk was (:func:`evobots.sim.measures.gait_symmetry` of the
         legs' joint angles); None for a robot without every leg's angle sensors."""
         width, legs = self._leg_angles
-        if legs is None or traj.sensors.shape[1] != width:
+        # Evolved sensors may leave touch sensors out, after the angles: a narrower vector.
+        if legs is None or traj.sensors.shape[1] < width - len(LEGS) * bool(self.morphology):
             return None
         return behaviour.gait_symmetry({leg: traj.sensors[:, c] for leg, c in legs.items()})
 
@@ -546,7 +679,8 @@ class Quadruped(PhysicsEnvironment):
         """Re-simulate the champion exactly as it was evaluated (its key, its terrain),
         recording poses at ``fps``; ``seconds`` beyond the evaluation just keeps going."""
         key = np.asarray(champion.key)
-        world = self.world(key)
+        world = (self.world(key) if self.morphology is None else self.backend.compile(
+            self.plan_of(champion.genome), self.terrain(key), self.physics))
         ctrl = self.controller(np.atleast_2d(champion.genome))
         secs = self.settings.physics.seconds if seconds is None else seconds
         poses, traj = self.backend.record(world, ctrl, secs, fps)
@@ -558,7 +692,8 @@ class Quadruped(PhysicsEnvironment):
                       quiet: bool = False) -> list[Output]:
         """``robot.json`` and ``replay.npz``, and the replay to film (``champion.png``,
         ``champion.mp4``)."""
-        robot, saved = self.write_body_and_replay(run_dir, self.plan, champion)
+        robot, saved = self.write_body_and_replay(run_dir, self.plan_of(champion.genome),
+                                                  champion)
         return [robot, saved, ReplayMedia(saved)]
 
     def model_text(self, champion: Champion, fmt: str) -> str:
@@ -566,7 +701,8 @@ class Quadruped(PhysicsEnvironment):
         if fmt not in self.backend.formats:
             raise UserError(f"--format {fmt}: the {self.backend.name} backend writes "
                             f"{', '.join(self.backend.formats)}")
-        return self.backend.export(self.plan, self.terrain(np.asarray(champion.key)),
+        return self.backend.export(self.plan_of(champion.genome),
+                                   self.terrain(np.asarray(champion.key)),
                                    self.physics, fmt)
 
     def export(self, champion: Champion, fmt: str, out: Path) -> Path | Artifact:

@@ -80,7 +80,7 @@ within 4.5 cm of the cover's centre), read only by the fitness (4.4.1).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from ..sim.plan import Actuator, BodyPlan, Geom, Joint, Link, Sensor, axis_angle_quat
 
@@ -223,3 +223,72 @@ def quadruped_plan(o: QuadrupedOptions | None = None) -> BodyPlan:
     return BodyPlan("quadruped", tuple(links), actuators, sensors,
                     feet=tuple(f"{leg}_shin" for leg in LEGS),
                     meta={"source": "seed 002 section 3.1; see evobots.robots.quadruped"})
+
+
+# ---------------------------------------------------------------------------- evolved sensors
+#: The distance rays whose mount and aim can evolve, and the feet whose touch sensor may go.
+RAYS = ("ray_left", "ray_right")
+#: Each ray's genes, in order: where on the torso's front face (across, up) and its aim.
+RAY_GENES = ("mount_y", "mount_z", "yaw", "pitch")
+
+
+@dataclass(frozen=True)
+class SensorMorphology:
+    """Where evolved sensors may go (seed 002, 5.2.3): each ray's mount anywhere on the
+    torso's front face and its aim within ``yaw_deg`` (left of straight ahead positive) and
+    ``pitch_deg`` (up positive); each gene one of ``levels`` evenly spaced values. With
+    ``touch``, each foot's touch sensor is a gene too: there or not."""
+
+    levels: int = 32
+    yaw_deg: tuple[float, float] = (-90.0, 90.0)
+    pitch_deg: tuple[float, float] = (-45.0, 15.0)
+    touch: bool = True
+
+    @property
+    def alphabet(self) -> tuple[int, ...]:
+        """The genes' sizes: each ray's four, then a bit per foot."""
+        return (self.levels,) * (len(RAYS) * len(RAY_GENES)) + ((2,) * len(LEGS)
+                                                                 if self.touch else ())
+
+    def at(self, gene: int, span: tuple[float, float]) -> float:
+        return span[0] + (span[1] - span[0]) * gene / (self.levels - 1)
+
+    def placed(self, plan: BodyPlan, genes: list[int] | tuple[int, ...]) -> BodyPlan:
+        """``plan`` with its rays mounted and aimed as ``genes`` say, and only the feet's
+        touch sensors they keep."""
+        k = len(RAY_GENES)
+        sensors = []
+        for s in plan.sensors:
+            if s.name in RAYS:
+                y, z, yaw, pitch = genes[RAYS.index(s.name) * k:][:k]
+                a = math.radians(self.at(yaw, self.yaw_deg))
+                b = math.radians(self.at(pitch, self.pitch_deg))
+                s = replace(s, pos=(s.pos[0], self.at(y, (-HALF_Y, HALF_Y)),
+                                    self.at(z, (-HALF_Z, HALF_Z))),
+                            direction=(math.cos(b) * math.cos(a), math.cos(b) * math.sin(a),
+                                       math.sin(b)))
+            elif self.touch and s.name in TOUCHES:
+                if not genes[len(RAYS) * k + TOUCHES.index(s.name)]:
+                    continue
+            sensors.append(s)
+        return replace(plan, sensors=tuple(sensors))
+
+    def describe(self, plan: BodyPlan) -> str:
+        """Where a placed plan's sensors are, in a line (for exported code)."""
+        words = []
+        for s in plan.sensors:
+            if s.name in RAYS:
+                d = s.direction
+                yaw = math.degrees(math.atan2(d[1], d[0]))
+                pitch = math.degrees(math.asin(max(-1.0, min(1.0, d[2]))))
+                words.append(f"{s.name} at ({s.pos[0]:.3f}, {s.pos[1]:.3f}, {s.pos[2]:.3f}) m "
+                             f"yaw {yaw:.0f} pitch {pitch:.0f} deg")
+        kept = [s.name.removesuffix("_touch") for s in plan.sensors if s.name in TOUCHES]
+        if len(kept) < len(TOUCHES):
+            words.append(f"touch sensors on {', '.join(kept) or 'no foot'} only (the "
+                         "others' inputs read 0)")
+        return "; ".join(words)
+
+
+#: The feet's touch sensors, as quadruped_plan names them.
+TOUCHES = tuple(f"{leg}_touch" for leg in LEGS)
