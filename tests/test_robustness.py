@@ -105,3 +105,55 @@ def test_robustness_refuses_in_one_line(run_cli, walker, tmp_path):
                    "--quiet").returncode == 0
     r = run_cli("robustness", str(tmp_path / "om"))
     assert r.returncode == 2 and "has no [robustness]" in r.stderr
+
+
+@pytest.fixture(scope="module")
+def graph_walker(tmp_path_factory):
+    from evobots.cli import main
+
+    out = tmp_path_factory.mktemp("gap-cgp") / "run"
+    assert main(["run", "quadruped-cgp-sensors", "--quick", "--out", str(out), "--quiet",
+                 "--seed", "1", "--set", "run.video=false", "--set", "robustness.mode=train",
+                 "--set", "robustness.test_samples=6"]) == 0
+    return out
+
+
+def test_a_run_bred_across_the_gap_records_its_transfer_and_says_so_in_its_code(graph_walker):
+    best = json.loads((graph_walker / "best.json").read_text())
+    r = best["robustness"]
+    assert len(r["samples"]) == 6 and r["engine"] == "mujoco" and r["nominal"] > 0
+    assert r["transfer"] == pytest.approx(np.percentile(r["samples"], 10) / r["nominal"])
+    code = (graph_walker / "controller.c").read_text()
+    assert "trained across the reality gap (mass ±0.1, friction ±0.2" in code
+    assert "latency 1 control step(s)" in code
+
+
+def test_the_robustness_command_draws_the_distribution_and_stamps_the_code(run_cli,
+                                                                            graph_walker):
+    r = run_cli("robustness", str(graph_walker), "--samples", "6", "--engine", "both",
+                "--set", "latency=3")
+    assert r.returncode == 0, r.stderr
+    assert (graph_walker / "robustness.png").stat().st_size > 10_000
+    data = json.loads((graph_walker / "robustness.json").read_text())
+    header = (graph_walker / "controller.c").read_text().split("*/")[0]
+    assert "tested across the reality gap (" in header and "latency 3 control step(s)" in header
+    for e in data["engines"]:
+        assert f"transfer {e['transfer']:.3f} on {e['engine']}" in header
+    assert run_cli("report", str(graph_walker)).returncode == 0
+    page = (graph_walker / "report.html").read_text()
+    assert "Robustness to the reality gap" in page
+    for e in data["engines"]:
+        assert f'data-key="{e["engine"]}"' in page
+
+
+def test_the_reality_gap_sweep_tables_the_transfer_scores(tmp_path):
+    from evobots.cli import main
+
+    out = tmp_path / "sw"
+    assert main(["sweep", "reality-gap", "--quick", "--seeds", "2", "--out", str(out),
+                 "--quiet"]) == 0
+    table = (out / "table.md").read_text()
+    assert "Transfer (mean)" in table and "Across the gap, P10 (mean)" in table
+    rows = [line.split("|") for line in table.splitlines()[4:] if line.startswith("| ")]
+    assert [r[1].strip() for r in rows] == ["test", "train"]
+    assert all(r[6].strip() not in ("-", "nan") for r in rows)

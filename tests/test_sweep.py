@@ -102,8 +102,9 @@ def test_every_named_sweep_assembles_its_runs():
     named sweep is a valid config, named as the thesis names its runs."""
     names = sweep_names()
     # Chapter 4's ten, and the seeds' future work (thesis chapter 5's symmetry, seed
-    # 001's variable worlds: 5 seeds a cell).
-    future = {"thesis-symmetry", "thesis-sensor-morphology", "variable-worlds"}
+    # 001's variable worlds, bodies and brains, the reality gap: 5 seeds a cell).
+    future = {"thesis-symmetry", "thesis-sensor-morphology", "variable-worlds",
+              "bodies-and-brains", "reality-gap"}
     assert len([n for n in names if n.startswith("thesis-") and n not in future]) == 10
     assert future <= set(names)
     assert "creature-table1" in names

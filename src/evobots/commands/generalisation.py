@@ -13,7 +13,7 @@ from ..errors import UserError
 
 
 def cmd_generalisation(args: argparse.Namespace) -> int:
-    from ..runs.generalisation import evaluate_run
+    from ..runs.rescore import evaluate_run
 
     unused = [f"--{k.replace('_', '-')}" for k in ("mode", "terrain", "fitness", "gene_spec")
               if getattr(args, k, None) is not None]

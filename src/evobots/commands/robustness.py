@@ -42,7 +42,7 @@ def _sets(sets: list[str]) -> dict[str, Any]:
 
 
 def cmd_robustness(args: argparse.Namespace) -> int:
-    from ..runs.robustness import robustness
+    from ..runs.rescore import robustness
 
     engines = (["mujoco", "pybullet"] if args.engine == "both"
                else [args.engine] if args.engine else None)

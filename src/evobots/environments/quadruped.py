@@ -232,6 +232,9 @@ class RobustnessSection(Section):
     #: The servos' dead band, a fraction of each joint's range (an AX-12's compliance
     #: margin of 1 of its 1,024 steps over 300 degrees, about 1% of a 90 degree joint).
     dead_band: float = Field(0.01, ge=0.0, le=0.5)
+    #: Robots across the gap the champion is scored on at the end (best.json's
+    #: ``robustness``: its transfer score on the run's engine); 0: none.
+    test_samples: int = Field(0, ge=0, le=100_000)
 
     def gap(self) -> Gap:
         return Gap(self.mass, self.friction, self.strength, self.sensor_noise, self.latency,
@@ -439,11 +442,13 @@ class Quadruped(PhysicsEnvironment):
         return out
 
     def _note(self, champion: Champion) -> str:
+        note = super()._note(champion)
+        if self.gap is not None:  # bred across the reality gap
+            note += f"; trained across the reality gap ({self.gap.describe()})"
         morph = self.morphology
-        if morph is None:
-            return super()._note(champion)
-        return (f"{super()._note(champion)}; its sensors: "
-                f"{morph.describe(self.plan_of(champion.genome))}")
+        if morph is not None:
+            note += f"; its sensors: {morph.describe(self.plan_of(champion.genome))}"
+        return note
 
     def plan_of(self, genome: np.ndarray) -> BodyPlan:
         """The robot of one genome: :attr:`plan`, its sensors placed as the genome says when

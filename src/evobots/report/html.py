@@ -28,6 +28,7 @@ from .html_blocks import (
     html_page,
     html_table,
     map_html,
+    robustness_html,
     svg_img,
 )
 from .sweep_data import (
@@ -161,6 +162,7 @@ def run_page(run: RunData) -> str:
         body += ["<h2>Champion</h2>", champion]
     if run.media.map is not None:
         body += map_html(run)
+    body += robustness_html(run)
     for code in run.media.code:
         text = code.read_text(errors="replace")
         body += [f"<h2>{escape(code.name)}</h2>", f'<pre class="code">{escape(text)}</pre>']

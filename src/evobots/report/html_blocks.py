@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from . import stats
-from .sweep_data import RunData
+from .sweep_data import RunData, number
 
 MIME = {".png": "image/png", ".gif": "image/gif", ".svg": "image/svg+xml",
         ".jpg": "image/jpeg", ".mp4": "video/mp4", ".webm": "video/webm"}
@@ -166,6 +166,25 @@ def champion_html(run: RunData) -> str:
                      f'alt="{escape(run.name)}: CGP graph">')
     media = f'<div class="champion">{"".join(parts)}</div>' if parts else ""
     return _labels(run) + media
+
+
+def robustness_html(run: RunData) -> list[str]:
+    """``evobots robustness``'s answer: each engine's nominal fitness, the perturbed
+    robots' median, 10th percentile and worst, the transfer score, and the histogram."""
+    m = run.media
+    if not m.transfer and m.robustness is None:
+        return []
+    out = ["<h2>Robustness to the reality gap</h2>"]
+    if m.transfer:
+        out.append(html_table(
+            ["Engine", "Nominal", "Median", "10th percentile", "Worst", "Transfer"],
+            [(r["engine"], number(r["nominal"], 4), number(r["median"], 4),
+              number(r["p10"], 4), number(r["worst"], 4), number(r["transfer"], 3))
+             for r in m.transfer], "transfer", (r["engine"] for r in m.transfer)))
+    if m.robustness is not None:
+        out.append(f'<div class="figure"><img src="{data_uri(m.robustness)}" '
+                   'alt="fitness across the reality gap"></div>')
+    return out
 
 
 def map_html(run: RunData) -> list[str]:

@@ -55,6 +55,13 @@ def render_artifact(artifact: Artifact, run_dir: Path, *, quiet: bool = True,
 
         return [plot_trials(artifact.trials, run_dir / "adapt.png", damage=artifact.damage,
                             baseline=artifact.baseline, title=artifact.title)]
+    from ..runs.robustness import RobustnessSamples
+
+    if isinstance(artifact, RobustnessSamples):
+        from .robustness_plot import plot_robustness
+
+        return [plot_robustness(artifact.engines, run_dir / "robustness.png", artifact.gap,
+                                title=artifact.title)]
     if isinstance(artifact, ArchiveMap):
         import numpy as np
 

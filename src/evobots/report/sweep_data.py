@@ -44,6 +44,8 @@ METRIC_KEYS: dict[str, tuple[str, ...]] = {
     "symmetry": ("info", "symmetry", "score"),
     # The champion on held-out worlds (terrain.test_terrains): their mean and worst.
     "test": ("test", "mean"), "test_worst": ("test", "worst"),
+    # The champion across the reality gap (robustness.test_samples): its transfer score.
+    "transfer": ("robustness", "transfer"),
 }
 
 
@@ -93,6 +95,9 @@ class Media:
     code: tuple[Path, ...] = ()
     #: A quality-diversity run's map (None for the others).
     map: MapData | None = None
+    #: ``evobots robustness``'s figure and its engines' numbers (robustness.json).
+    robustness: Path | None = None
+    transfer: tuple[dict[str, Any], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -223,7 +228,20 @@ def _media(root: Path) -> Media:
         return next((root / n for n in names if (root / n).is_file()), None)
 
     return Media(first(STILLS), first(VIDEOS), first(DIAGRAMS), first(["fitness.png"]),
-                 tuple(root / n for n in CODE if (root / n).is_file()), _map(root))
+                 tuple(root / n for n in CODE if (root / n).is_file()), _map(root),
+                 first(["robustness.png"]), _transfer(root))
+
+
+def _transfer(root: Path) -> tuple[dict[str, Any], ...]:
+    """Each engine's row of robustness.json (nominal, median, 10th percentile, worst,
+    transfer), none where it is missing or damaged."""
+    try:
+        data = json.loads((root / "robustness.json").read_text())
+        rows = tuple({k: e[k] for k in ("engine", "nominal", "median", "p10", "worst",
+                                         "transfer")} for e in data["engines"])
+        return rows if all(isinstance(r["engine"], str) for r in rows) else ()
+    except (OSError, ValueError, KeyError, TypeError):
+        return ()
 
 
 def _map(root: Path) -> MapData | None:

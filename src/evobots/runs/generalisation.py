@@ -1,5 +1,6 @@
 """Generalisation: a champion scored on held-out worlds of its terrain's family (``evobots
-evaluate RUN --terrains N``, and best.json's ``test`` when ``terrain.test_terrains`` is set).
+evaluate RUN --terrains N``, :mod:`evobots.runs.rescore`, and best.json's ``test`` when
+``terrain.test_terrains`` is set).
 
 Seed 000 moved its light between generations because a Scout bred under one light learns
 that field by heart; seed 001 (6.2) asks for worlds of greater variability. The held-out
@@ -11,19 +12,14 @@ interval of the mean. The result is data (``generalisation.json``).
 
 from __future__ import annotations
 
-import json
-import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..config import apply_set, parse_set, validate
 from ..environments.physics import PhysicsEnvironment
 from ..errors import UserError
-from ..problem import Champion, Environment, environment_for
+from ..problem import Champion, Environment
 from .intervals import t_interval
-from .store import atomic_write_text
 
 
 def generalisation(env: Environment, champion: Champion, n: int,
@@ -51,37 +47,3 @@ def held_out_test(env: Environment, champion: Champion) -> dict[str, Any] | None
     terrain = getattr(env.settings, "terrain", None)
     n = int(getattr(terrain, "test_terrains", 0) or 0)
     return generalisation(env, champion, n) if n else None
-
-
-def evaluate_run(run_dir: Path, *, terrains: int, family: str | None = None,
-                 engine: str | None = None, sets: list[str] | None = None
-                 ) -> tuple[dict[str, Any], Path]:
-    """Score a finished run's champion on ``terrains`` held-out worlds (of ``family``, a
-    terrain kind, else the run's own), on ``engine`` (else the run's), with ``sets``
-    (``terrain.family.*`` keys, say) changed for this test; writes generalisation.json."""
-    from .run_loop import RunLoop  # which records held_out_test as a run finishes
-
-    runner = RunLoop.open(run_dir)
-    try:
-        champ = runner.finished_champion()
-        data = runner.config.model_dump(mode="json", exclude_none=True)
-        for item in sets or []:
-            keys, value = parse_set(item)
-            apply_set(data, keys, value)
-        if engine is not None:
-            data.setdefault("physics", {})["engine"] = engine
-        env = environment_for(validate(data, "--set"), data)
-        env.require()
-        t0 = time.perf_counter()
-        try:
-            out = generalisation(env, champ, terrains, family)
-        finally:
-            env.close()
-        out = {"run": str(run_dir), "engine": data.get("physics", {}).get("engine", "mujoco"),
-               "champion_fitness": float(champ.fitness), **out,
-               "wall_s": round(time.perf_counter() - t0, 3)}
-    finally:
-        runner.environment.close()
-    path = run_dir / "generalisation.json"
-    atomic_write_text(path, json.dumps(out, indent=1))
-    return out, path

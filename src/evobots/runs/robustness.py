@@ -1,34 +1,40 @@
-"""Robustness to the reality gap: a finished run's champion re-scored on perturbed robots
-(``evobots robustness``).
+"""Robustness to the reality gap: a champion scored on perturbed robots, what ``evobots
+robustness`` (:mod:`evobots.runs.rescore`) and a run finishing with
+``robustness.test_samples`` record.
 
 The champion is simulated ``samples`` times, each on its own draw of the gap
 (:mod:`evobots.sim.reality_gap`: masses, friction, servo strength, sensor noise, latency, dead
 band) from its own evaluation key, on each engine asked for, and once on the nominal robot.
 The **transfer score** is the fraction of its nominal fitness kept at the 10th percentile of
 the perturbed ones: 1 means nine draws in ten lose nothing, 0 that one in ten walks not at
-all. The result is data (``robustness.json``).
+all. The results are data (``robustness.json``, best.json's ``robustness``).
 """
 
 from __future__ import annotations
 
-import json
-import time
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..config import validate
+from ..artifacts import Artifact
 from ..environments.quadruped import Quadruped
-from ..errors import UserError
 from ..keys import eval_keys
-from ..problem import environment_for
-from .run_loop import RunLoop
-from .store import atomic_write_text
+from ..problem import Champion
+from ..sim.reality_gap import Gap
 
 #: The generation of the evaluation keys the samples are drawn with: far from any run's.
 SAMPLE_GENERATION = 2**31 - 7
+
+
+@dataclass(frozen=True)
+class RobustnessSamples(Artifact):
+    """Each engine's perturbed fitness, to plot (``robustness.png``): ``engines`` as
+    robustness.json has them, ``gap`` the perturbations in words."""
+
+    engines: list[dict[str, Any]]
+    gap: str
+    title: str = ""
 
 
 @dataclass
@@ -54,47 +60,25 @@ class EngineRobustness:
                 "samples": s.tolist(), "labels": self.labels}
 
 
-def robustness(run_dir: Path, *, samples: int = 50, engines: list[str] | None = None,
-               overrides: dict[str, Any] | None = None) -> tuple[dict[str, Any], Path]:
-    """Re-score the finished run's champion across the reality gap of its ``[robustness]``
-    section (or the defaults), with ``overrides`` of that section's keys; writes and returns
-    ``robustness.json``."""
-    runner = RunLoop.open(run_dir)
-    try:
-        champ = runner.finished_champion()
-        config = runner.config
-        data = config.model_dump(mode="json", exclude_none=True)
-        if not isinstance(runner.environment, Quadruped):
-            raise UserError(f"{run_dir}: environment {config.environment.kind} has no "
-                            "[robustness] to test (the quadruped's has)")
-        section = {**data.get("robustness", {}), **(overrides or {}), "mode": "test"}
-        data["robustness"] = section
-        own = data.get("physics", {}).get("engine", "mujoco")
-        results = []
-        used: dict[str, Any] = {}
-        t0 = time.perf_counter()
-        for engine in engines or [own]:
-            data.setdefault("physics", {})["engine"] = engine
-            env = environment_for(validate(data, "--set"), data)
-            assert isinstance(env, Quadruped)
-            env.require()
-            try:
-                gap = env.settings.robustness.gap()
-                used = env.settings.robustness.model_dump(exclude={"mode"})
-                nominal = float(env.evaluate(champ.genome[None], champ.key[None]).fitness[0])
-                keys = eval_keys(config.seed, SAMPLE_GENERATION, samples)
-                res = env.evaluate_under(np.repeat(champ.genome[None], samples, 0), keys, gap)
-                labels = [list((i or {}).get("labels") or []) for i in (res.info or [])]
-                results.append(EngineRobustness(engine, nominal, res.fitness, labels))
-            finally:
-                env.close()
-        out = {"run": str(run_dir), "samples": samples,
-               "gap": used,
-               "champion_fitness": float(champ.fitness),
-               "engines": [r.as_json() for r in results],
-               "wall_s": round(time.perf_counter() - t0, 3)}
-    finally:
-        runner.environment.close()
-    path = run_dir / "robustness.json"
-    atomic_write_text(path, json.dumps(out, indent=1))
-    return out, path
+def engine_robustness(env: Quadruped, champ: Champion, samples: int) -> EngineRobustness:
+    """The champion on its nominal robot and on ``samples`` robots across the gap of the
+    environment's ``[robustness]`` section, on the environment's engine (the draws from keys
+    of :data:`SAMPLE_GENERATION`, which no evaluation uses)."""
+    genome, key = np.asarray(champ.genome)[None], np.asarray(champ.key)[None]
+    nominal = float(env.evaluate_under(genome, key, Gap()).fitness[0])
+    keys = eval_keys(env.seed, SAMPLE_GENERATION, samples)
+    res = env.evaluate_under(np.repeat(genome, samples, 0), keys,
+                             env.settings.robustness.gap())
+    labels = [list((i or {}).get("labels") or []) for i in (res.info or [])]
+    return EngineRobustness(env.settings.physics.engine, nominal, res.fitness, labels)
+
+
+def robustness_test(env: Any, champ: Champion) -> dict[str, Any] | None:
+    """What a finishing quadruped run records of its champion across the gap, with
+    ``robustness.test_samples`` set (None otherwise): its own engine's transfer score."""
+    section = getattr(env.settings, "robustness", None)
+    if not isinstance(env, Quadruped) or section is None or not section.test_samples:
+        return None
+    r = engine_robustness(env, champ, section.test_samples).as_json()
+    return {k: r[k] for k in ("engine", "nominal", "transfer", "p10", "median", "worst",
+                              "samples")}

@@ -43,6 +43,7 @@ from .elites import elite_at, gallery_rows
 from .experiment import Evaluate, Experiment, build_optimizer
 from .generalisation import held_out_test
 from .generation_stats import nan_count
+from .robustness import robustness_test
 from .store import RunStore, atomic_write_text, compress_sizes, expand_sizes
 
 #: Seconds between two checkpoints: a run of many short generations (a (1+4)-ES) spends
@@ -408,6 +409,8 @@ class RunLoop:
         }
         if (test := held_out_test(self.environment, champ)) is not None:
             best["test"] = test
+        if (gap := robustness_test(self.environment, champ)) is not None:
+            best["robustness"] = gap
         root = self.store.root
         try:
             history = FitnessHistory(self.rows, self.store.read_fitness_log(self.sizes),

@@ -166,6 +166,8 @@ METRICS = {
     "test": "the champion's mean fitness on terrain.test_terrains held-out worlds "
             "(best.json test.mean)",
     "test_worst": "the champion's worst fitness on those worlds (best.json test.worst)",
+    "transfer": "the champion's transfer score across robustness.test_samples perturbed "
+                "robots (best.json robustness.transfer; quadruped runs)",
 }
 
 

@@ -156,12 +156,38 @@ def _held_out_columns(g: Group, bests: dict[str, Any]) -> list[str]:
     return [f"{float(mean):.4g}", f"[{float(lo):.4g}, {float(hi):.4g}]", f"{worst:.4g}"]
 
 
+def _transfer(best: Any) -> tuple[float, float, float] | None:
+    """A champion across the reality gap (best.json's ``robustness``): its nominal fitness,
+    its 10th percentile and its transfer score."""
+    r = best.get("robustness") if isinstance(best, dict) else None
+    if not isinstance(r, dict) or not isinstance(r.get("transfer"), int | float):
+        return None
+    return float(r.get("nominal", math.nan)), float(r.get("p10", math.nan)), float(
+        r["transfer"])
+
+
+def _transfer_columns(g: Group, bests: dict[str, Any]) -> list[str]:
+    """A cell's mean nominal fitness, mean 10th percentile across the gap, and mean
+    transfer score with its 95% t interval."""
+    import numpy as np
+
+    seen = [v for r in g.rows if _counted(r) and (v := _transfer(bests.get(r.run))) is not None]
+    if not seen:
+        return ["-", "-", "-", "-"]
+    mean, lo, hi = t_interval(np.array([v[2] for v in seen]))
+    return [f"{sum(v[0] for v in seen) / len(seen):.4g}",
+            f"{sum(v[1] for v in seen) / len(seen):.4g}", f"{float(mean):.3f}",
+            f"[{float(lo):.3f}, {float(hi):.3f}]"]
+
+
 #: The columns a cells table adds for a metric the sweep names: their heads and how a
 #: cell's are worked out from its runs' best.json.
 EXTRA_COLUMNS: dict[str, tuple[list[str], Any]] = {
     "symmetry": (["Unrewarded (mean)", "Symmetry (mean)", "Lame champions"], _gait_columns),
     "test": (["Held-out (mean)", "Held-out 95% CI", "Held-out worst (mean)"],
              _held_out_columns),
+    "transfer": (["Nominal (mean)", "Across the gap, P10 (mean)", "Transfer (mean)",
+                  "Transfer 95% CI"], _transfer_columns),
 }
 
 

@@ -39,6 +39,12 @@ class Gap:
     latency: int = 0
     dead_band: float = 0.0
 
+    def describe(self) -> str:
+        """The perturbations, in a line (for exported code and plots)."""
+        return (f"mass ±{self.mass:g}, friction ±{self.friction:g}, strength "
+                f"±{self.strength:g}, sensor noise {self.sensor_noise:g}, latency "
+                f"{self.latency} control step(s), dead band {self.dead_band:g}")
+
     @property
     def touches_plan(self) -> bool:
         return bool(self.mass or self.friction or self.strength)
