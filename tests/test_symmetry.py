@@ -41,6 +41,44 @@ def test_coupled_legs_follow_their_leader_and_have_no_genes(symmetry, genes, pai
     assert free.n_outputs == gait.n_outputs == 9
 
 
+@pytest.mark.parametrize("symmetry", ["trot", "mirror"])
+def test_a_coupled_cgp_graph_computes_the_leaders_and_the_followers_take_theirs(symmetry):
+    """Seed 002, 5.2.1 for CGP: fewer outputs to evolve; a follower in phase takes its
+    leader's target, one half a cycle apart its reflection about mid-range."""
+    from evobots.robots.quadruped import LEG_COUPLINGS
+
+    sets = ["controller.kind=cgp", "physics.seconds=1.0"]
+    free = environment_for(build_config("quadruped-cgp", sets)[0])
+    env = environment_for(build_config("quadruped-cgp", [*sets,
+                                                         f"controller.symmetry={symmetry}"])[0])
+    legs = LEG_COUPLINGS[symmetry]
+    assert env.space.n_outputs == 9 - 2 * len(legs) and env.space.width < free.space.width
+    genome = env.space.sample(np.random.default_rng(1), 4)
+    ctrl = env.encoding.controller(genome)
+    out = ctrl.open_loop(np.linspace(0, 2, 101))
+    names = env.controller_io().outputs
+    assert out.shape[2] == 9
+    for follower, leader, phase in legs:
+        for part in ("hip", "knee"):
+            f, lead = names.index(f"{follower}_{part}"), names.index(f"{leader}_{part}")
+            assert np.array_equal(out[..., f], out[..., lead] * (-1.0 if phase else 1.0))
+    # Closed loop the same rule holds, step by step.
+    sensed = environment_for(build_config("quadruped-cgp-sensors", [
+        "physics.seconds=1.0", f"controller.symmetry={symmetry}"])[0])
+    g = sensed.space.sample(np.random.default_rng(2), 3)
+    step = sensed.controller(g)(0.1, np.random.default_rng(3).random((3, 14)))
+    follower, leader, phase = legs[-1]
+    assert np.array_equal(step[:, names.index(f"{follower}_hip")],
+                          step[:, names.index(f"{leader}_hip")] * (-1.0 if phase else 1.0))
+    d = env.decode(genome[0])
+    assert d["symmetry"] == symmetry and set(d["outputs"]) <= {f"{lg}_{p}" for lg, _, _ in
+                                                              [("FL", 0, 0), ("RL", 0, 0)]
+                                                              for p in ("hip", "knee")} | {
+        "spine"}
+    program = env.encoding.program(genome[0])
+    assert f"{symmetry}: the other joints follow:" in program.note
+
+
 def test_a_coupling_the_outputs_do_not_offer_is_one_line():
     from evobots.controllers.base import ControllerIO
     from evobots.controllers.sine import SineEncoding, SineSettings

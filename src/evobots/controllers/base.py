@@ -19,11 +19,12 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
 from ..artifacts import Artifact
+from ..errors import UserError
 from ..genomes import GenomeSpace
 
 
@@ -215,3 +216,20 @@ class Encoding(ABC):
         and written as code for :attr:`export_formats`), for report/ to render; ``note``
         says where it came from."""
         return []
+
+
+#: ``controller.symmetry``: free joints, or a coupling the environment offers
+#: (:attr:`ControllerIO.couplings`; the quadruped's legs: seed 002, 5.1.1 and 5.2.1).
+Symmetry = Literal["free", "trot", "pace", "bound", "mirror"]
+
+
+def coupling(io: ControllerIO, symmetry: str) -> tuple[tuple[int, int, float], ...]:
+    """The (follower, leader, phase) rows of ``controller.symmetry``, or a one-line error
+    when the environment offers no such coupling."""
+    if symmetry == "free":
+        return ()
+    if symmetry not in io.couplings:
+        offered = ", ".join(["free", *io.couplings])
+        raise UserError(f"controller.symmetry = {symmetry!r}: this environment's outputs "
+                        f"couple as {offered}")
+    return io.couplings[symmetry]

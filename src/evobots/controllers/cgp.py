@@ -24,7 +24,7 @@ from ..artifacts import Artifact
 from ..errors import UserError
 from ..genomes.cgp import MODES, CGPSpace, Mode
 from ..settings import Section
-from .base import Controller, ControllerIO, Encoding
+from .base import Controller, ControllerIO, Encoding, Symmetry, coupling
 from .cgp_functions import FUNCTION_SETS, Function, function_table
 from .cgp_graph import ActiveGraph, active_graph, describe
 from .cgp_kernel import BIG, Graphs, StepKernel, node_params
@@ -73,6 +73,11 @@ class CGPSettings(Section):
     inputs: int = Field(8, ge=1, le=1000)
     #: Quantisation of node parameters (wave attack and decay, constants).
     param_levels: int = Field(256, ge=2, le=2**31)
+    #: Couple the outputs (seed 002, 5.2.1): the graph has outputs for the leaders only; a
+    #: follower in phase takes its leader's target, one half a cycle apart its reflection
+    #: about mid-range (a half-cycle shift of any oscillation symmetric about its middle:
+    #: a graph has no one period to shift by, each wave node having its own).
+    symmetry: Symmetry = "free"
 
     @field_validator("functions")
     @classmethod
@@ -114,11 +119,14 @@ class CGPController(Controller):
     outputs its actuators, clipped or scaled to [-1, 1] (``scaling``)."""
 
     def __init__(self, graphs: Graphs, reads_sensors: bool, n_inputs: int,
-                 scaling: OutputScaling = "clip") -> None:
+                 scaling: OutputScaling = "clip",
+                 expand: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         self.graphs = graphs
         self.reads_sensors = reads_sensors
         self.n_inputs = n_inputs
         self.scaling: OutputScaling = scaling
+        #: Coupled outputs: per output, the graph output it takes and its sign.
+        self.expand = expand
         self._memory: np.ndarray | None = None
         self._kernel: StepKernel | None = None
         self._still: np.ndarray | None = None  # the inputs without sensors
@@ -129,7 +137,15 @@ class CGPController(Controller):
 
     @property
     def n_outputs(self) -> int:
-        return self.graphs.space.n_outputs
+        return self.graphs.space.n_outputs if self.expand is None else len(self.expand[0])
+
+    def _out(self, x: np.ndarray) -> np.ndarray:
+        """Graph outputs (``..., o``) as every actuator's target, followers included."""
+        y = scale_outputs(x, self.scaling)
+        if self.expand is None:
+            return y
+        source, sign = self.expand
+        return y[..., source] * sign
 
     @property
     def recurrent(self) -> bool:
@@ -158,15 +174,14 @@ class CGPController(Controller):
             if self._still is None:
                 self._still = np.full((self.n, self.n_inputs), DEFAULT_INPUT)
             x = self._still
-        return scale_outputs(self._kernel.run(x, t, memory), self.scaling)
+        return self._out(self._kernel.run(x, t, memory))
 
     def open_loop(self, times: np.ndarray) -> np.ndarray | None:
         if self.reads_sensors:
             return None
         times = np.asarray(times, dtype=np.float64)
         if not self.recurrent:  # a function of time only: every step in one run
-            return scale_outputs(self.graphs.run(self._inputs(None, len(times)), times),
-                                 self.scaling)
+            return self._out(self.graphs.run(self._inputs(None, len(times)), times))
         self.reset()
         out = np.stack([self(float(t), np.empty((self.n, 0))) for t in times], axis=1)
         self.reset()
@@ -175,7 +190,7 @@ class CGPController(Controller):
     def take(self, rows: np.ndarray) -> CGPController:
         g = self.graphs
         return CGPController(Graphs(g.space, g.table, g.genomes[np.asarray(rows)]),
-                             self.reads_sensors, self.n_inputs, self.scaling)
+                             self.reads_sensors, self.n_inputs, self.scaling, self.expand)
 
 
 class CGPEncoding(Encoding):
@@ -195,7 +210,21 @@ class CGPEncoding(Encoding):
                             "offers no choice of sensors; give true or false")
         if self.reads and io.n_inputs == 0:
             raise ValueError("controller.sensors = true: this environment has no sensors")
-        self._space = settings.space(self.n_inputs, io.n_outputs)
+        self.coupled = coupling(io, settings.symmetry)
+        for f, _, phase in self.coupled:
+            if phase not in (0.0, 0.5):
+                raise UserError(f"controller.symmetry = {settings.symmetry!r}: output "
+                                f"{io.outputs[f]} follows a quarter cycle ({phase:g}); a CGP "
+                                "follower takes its leader's target or its reflection")
+        followers = {f: (lead, phase) for f, lead, phase in self.coupled}
+        #: The outputs the graph computes (the leaders and the free), in output order.
+        self.leaders = tuple(k for k in range(io.n_outputs) if k not in followers)
+        self.expand = None if not self.coupled else (
+            np.array([self.leaders.index(followers[k][0] if k in followers else k)
+                      for k in range(io.n_outputs)], dtype=np.int64),
+            np.array([-1.0 if k in followers and followers[k][1] == 0.5 else 1.0
+                      for k in range(io.n_outputs)]))
+        self._space = settings.space(self.n_inputs, len(self.leaders))
 
     @property
     def space(self) -> CGPSpace:
@@ -206,18 +235,34 @@ class CGPEncoding(Encoding):
 
     def controller(self, genomes: np.ndarray, keys: np.ndarray | None = None) -> CGPController:
         return CGPController(self.graphs(genomes), self.reads, self.n_inputs,
-                             self.settings.output_scaling)
+                             self.settings.output_scaling, self.expand)
 
     def input_names(self) -> tuple[str, ...]:
         if self.reads:
             return self.io.inputs
         return tuple(f"in{i}" for i in range(self.n_inputs))
 
+    def output_names(self) -> tuple[str, ...]:
+        """The graph's outputs: the actuators it drives itself (followers take theirs)."""
+        return tuple(self.io.outputs[k] for k in self.leaders)
+
+    def followers(self) -> dict[str, str]:
+        """Each follower's target as a formula of its leader's (``"-FL_hip"``)."""
+        return {self.io.outputs[f]: ("-" if phase == 0.5 else "") + self.io.outputs[lead]
+                for f, lead, phase in self.coupled}
+
     def decode(self, genome: np.ndarray) -> dict[str, Any]:
-        return describe(self, genome)
+        out = describe(self, genome)
+        if self.coupled:
+            out["symmetry"] = self.settings.symmetry
+            out["followers"] = self.followers()
+        return out
 
     def program(self, genome: np.ndarray, note: str = "") -> CGPProgram:
         """One genome's controller as plain data, for report/ to draw and write as code."""
+        if self.coupled:  # the code computes the leaders; it says how the rest follow
+            rule = ", ".join(f"{f} = {lead}" for f, lead in self.followers().items())
+            note = f"{note}; {self.settings.symmetry}: the other joints follow: {rule}"
         return CGPProgram(active_graph(self, genome), self.reads,
                           self.settings.output_scaling, self.space.n_nodes, note)
 

@@ -31,6 +31,7 @@ class GraphEncoding(Protocol):
     @property
     def io(self) -> ControllerIO: ...
     def input_names(self) -> tuple[str, ...]: ...
+    def output_names(self) -> tuple[str, ...]: ...
 
 
 @dataclass(frozen=True)
@@ -79,7 +80,7 @@ def active_graph(encoding: GraphEncoding, genome: np.ndarray) -> ActiveGraph:
         nodes.append(Node(int(k), fun.name, tuple(int(s) for s in src[0, k, : fun.arity]),
                           tuple(float(p) for p in par[0, k])
                           if fun.params and par is not None else ()))
-    return ActiveGraph(encoding.input_names(), encoding.io.outputs, tuple(nodes),
+    return ActiveGraph(encoding.input_names(), encoding.output_names(), tuple(nodes),
                        tuple(int(o) for o in outs[0]), space.mode, space.rows)
 
 

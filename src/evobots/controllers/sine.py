@@ -17,10 +17,17 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..errors import UserError
 from ..genomes import RealSpace
 from ..settings import Section
-from .base import ArrayController, Controller, ControllerIO, Encoding, at_most
+from .base import (
+    ArrayController,
+    Controller,
+    ControllerIO,
+    Encoding,
+    Symmetry,
+    at_most,
+    coupling,
+)
 
 TWO_PI = 2.0 * np.pi
 
@@ -152,11 +159,6 @@ class SineGenome:
         return head | {"joints": joints}
 
 
-#: ``controller.symmetry``: free joints, or a coupling the environment offers
-#: (:attr:`ControllerIO.couplings`; the quadruped's legs: seed 002, 5.1.1 and 5.2.1).
-Symmetry = Literal["free", "trot", "pace", "bound", "mirror"]
-
-
 class SineSettings(Section):
     """``[controller] kind = "sine"``: the sine-gait genome."""
 
@@ -175,18 +177,6 @@ class SineSettings(Section):
     def _hz(self) -> SineSettings:
         at_most("min_hz", self.min_hz, "max_hz", self.max_hz)
         return self
-
-
-def coupling(io: ControllerIO, symmetry: str) -> tuple[tuple[int, int, float], ...]:
-    """The (follower, leader, phase) rows of ``controller.symmetry``, or a one-line error
-    when the environment offers no such coupling."""
-    if symmetry == "free":
-        return ()
-    if symmetry not in io.couplings:
-        offered = ", ".join(["free", *io.couplings])
-        raise UserError(f"controller.symmetry = {symmetry!r}: this environment's outputs "
-                        f"couple as {offered}")
-    return io.couplings[symmetry]
 
 
 class SineEncoding(Encoding):
