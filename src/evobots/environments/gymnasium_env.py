@@ -40,6 +40,8 @@ from ..settings import Section
 
 #: Stream of rng_for that seeds an individual's episodes.
 EPISODE_STREAM = 7
+#: ``gym.starts = "spread"``: candidate reset seeds per episode kept.
+SPREAD_POOL = 32
 
 
 class GymSection(Section):
@@ -55,8 +57,11 @@ class GymSection(Section):
     #: key), "generation" (one draw per generation, shared by the whole population: common
     #: random numbers, so a generation's ranks compare policies, not luck) or "run" (one
     #: draw for the run: every genome is scored on the same episodes, a deterministic
-    #: fitness, and the held-out test episodes say whether it generalises).
-    starts: Literal["individual", "generation", "run"] = "individual"
+    #: fitness, and the held-out test episodes say whether it generalises), or "spread"
+    #: (one set for the run, chosen to cover the starts: of SPREAD_POOL candidates per
+    #: episode, those whose first observations lie farthest apart, so a few episodes
+    #: meet every kind of start instead of a lucky few).
+    starts: Literal["individual", "generation", "run", "spread"] = "individual"
     #: Cut every episode after this many steps (unset: the id's own time limit).
     max_steps: int | None = Field(None, ge=1, le=10_000_000)
     #: Observation normalisation: "probe" (mean and std of random-action episodes, frozen)
@@ -100,6 +105,7 @@ class GymnasiumEnvironment(Environment):
         self._action_map: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._norm: tuple[np.ndarray, np.ndarray] | None = None
         self._vector: dict[int, Any] = {}
+        self._spread: dict[tuple[int, int], list[int]] = {}
 
     def __getstate__(self) -> dict[str, Any]:
         # Gymnasium environments hold simulators and threads; a copy builds its own.
@@ -259,9 +265,40 @@ class GymnasiumEnvironment(Environment):
         return np.stack(seen)
 
     # ------------------------------------------------------------------ scoring
+    def spread_seeds(self, run_seed: int, episodes: int) -> list[int]:
+        """``episodes`` reset seeds whose first observations cover the start distribution:
+        greedy farthest-point picks (in observations scaled by their spread) among
+        :data:`SPREAD_POOL` × ``episodes`` candidates drawn from the run's seed (the keys'
+        first column), the first the candidate nearest their mean. A pure function of the
+        settings and that seed."""
+        if (run_seed, episodes) in self._spread:
+            return self._spread[run_seed, episodes]
+        gym = _gymnasium()
+        rng = np.random.default_rng(np.random.SeedSequence([run_seed, EPISODE_STREAM, 3]))
+        pool = [int(v) for v in rng.integers(2**31, size=SPREAD_POOL * episodes)]
+        env = self._make()
+        try:
+            first = np.stack([np.asarray(gym.spaces.flatten(self.spaces[0],
+                                                            env.reset(seed=s)[0]),
+                                         dtype=np.float64) for s in pool])
+        finally:
+            env.close()
+        std = first.std(axis=0)
+        x = (first - first.mean(axis=0)) / np.where(std > 1e-12, std, 1.0)
+        picked = [int(np.argmin((x * x).sum(axis=1)))]
+        gap = ((x - x[picked[0]]) ** 2).sum(axis=1)
+        while len(picked) < episodes:
+            k = int(np.argmax(gap))
+            picked.append(k)
+            gap = np.minimum(gap, ((x - x[k]) ** 2).sum(axis=1))
+        self._spread[run_seed, episodes] = [pool[k] for k in picked]
+        return self._spread[run_seed, episodes]
+
     def episode_seeds(self, keys: np.ndarray, episodes: int) -> list[int]:
         """The reset seeds of each key's episodes, row after row."""
         starts = self.settings.gym.starts
+        if starts == "spread":
+            return [s for k in np.asarray(keys) for s in self.spread_seeds(int(k[0]), episodes)]
         if starts != "individual":
             def draw(k: np.ndarray) -> np.ndarray:
                 shared = [int(k[0]), int(k[1])] if starts == "generation" else [int(k[0])]
