@@ -106,6 +106,8 @@ class GymnasiumEnvironment(Environment):
         self._norm: tuple[np.ndarray, np.ndarray] | None = None
         self._vector: dict[int, Any] = {}
         self._spread: dict[tuple[int, int], list[int]] = {}
+        #: Environment steps the observation probe took (0 until it ran).
+        self.probe_steps = 0
 
     def __getstate__(self) -> dict[str, Any]:
         # Gymnasium environments hold simulators and threads; a copy builds its own.
@@ -241,6 +243,7 @@ class GymnasiumEnvironment(Environment):
             rng = np.random.default_rng(s.probe_seed)
             seeds = [int(v) for v in rng.integers(2**31, size=s.probe_episodes)]
             rows = self._probe_observations(seeds, rng)
+            self.probe_steps = len(rows)  # environment steps the probe took
             std = rows.std(axis=0)
             # A constant observation (a flag, a fixed target) is centred, not blown up.
             self._norm = rows.mean(axis=0), np.where(std > 1e-6, std, 1.0)

@@ -1,0 +1,154 @@
+"""evobots' CMA-ES and a linear policy against EvoTorch's GymNE with PGPE, on Gymnasium's
+HalfCheetah-v5 and Ant-v5, at an equal number of environment steps.
+
+* evobots: ``[environment] kind = "gymnasium"`` with the id, a linear policy (zero start,
+  weights in [-1, 1]) on observations normalised by a frozen random-action probe (its
+  steps counted), one episode per genome started from its own key, CMA-ES with population
+  16 and sigma 0.1 of the weights' range, ``Experiment.step`` until the steps (the probe's
+  and every episode's) reach the budget. Its result is its champion, the best genome seen.
+* EvoTorch 0.6.1 (``benchmarks/_evotorch_runner.py`` in the peer's venv): ``GymNE`` with
+  ``Linear(obs_length, act_length)``, its online observation normalisation, one episode
+  per solution, ``PGPE`` (ClipUp, symmetric, EvoTorch's MuJoCo step sizes) with population
+  16, stepped until its interaction count reaches the budget. Its result is its center.
+
+Both results are scored on the same 10 held-out episodes (reset seeds 10_000..10_009).
+Per id and side: the median over seeds of that held-out return and of the wall time, one
+process each, the sides interleaved seed by seed. The goal: ahead on both.
+
+    python benchmarks/gymnasium_envs.py                 # 5 seeds, 320,000 steps a run
+    python benchmarks/gymnasium_envs.py --quick         # smoke run, about a minute
+    python benchmarks/gymnasium_envs.py --no-peer       # evobots only
+    python benchmarks/gymnasium_envs.py --json out.json
+
+The peer venv:
+
+    python3 -m venv .venv-peers/evotorch
+    .venv-peers/evotorch/bin/pip install torch --index-url https://download.pytorch.org/whl/cpu
+    .venv-peers/evotorch/bin/pip install evotorch==0.6.1 "gymnasium[mujoco]" "mujoco>=4.1,<4.2"
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from _timing import machine
+from evobots.config import validate
+from evobots.runs import Experiment
+
+ROOT = Path(__file__).resolve().parents[1]
+PEER_PYTHON = ROOT / ".venv-peers" / "evotorch" / "bin" / "python"
+RUNNER = Path(__file__).resolve().parent / "_evotorch_runner.py"
+TEST_SEEDS = [10_000 + i for i in range(10)]
+
+
+def evobots_run(env_id: str, seed: int, steps: int, popsize: int, test: int) -> dict[str, Any]:
+    config = validate({
+        "seed": seed, "environment": {"kind": "gymnasium"},
+        "gym": {"id": env_id, "episodes": 1, "starts": "individual", "normalise": "probe",
+                "probe_episodes": 5, "test_episodes": 0},
+        "controller": {"kind": "linear", "bound": 1.0},
+        "optimizer": {"kind": "cma-es", "population": popsize, "generations": 10**8,
+                      "sigma": 0.1},
+    }, "benchmark")
+    t0, c0 = time.perf_counter(), time.process_time()
+    exp = Experiment.assemble(config)
+    env = exp.environment
+    used = 0
+
+    def evaluate(genomes: np.ndarray, keys: np.ndarray) -> Any:
+        nonlocal used
+        res = env.evaluate(genomes, keys)
+        used += sum(int(i["steps"]) for i in res.info or [])
+        return res
+
+    generations = 0
+    while used + getattr(env, "probe_steps", 0) < steps:
+        exp.step(evaluate)
+        generations += 1
+    used += getattr(env, "probe_steps", 0)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    champ = exp.best
+    assert champ is not None
+    seeds = TEST_SEEDS[:test]
+    policy = env.encoding.controller(np.repeat(champ.genome[None], len(seeds), 0))
+    returns, _ = env.rollout(policy, seeds)  # type: ignore[attr-defined]
+    env.close()
+    return {"side": "evobots CMA-ES", "env": env_id, "seed": seed, "steps": used,
+            "generations": generations, "wall_s": round(wall, 3), "cpu_s": round(cpu, 3),
+            "test_returns": [float(r) for r in returns], "test_mean": float(np.mean(returns))}
+
+
+def peer_run(python: Path, env_id: str, seed: int, steps: int, popsize: int,
+             test: int) -> dict[str, Any]:
+    spec = {"env": env_id, "seed": seed, "steps": steps, "popsize": popsize, "test": test}
+    out = subprocess.run([str(python), str(RUNNER), json.dumps(spec)], capture_output=True,
+                         text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def summary(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    return {"runs": len(runs),
+            "median_test_return": statistics.median(r["test_mean"] for r in runs),
+            "median_wall_s": statistics.median(r["wall_s"] for r in runs),
+            "median_steps": statistics.median(r["steps"] for r in runs)}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--envs", nargs="+", default=["HalfCheetah-v5", "Ant-v5"])
+    ap.add_argument("--seeds", type=int, default=5)
+    # 20 of PGPE's generations of 16 episodes of 1,000 steps.
+    ap.add_argument("--steps", type=int, default=320_000, help="environment steps a run")
+    ap.add_argument("--popsize", type=int, default=16)
+    ap.add_argument("--test", type=int, default=10, help="held-out episodes (at most 10)")
+    ap.add_argument("--quick", action="store_true", help="1 seed, 20,000 steps, 2 episodes")
+    ap.add_argument("--no-peer", action="store_true", help="evobots only")
+    ap.add_argument("--peer-python", type=Path, default=PEER_PYTHON)
+    ap.add_argument("--json", type=Path, help="write every run and the summary here")
+    args = ap.parse_args()
+    if args.quick:
+        args.seeds, args.steps, args.test = 1, 20_000, 2
+    peer = not args.no_peer
+    if peer and not args.peer_python.exists():
+        print(f"no peer venv at {args.peer_python}: see this script's docstring, or "
+              "--no-peer", file=sys.stderr)
+        return 2
+    runs: list[dict[str, Any]] = []
+    for env_id in args.envs:
+        for seed in range(args.seeds):
+            runs.append(evobots_run(env_id, seed, args.steps, args.popsize, args.test))
+            if peer:
+                runs.append(peer_run(args.peer_python, env_id, seed, args.steps,
+                                     args.popsize, args.test))
+            for r in runs[-2 if peer else -1:]:
+                print(f"{r['env']:<15} {r['side']:<15} seed {r['seed']}: held-out "
+                      f"{r['test_mean']:9.1f}  {r['steps']:>8} steps  {r['wall_s']:7.1f} s",
+                      flush=True)
+    table: dict[str, Any] = {}
+    print(f"\n| id | side | held-out return (median of {args.seeds}) | wall s (median) "
+          "| steps |")
+    print("|---|---|---:|---:|---:|")
+    for env_id in args.envs:
+        for side in sorted({r["side"] for r in runs}):
+            s = summary([r for r in runs if r["env"] == env_id and r["side"] == side])
+            table[f"{env_id} / {side}"] = s
+            print(f"| {env_id} | {side} | {s['median_test_return']:.1f} | "
+                  f"{s['median_wall_s']:.1f} | {s['median_steps']:.0f} |")
+    if args.json:
+        args.json.write_text(json.dumps({"machine": machine(), "args": {
+            k: str(v) for k, v in vars(args).items()}, "summary": table, "runs": runs},
+            indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
