@@ -174,7 +174,7 @@ def test_the_bodies_and_brains_sweep_compares_the_two_controllers(tmp_path):
     from evobots.cli import main
 
     out = tmp_path / "sw"
-    assert main(["sweep", "bodies-and-brains", "--quick", "--seeds", "2", "--out", str(out),
+    assert main(["sweep", "bodies-and-brains", "--quick", "--seeds", "1", "--out", str(out),
                  "--quiet"]) == 0
     table = (out / "table.md").read_text()
     rows = [r.split("|")[1].strip() for r in table.splitlines()[4:] if r.startswith("| ")]

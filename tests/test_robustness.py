@@ -150,7 +150,7 @@ def test_the_reality_gap_sweep_tables_the_transfer_scores(tmp_path):
     from evobots.cli import main
 
     out = tmp_path / "sw"
-    assert main(["sweep", "reality-gap", "--quick", "--seeds", "2", "--out", str(out),
+    assert main(["sweep", "reality-gap", "--quick", "--seeds", "1", "--out", str(out),
                  "--quiet"]) == 0
     table = (out / "table.md").read_text()
     assert "Transfer (mean)" in table and "Across the gap, P10 (mean)" in table

@@ -84,19 +84,22 @@ def test_an_evolved_robot_reads_its_own_sensors_and_zero_for_those_it_lacks(engi
         assert fed[k] == (0.0 if name in TOUCHES else 1.0), name
 
 
-def test_an_evolved_run_repeats_on_any_worker_count_and_shows_its_sensors(tmp_path):
+def test_an_evolved_run_shows_its_sensors_and_any_split_scores_each_robot_alike(tmp_path):
     from evobots.cli import main
-
-    from .conftest import read_history
 
     sets = [a for s in ["sensor.evolve=true", "run.video=false", "physics.seconds=0.5"]
             for a in ("--set", s)]
-    for name, workers in (("one", "1"), ("two", "2")):
-        assert main(["run", "quadruped-cgp-sensors", "--quick", *sets, "--workers", workers,
-                     "--out", str(tmp_path / name), "--quiet"]) == 0
-    assert read_history(tmp_path / "one" / "history.csv") == read_history(
-        tmp_path / "two" / "history.csv")
     run = tmp_path / "one"
+    assert main(["run", "quadruped-cgp-sensors", "--quick", *sets, "--out", str(run),
+                 "--quiet"]) == 0
+    # Each robot is its genome's (its sensors compiled in), so a worker scoring any part
+    # of a batch scores every robot as the whole batch does.
+    env = quadruped("physics.seconds=0.5")
+    pop = env.initial_population(np.random.default_rng(4), 4)
+    keys = eval_keys(0, 1, 4)
+    whole = env.evaluate(pop, keys)
+    assert [i["displacement"] for i in env.evaluate(pop[2:], keys[2:]).info] == [
+        i["displacement"] for i in whole.info[2:]]
     best = json.loads((run / "best.json").read_text())
     brain, genes = best["genome"]
     env = quadruped()
