@@ -29,6 +29,10 @@ from evotorch.algorithms import PGPE
 from evotorch.neuroevolution import GymNE
 
 
+#: PGPE's center step size (ClipUp's max speed is twice it, as the ClipUp paper advises).
+CENTER_LR = 0.01125
+
+
 def held_out(problem: GymNE, center: torch.Tensor, env_id: str, episodes: int) -> list[float]:
     policy = problem.to_policy(center)
     env = gym.make(env_id)
@@ -54,14 +58,15 @@ def main(spec: dict[str, Any]) -> dict[str, Any]:
     # EvoTorch draws from torch's and numpy's global generators; its environments reset
     # unseeded, as its own examples run them.
     torch.manual_seed(seed)
-    np.random.seed(seed)
+    np.random.seed(seed)  # noqa: NPY002 - the global generator is the one EvoTorch reads
     t0, c0 = time.perf_counter(), time.process_time()
     problem = GymNE(env=spec["env"], network="Linear(obs_length, act_length)",
                     observation_normalization=True, num_episodes=1, num_actors=1)
-    searcher = PGPE(problem, popsize=int(spec["popsize"]), center_learning_rate=0.01125,
+    lr = float(spec.get("center_lr", CENTER_LR))
+    searcher = PGPE(problem, popsize=int(spec["popsize"]), center_learning_rate=lr,
                     stdev_learning_rate=0.1, optimizer="clipup",
-                    optimizer_config={"max_speed": 0.015}, radius_init=0.27,
-                    symmetric=True)
+                    optimizer_config={"max_speed": 2 * lr},
+                    radius_init=float(spec.get("radius", 0.27)), symmetric=True)
     generations = 0
     while problem.interaction_count < int(spec["steps"]):
         searcher.step()
