@@ -8,9 +8,9 @@ lives in ``.venv-peers/evotorch``); it imports nothing from evobots.
 
 The setup is EvoTorch's own: ``GymNE`` with a linear policy (``Linear(obs_length,
 act_length)``), its observation normalisation and one episode per solution, searched by
-``PGPE`` with the ClipUp optimiser, symmetric sampling and the step sizes of EvoTorch's
-MuJoCo examples (center learning rate 0.01125, ClipUp max speed 0.015, stdev learning rate
-0.1, radius 0.27), stepped until the problem's interaction count reaches ``steps``. The
+``PGPE`` with the ClipUp optimiser, symmetric sampling, EvoTorch's stdev learning rate 0.1
+and radius 0.27, and a center step size tuned for this budget (:data:`CENTER_LR`), stepped
+until the problem's interaction count reaches ``steps``. The
 result is its last center, scored as a policy (with the normalisation it learned) on
 ``test`` episodes whose reset seeds are 10_000 + i, the same held-out starts as evobots'.
 """
@@ -30,7 +30,11 @@ from evotorch.neuroevolution import GymNE
 
 
 #: PGPE's center step size (ClipUp's max speed is twice it, as the ClipUp paper advises).
-CENTER_LR = 0.01125
+#: EvoTorch's MuJoCo examples use 0.01125 with populations of hundreds and thousands of
+#: generations; at this benchmark's 20 generations of 16 that barely moves the center
+#: (HalfCheetah-v5, seed 100, 160,000 steps: held-out 0.5), so the peer is given the best of
+#: 0.01125, 0.05 and 0.15 there (0.5, 377.6 and -17.2): 0.05.
+CENTER_LR = 0.05
 
 
 def held_out(problem: GymNE, center: torch.Tensor, env_id: str, episodes: int) -> list[float]:

@@ -8,8 +8,9 @@ HalfCheetah-v5 and Ant-v5, at an equal number of environment steps.
   and every episode's) reach the budget. Its result is its champion, the best genome seen.
 * EvoTorch 0.6.1 (``benchmarks/_evotorch_runner.py`` in the peer's venv): ``GymNE`` with
   ``Linear(obs_length, act_length)``, its online observation normalisation, one episode
-  per solution, ``PGPE`` (ClipUp, symmetric, EvoTorch's MuJoCo step sizes) with population
-  16, stepped until its interaction count reaches the budget. Its result is its center.
+  per solution, ``PGPE`` (ClipUp, symmetric, a center step size tuned for this budget in
+  the peer's favour: see the runner) with population 16, stepped until its interaction
+  count reaches the budget. Its result is its center.
 
 Both results are scored on the same 10 held-out episodes (reset seeds 10_000..10_009).
 Per id and side: the median over seeds of that held-out return and of the wall time, one
