@@ -28,7 +28,6 @@ import torch
 from evotorch.algorithms import PGPE
 from evotorch.neuroevolution import GymNE
 
-
 #: PGPE's center step size (ClipUp's max speed is twice it, as the ClipUp paper advises).
 #: EvoTorch's MuJoCo examples use 0.01125 with populations of hundreds and thousands of
 #: generations; at this benchmark's 20 generations of 16 that barely moves the center
