@@ -28,3 +28,13 @@ def hashes(folder: Path) -> dict[str, str]:
     """sha256 of every file below ``folder`` (the lock file aside: taking it writes a pid)."""
     return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
             for p in sorted(folder.rglob("*")) if p.is_file() and p.name != ".lock"}
+
+
+def quick_sweep_table(name: str, out: Path) -> tuple[list[str], list[list[str]]]:
+    """Run the named sweep with ``--quick`` on one seed into ``out``; its table.md's heads
+    and rows, each a list of stripped cells."""
+    assert main(["sweep", name, "--quick", "--seeds", "1", "--out", str(out), "--quiet"]) == 0
+    lines = [ln for ln in (out / "table.md").read_text().splitlines()
+             if ln.startswith("| ") and "---" not in ln]
+    cells = [[c.strip() for c in ln.strip().strip("|").split("|")] for ln in lines]
+    return cells[0], cells[1:]

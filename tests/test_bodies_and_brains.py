@@ -171,14 +171,11 @@ def test_a_brain_refuses_what_it_cannot_drive_in_one_line(run_cli, tmp_path, set
 
 
 def test_the_bodies_and_brains_sweep_compares_the_two_controllers(tmp_path):
-    from evobots.cli import main
+    from .cli_helpers import quick_sweep_table
 
     out = tmp_path / "sw"
-    assert main(["sweep", "bodies-and-brains", "--quick", "--seeds", "1", "--out", str(out),
-                 "--quiet"]) == 0
-    table = (out / "table.md").read_text()
-    rows = [r.split("|")[1].strip() for r in table.splitlines()[4:] if r.startswith("| ")]
-    assert rows == ["waves", "brain"]
+    heads, rows = quick_sweep_table("bodies-and-brains", out)
+    assert heads[0] == "Controller" and [r[0] for r in rows] == ["waves", "brain"]
     brain = json.loads((out / "brain-01" / "best.json").read_text())
     waves = json.loads((out / "waves-01" / "best.json").read_text())
     assert "brain" in brain["phenotype"] and "brain" not in waves["phenotype"]

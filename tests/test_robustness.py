@@ -147,13 +147,9 @@ def test_the_robustness_command_draws_the_distribution_and_stamps_the_code(run_c
 
 
 def test_the_reality_gap_sweep_tables_the_transfer_scores(tmp_path):
-    from evobots.cli import main
+    from .cli_helpers import quick_sweep_table
 
-    out = tmp_path / "sw"
-    assert main(["sweep", "reality-gap", "--quick", "--seeds", "1", "--out", str(out),
-                 "--quiet"]) == 0
-    table = (out / "table.md").read_text()
-    assert "Transfer (mean)" in table and "Across the gap, P10 (mean)" in table
-    rows = [line.split("|") for line in table.splitlines()[4:] if line.startswith("| ")]
-    assert [r[1].strip() for r in rows] == ["test", "train"]
-    assert all(r[6].strip() not in ("-", "nan") for r in rows)
+    heads, rows = quick_sweep_table("reality-gap", tmp_path / "sw")
+    assert "Across the gap, P10 (mean)" in heads
+    assert [r[0] for r in rows] == ["test", "train"]
+    assert all(r[heads.index("Transfer (mean)")] not in ("-", "nan") for r in rows)

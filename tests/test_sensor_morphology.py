@@ -129,12 +129,10 @@ def test_evolved_sensors_that_no_controller_reads_are_refused_in_one_line(run_cl
 
 
 def test_the_sensor_morphology_sweep_runs_fixed_against_evolved(tmp_path):
-    from evobots.cli import main
+    from .cli_helpers import quick_sweep_table
 
     out = tmp_path / "sw"
-    assert main(["sweep", "thesis-sensor-morphology", "--quick", "--seeds", "1", "--out",
-                 str(out), "--quiet"]) == 0
-    table = (out / "table.md").read_text()
-    assert "| False |" in table and "| True |" in table
+    heads, rows = quick_sweep_table("thesis-sensor-morphology", out)
+    assert heads[0] == "Sensors evolve" and [r[0] for r in rows] == ["False", "True"]
     evolved = json.loads((out / "True-01" / "best.json").read_text())
     assert "sensors" in evolved["phenotype"]

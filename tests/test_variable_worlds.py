@@ -171,15 +171,9 @@ def test_a_creatures_mountain_varies_its_peak_and_spread():
 
 
 def test_the_variable_worlds_sweep_tables_the_held_out_scores(tmp_path):
-    from evobots.cli import main
+    from .cli_helpers import quick_sweep_table
 
-    out = tmp_path / "sw"
-    assert main(["sweep", "variable-worlds", "--quick", "--seeds", "1", "--out", str(out),
-                 "--quiet"]) == 0
-    table = (out / "table.md").read_text()
-    assert "Held-out (mean)" in table and "Held-out worst (mean)" in table
-    rows = [line for line in table.splitlines() if line.startswith("| ") and "---" not in line]
-    assert [r.split("|")[1].strip() for r in rows[1:]] == ["none", "per-generation",
-                                                           "per-evaluation"]
-    for r in rows[1:]:
-        assert r.split("|")[4].strip() not in ("-", "nan")
+    heads, rows = quick_sweep_table("variable-worlds", tmp_path / "sw")
+    assert "Held-out worst (mean)" in heads
+    assert [r[0] for r in rows] == ["none", "per-generation", "per-evaluation"]
+    assert all(r[heads.index("Held-out (mean)")] not in ("-", "nan") for r in rows)
