@@ -191,3 +191,17 @@ def test_compat_creatures_are_dropped_where_the_framework_drops_them(mode, kind,
     config, _ = build_config("creature-walk", ["terrain.start_z=0.4"])
     assert build_environment(config).terrain().start_z == 0.4
     env.close()
+
+
+def test_climb_counts_the_mountain_and_its_rocks_never_the_arena_walls():
+    """A creature that reaches the arena's edge and leans on its 1 m wall has climbed
+    nothing: the wall is no ground for ``climb`` (the labels still see it)."""
+    from evobots.sim.terrain import TerrainSpec
+
+    t = TerrainSpec(kind="mountain", arena=20.0, rocks=3).build(np.random.default_rng(0))
+    x, y = np.array([10.02, 0.0]), np.array([0.0, 0.0])  # on the east wall; the peak
+    with_walls, floor = t.ground_height(x, y), t.ground_height(x, y, walls=False)
+    assert with_walls[0] == pytest.approx(1.0) and floor[0] < 0.01
+    assert floor[1] == with_walls[1] == pytest.approx(5.0, rel=1e-3)
+    rock = next(b for b in t.boxes if b.name.startswith("rock"))
+    assert t.ground_height(rock.pos[0], rock.pos[1], walls=False) >= rock.top - 1e-12

@@ -228,7 +228,7 @@ class CreatureEnv(_Stepped):
         if not np.isfinite(traj.root_pos).all():
             return self._paid
         pos = traj.root_pos
-        ground = self.world.terrain.ground_height(pos[:, 0], pos[:, 1])
+        ground = self.world.terrain.ground_height(pos[:, 0], pos[:, 1], walls=False)
         f = self.creature.settings.fitness
         return float(measures(traj, ground, f.settle)[f.measure])
 

@@ -81,7 +81,8 @@ WORLD_CACHE = 64
 
 def measures(traj: Trajectory, ground: np.ndarray, settle: float) -> dict[str, float]:
     """Every fitness measure of one finite run (``ground``: the terrain height under the
-    root at each sample); ``settle`` s at the start are ignored by the maxima."""
+    root at each sample, the arena's walls left out); ``settle`` s at the start are
+    ignored by the maxima."""
     pos = traj.root_pos
     every = traj.positions if traj.positions is not None else pos
     after = traj.time - traj.time[0] >= settle
@@ -411,7 +412,8 @@ class Creature(PhysicsEnvironment):
         finite = bool(np.isfinite(traj.root_pos).all())
         if finite:
             pos = traj.root_pos
-            height = measures(traj, world.terrain.ground_height(pos[:, 0], pos[:, 1]),
+            height = measures(traj, world.terrain.ground_height(pos[:, 0], pos[:, 1],
+                                                                walls=False),
                               self.settings.fitness.settle)["max-height"]
         parts = {"final-xy": lambda: behaviour.final_xy(traj),
                  "max-height": lambda: np.array([height if finite else 0.0])}
@@ -430,7 +432,9 @@ class Creature(PhysicsEnvironment):
         labels = creature_labels(m, self.thresholds)
         if getattr(world, "unstable_start", False) and "unstable" not in labels:
             labels.append("unstable")
-        values = measures(traj, ground, f.settle) if m["finite"] else dict.fromkeys(
+        # What was climbed is the mountain and its rocks, never the arena's walls.
+        floor = terrain.ground_height(pos[:, 0], pos[:, 1], walls=False)
+        values = measures(traj, floor, f.settle) if m["finite"] else dict.fromkeys(
             MEASURES, 0.0)
         value = values[f.measure]
         zeroed = "unstable" in labels or any(lb in labels for lb in f.zero_on)

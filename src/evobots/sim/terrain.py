@@ -142,13 +142,18 @@ class Terrain(JsonDataclass):
         """Horizontal distance from (x, y) to the nearest box (inf when there are none)."""
         return min((b.footprint_distance(x, y) for b in self.boxes), default=math.inf)
 
-    def ground_height(self, x: np.ndarray | float, y: np.ndarray | float) -> np.ndarray:
+    def ground_height(self, x: np.ndarray | float, y: np.ndarray | float, *,
+                      walls: bool = True) -> np.ndarray:
         """Height (m) of the terrain's surface under world points: the height field and the
-        tops of the boxes whose footprint holds the point (0 on the bare floor)."""
+        tops of the boxes whose footprint holds the point (0 on the bare floor); without
+        ``walls``, the arena's walls (boxes named ``wall...``) are not ground, as the
+        height a climber reached must not count a wall it leans on."""
         xs, ys = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
         h = (self.heightfield.height_at(xs, ys) if self.heightfield is not None
              else np.zeros(np.broadcast(xs, ys).shape))
         for b in self.boxes:
+            if not walls and b.name.startswith("wall"):
+                continue
             c, s = math.cos(b.yaw), math.sin(b.yaw)
             dx, dy = xs - b.pos[0], ys - b.pos[1]
             on = (np.abs(c * dx + s * dy) <= b.size[0]) & (np.abs(-s * dx + c * dy) <= b.size[1])
