@@ -225,13 +225,19 @@ class GymnasiumEnvironment(Environment):
         returns, steps = np.zeros(n), np.zeros(n, dtype=np.int64)
         done = np.zeros(n, dtype=bool)
         t = 0
+        subs = envs.envs  # the vector's own environments, one per row
+        obs = np.array(obs, copy=True)
         while not done.all():
             action = self._act(policy(float(t), self._observe(obs)))
-            obs, reward, term, trunc, _ = envs.step(action)
-            live = ~done
-            returns[live] += np.asarray(reward, dtype=np.float64)[live]
-            steps[live] += 1
-            done |= np.asarray(term, dtype=bool) | np.asarray(trunc, dtype=bool)
+            # Only the rows still in an episode are stepped (what the vector's step does
+            # for each, without stepping, resetting and discarding the finished ones): a
+            # task whose episodes end early (Ant falling over) costs its live steps only.
+            for i in np.flatnonzero(~done):
+                o, reward, term, trunc, _ = subs[i].step(action[i])
+                obs[i] = o
+                returns[i] += float(reward)
+                steps[i] += 1
+                done[i] = bool(term or trunc)
             t += 1
         return returns, steps
 
