@@ -220,8 +220,10 @@ def _sets(functions) -> str:
 
 
 def test_every_thesis_sweep_has_its_stairs_rows_under_its_own_physics():
-    # Chapter 4's sweeps (thesis-symmetry is chapter 5's future work, tests/test_symmetry.py).
-    thesis = [n for n in sweep_names() if n.startswith("thesis-") and n != "thesis-symmetry"]
+    # Chapter 4's sweeps (thesis-symmetry and thesis-sensor-morphology are chapter 5's
+    # future work: tests/test_symmetry.py, tests/test_sensor_morphology.py).
+    future = {"thesis-symmetry", "thesis-sensor-morphology"}
+    thesis = [n for n in sweep_names() if n.startswith("thesis-") and n not in future]
     assert set(thesis) == set(TABLE_4_1)
     for name in thesis:
         cells = load_sweep(name).cells()
