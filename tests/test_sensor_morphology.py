@@ -122,7 +122,7 @@ def test_evolved_sensors_that_no_controller_reads_are_refused_in_one_line(run_cl
     r = run_cli("run", "quadruped-cgp-boxes", "--quick", "--set", "sensor.evolve=true",
                 "--out", str(tmp_path / "r"))
     assert r.returncode == 2 and r.stderr.count("\n") == 1
-    assert "sensor.evolve = true: controller.sensors = False" in r.stderr
+    assert "sensor.evolve = true: controller.sensors = false" in r.stderr
     r = run_cli("run", "quadruped-cgp-sensors", "--quick", "--set", "sensor.yaw_deg=[50, 10]",
                 "--out", str(tmp_path / "r"))
     assert r.returncode == 2 and "sensor.yaw_deg = [50.0, 10.0]" in r.stderr

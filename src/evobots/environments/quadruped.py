@@ -357,7 +357,8 @@ class Quadruped(PhysicsEnvironment):
         reads = getattr(self.settings.controller, "sensors", False)
         if reads is True or (isinstance(reads, list) and {"rays", "touch"} & set(reads)):
             return
-        raise UserError(f"sensor.evolve = true: controller.sensors = {reads!r} reads no ray "
+        shown = str(reads).lower() if isinstance(reads, bool) else repr(reads)
+        raise UserError(f"sensor.evolve = true: controller.sensors = {shown} reads no ray "
                         "or touch sensor; set controller.sensors = true (or a list with "
                         "\"rays\" or \"touch\")")
 
