@@ -390,9 +390,11 @@ class Quadruped(PhysicsEnvironment):
         return SelectedIO(tuple(names[i] for i in columns), outputs, self.physics.control_dt,
                           couplings=couplings)
 
-    def controller(self, genomes: np.ndarray) -> Controller:
+    def controller(self, genomes: np.ndarray,
+                   plans: list[BodyPlan] | None = None) -> Controller:
         """The controllers of a batch of genomes (reading only the sensors they select,
-        wherever each robot's evolved sensors are)."""
+        wherever each robot's evolved sensors are; ``plans``: the genomes' robots, when
+        the caller has placed them already)."""
         genomes = np.atleast_2d(genomes)
         ctrl = self.encoding.controller(self.controller_genome(genomes))
         columns = self.sensor_columns()
@@ -401,8 +403,8 @@ class Quadruped(PhysicsEnvironment):
         full = SensorLayout.from_plan(self.plan).names
         picked = np.arange(len(full)) if columns is None else columns
         rows = []
-        for g in genomes:
-            own = {n: i for i, n in enumerate(SensorLayout.from_plan(self.plan_of(g)).names)}
+        for plan in plans if plans is not None else [self.plan_of(g) for g in genomes]:
+            own = {n: i for i, n in enumerate(SensorLayout.from_plan(plan).names)}
             rows.append([own.get(full[k], -1) for k in picked])
         return SelectedSensors(ctrl, np.array(rows, dtype=np.int64).reshape(len(genomes), -1))
 
@@ -562,23 +564,19 @@ class Quadruped(PhysicsEnvironment):
         """Trajectories of a batch; ``gap`` (default :attr:`gap`): each individual on its
         own perturbed robot, through imperfect servos, drawn from its key."""
         genomes = np.atleast_2d(genomes)
-        ctrl = controller if controller is not None else self.controller(genomes)
         gap = gap if gap is not None else self.gap
         rngs = [rng_for(k, GAP_STREAM) for k in keys] if gap is not None else []
-        if self.morphology is not None and controller is None:
-            # Each robot its own: its sensors where its genes put them.
-            plans = [self.plan_of(g) for g in genomes]
-            if gap is not None and gap.touches_plan:
-                plans = [reality.apply(p, reality.draw(gap, p, r))
-                         for p, r in zip(plans, rngs, strict=True)]
+        # Robots of their own: each one's evolved sensors, or its perturbation of the gap.
+        plans = ([self.plan_of(g) for g in genomes]
+                 if self.morphology is not None and controller is None else None)
+        ctrl = controller if controller is not None else self.controller(genomes, plans)
+        if gap is not None and gap.touches_plan:
+            plans = [reality.apply(p, reality.draw(gap, p, r)) for p, r in
+                     zip(plans or [self.plan] * len(keys), rngs, strict=True)]
+        if plans is not None:
             worlds: World | list[World] = [
                 self.backend.compile(p, self.terrain(k), self.physics)
                 for p, k in zip(plans, keys, strict=True)]
-        elif gap is not None and gap.touches_plan:
-            worlds = [
-                self.backend.compile(reality.apply(self.plan, reality.draw(gap, self.plan, r)),
-                                     self.terrain(k), self.physics)
-                for k, r in zip(keys, rngs, strict=True)]
         else:
             worlds = [self.world(k) for k in keys] if self.keyed else self.world()
         if gap is not None and gap.touches_controller:
