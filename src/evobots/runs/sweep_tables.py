@@ -107,6 +107,19 @@ class Group:
                              "counted"] if waiting else [])])
 
 
+def _number(best: Any, *path: str) -> float | None:
+    """The number at ``path`` in a run's best.json (None where there is none)."""
+    v: Any = best
+    for key in path:
+        v = v.get(key) if isinstance(v, dict) else None
+    return float(v) if isinstance(v, int | float) and not isinstance(v, bool) else None
+
+
+def _seen(g: Group, bests: dict[str, Any], read: Any) -> list[Any]:
+    """What ``read`` finds in the best.json of each run of the cell that counts."""
+    return [v for r in g.rows if _counted(r) and (v := read(bests.get(r.run))) is not None]
+
+
 Gait = tuple[float, bool, float]
 
 
@@ -114,20 +127,19 @@ def _gait(best: Any) -> Gait | None:
     """A quadruped champion's gait symmetry score, whether it is lame, and its fitness
     without a symmetry reward (best.json's ``info``), None for another run or one without
     best.json."""
-    info = best.get("info") if isinstance(best, dict) else None
-    sym = info.get("symmetry") if isinstance(info, dict) else None
-    if not isinstance(info, dict) or not isinstance(sym, dict) or not isinstance(
-            sym.get("score"), int | float):
+    score = _number(best, "info", "symmetry", "score")
+    if score is None:
         return None
+    info = best["info"]
     plain = info.get("unrewarded", best.get("fitness"))
-    return (float(sym["score"]), bool(sym.get("lame")),
+    return (score, bool(info["symmetry"].get("lame")),
             float(plain) if isinstance(plain, int | float) else math.nan)
 
 
 def _gait_columns(g: Group, bests: dict[str, Any]) -> list[str]:
     """A cell's mean fitness without the symmetry reward, its champions' mean symmetry
     score and how many are lame."""
-    seen = [v for r in g.rows if _counted(r) and (v := _gait(bests.get(r.run))) is not None]
+    seen = _seen(g, bests, _gait)
     if not seen:
         return ["-", "-", "-"]
     return [f"{sum(v[2] for v in seen) / len(seen):.4g}",
@@ -135,49 +147,42 @@ def _gait_columns(g: Group, bests: dict[str, Any]) -> list[str]:
             f"{sum(v[1] for v in seen)} of {len(seen)}"]
 
 
-def _held_out(best: Any) -> tuple[float, float] | None:
-    """A champion's mean and worst fitness on held-out worlds (best.json's ``test``)."""
-    test = best.get("test") if isinstance(best, dict) else None
-    if not isinstance(test, dict) or not isinstance(test.get("mean"), int | float):
+def _mean_ci(values: list[float], digits: str) -> list[str]:
+    """The mean of ``values`` and its 95% t interval, formatted."""
+    import numpy as np
+
+    mean, lo, hi = t_interval(np.array(values))
+    return [f"{float(mean):{digits}}", f"[{float(lo):{digits}}, {float(hi):{digits}}]"]
+
+
+def _numbers(best: Any, section: str, first: str, *more: str) -> list[float] | None:
+    """``section``'s numbers ``first, *more`` in a run's best.json (NaN for a missing one
+    of ``more``); None without ``first``."""
+    lead = _number(best, section, first)
+    if lead is None:
         return None
-    return float(test["mean"]), float(test.get("worst", math.nan))
+    rest = [_number(best, section, k) for k in more]
+    return [lead, *(math.nan if v is None else v for v in rest)]
 
 
 def _held_out_columns(g: Group, bests: dict[str, Any]) -> list[str]:
-    """A cell's mean held-out fitness over its seeds with the 95% t interval, and the mean
-    of its champions' worst held-out world."""
-    import numpy as np
-
-    seen = [v for r in g.rows if _counted(r) and (v := _held_out(bests.get(r.run))) is not None]
+    """A cell's mean held-out fitness over its seeds (best.json's ``test``) with the 95% t
+    interval, and the mean of its champions' worst held-out world."""
+    seen = _seen(g, bests, lambda b: _numbers(b, "test", "mean", "worst"))
     if not seen:
         return ["-", "-", "-"]
-    mean, lo, hi = t_interval(np.array([v[0] for v in seen]))
-    worst = sum(v[1] for v in seen) / len(seen)
-    return [f"{float(mean):.4g}", f"[{float(lo):.4g}, {float(hi):.4g}]", f"{worst:.4g}"]
-
-
-def _transfer(best: Any) -> tuple[float, float, float] | None:
-    """A champion across the reality gap (best.json's ``robustness``): its nominal fitness,
-    its 10th percentile and its transfer score."""
-    r = best.get("robustness") if isinstance(best, dict) else None
-    if not isinstance(r, dict) or not isinstance(r.get("transfer"), int | float):
-        return None
-    return float(r.get("nominal", math.nan)), float(r.get("p10", math.nan)), float(
-        r["transfer"])
+    return [*_mean_ci([v[0] for v in seen], ".4g"),
+            f"{sum(v[1] for v in seen) / len(seen):.4g}"]
 
 
 def _transfer_columns(g: Group, bests: dict[str, Any]) -> list[str]:
     """A cell's mean nominal fitness, mean 10th percentile across the gap, and mean
-    transfer score with its 95% t interval."""
-    import numpy as np
-
-    seen = [v for r in g.rows if _counted(r) and (v := _transfer(bests.get(r.run))) is not None]
+    transfer score with its 95% t interval (best.json's ``robustness``)."""
+    seen = _seen(g, bests, lambda b: _numbers(b, "robustness", "transfer", "nominal", "p10"))
     if not seen:
         return ["-", "-", "-", "-"]
-    mean, lo, hi = t_interval(np.array([v[2] for v in seen]))
-    return [f"{sum(v[0] for v in seen) / len(seen):.4g}",
-            f"{sum(v[1] for v in seen) / len(seen):.4g}", f"{float(mean):.3f}",
-            f"[{float(lo):.3f}, {float(hi):.3f}]"]
+    return [f"{sum(v[1] for v in seen) / len(seen):.4g}",
+            f"{sum(v[2] for v in seen) / len(seen):.4g}", *_mean_ci([v[0] for v in seen], ".3f")]
 
 
 #: The columns a cells table adds for a metric the sweep names: their heads and how a
