@@ -51,17 +51,31 @@ RUNNER = Path(__file__).resolve().parent / "_evotorch_runner.py"
 TEST_SEEDS = [10_000 + i for i in range(10)]
 
 
-def evobots_run(env_id: str, seed: int, steps: int, popsize: int, test: int) -> dict[str, Any]:
-    config = validate({
+#: ``--covariance auto``: the separable search above this many genes (Ant's linear policy
+#: has 848: full CMA-ES's own sampling then outweighs the episodes), the full one below.
+DIAGONAL_ABOVE = 300
+
+
+def _config(env_id: str, seed: int, popsize: int, covariance: str, sigma: float) -> Any:
+    return validate({
         "seed": seed, "environment": {"kind": "gymnasium"},
         "gym": {"id": env_id, "episodes": 1, "starts": "individual", "normalise": "probe",
                 "probe_episodes": 5, "test_episodes": 0},
         "controller": {"kind": "linear", "bound": 1.0},
         "optimizer": {"kind": "cma-es", "population": popsize, "generations": 10**8,
-                      "sigma": 0.1},
+                      "sigma": sigma, "covariance": covariance},
     }, "benchmark")
+
+
+def evobots_run(env_id: str, seed: int, steps: int, popsize: int, test: int,
+                covariance: str = "auto", sigma: float = 0.1) -> dict[str, Any]:
+    if covariance == "auto":
+        probe = Experiment.assemble(_config(env_id, seed, popsize, "full", sigma))
+        genes = probe.environment.encoding.space.real_bounds()[0].size
+        probe.environment.close()
+        covariance = "diagonal" if genes > DIAGONAL_ABOVE else "full"
     t0, c0 = time.perf_counter(), time.process_time()
-    exp = Experiment.assemble(config)
+    exp = Experiment.assemble(_config(env_id, seed, popsize, covariance, sigma))
     env = exp.environment
     used = 0
 
@@ -83,7 +97,8 @@ def evobots_run(env_id: str, seed: int, steps: int, popsize: int, test: int) -> 
     policy = env.encoding.controller(np.repeat(champ.genome[None], len(seeds), 0))
     returns, _ = env.rollout(policy, seeds)  # type: ignore[attr-defined]
     env.close()
-    return {"side": "evobots CMA-ES", "env": env_id, "seed": seed, "steps": used,
+    side = "evobots CMA-ES" if covariance == "full" else "evobots sep-CMA-ES"
+    return {"side": side, "env": env_id, "seed": seed, "steps": used,
             "generations": generations, "wall_s": round(wall, 3), "cpu_s": round(cpu, 3),
             "test_returns": [float(r) for r in returns], "test_mean": float(np.mean(returns))}
 
@@ -113,6 +128,10 @@ def main() -> int:
     ap.add_argument("--test", type=int, default=10, help="held-out episodes (at most 10)")
     ap.add_argument("--quick", action="store_true", help="1 seed, 20,000 steps, 2 episodes")
     ap.add_argument("--no-peer", action="store_true", help="evobots only")
+    ap.add_argument("--covariance", choices=["full", "diagonal", "auto"], default="auto",
+                    help="evobots' CMA-ES: full, diagonal (separable), or auto: diagonal "
+                         "above 300 genes (Ant's 848), full below (HalfCheetah's 108)")
+    ap.add_argument("--sigma", type=float, default=0.1, help="evobots' initial step")
     ap.add_argument("--peer-python", type=Path, default=PEER_PYTHON)
     ap.add_argument("--json", type=Path, help="write every run and the summary here")
     args = ap.parse_args()
@@ -126,7 +145,8 @@ def main() -> int:
     runs: list[dict[str, Any]] = []
     for env_id in args.envs:
         for seed in range(args.seeds):
-            runs.append(evobots_run(env_id, seed, args.steps, args.popsize, args.test))
+            runs.append(evobots_run(env_id, seed, args.steps, args.popsize, args.test,
+                                    args.covariance, args.sigma))
             if peer:
                 runs.append(peer_run(args.peer_python, env_id, seed, args.steps,
                                      args.popsize, args.test))

@@ -80,6 +80,27 @@ def test_ipop_restarts_double_the_population_and_beat_one_search_on_rastrigin():
                                                                   for o in plain]) + 1
 
 
+def test_the_diagonal_search_outpaces_the_full_one_on_many_genes_of_different_scales():
+    # An ellipsoid of 60 genes whose scales span 1 to 100: separable CMA-ES learns the
+    # scales with n-times larger rates, full CMA-ES needs far more generations for its
+    # n^2 covariance entries; both from the same starts, population and budget.
+    n = 60
+    scale = 100.0 ** (np.arange(n) / (n - 1))
+
+    def ellipsoid(x: np.ndarray) -> np.ndarray:
+        return -np.sum((scale * (x - 1.0)) ** 2, axis=1)
+
+    full, diag = [], []
+    for seed in range(3):
+        for out, cov in ((full, "full"), (diag, "diagonal")):
+            opt = run(make(n=n, seed=seed, population=12, generations=800, sigma=0.3,
+                           covariance=cov), ellipsoid)
+            assert opt.generation == 800 - 1
+            out.append(opt.best_fitness)
+    assert min(diag) > max(full), (diag, full)  # every diagonal run beats every full one
+    assert 10 * np.median(diag) > np.median(full), (diag, full)  # by a factor of ten
+
+
 def test_nan_and_inf_fitness_rank_last_and_first():
     opt = make(population=6, generations=3)
     asked = opt.ask()
@@ -90,17 +111,19 @@ def test_nan_and_inf_fitness_rank_last_and_first():
     opt.tell(sphere(opt.ask()))  # the search goes on
 
 
-@pytest.mark.parametrize("restarts", [0, 3])
-def test_state_is_data_and_resume_is_bit_identical(restarts):
+@pytest.mark.parametrize(("restarts", "covariance"), [(0, "full"), (3, "full"),
+                                                     (3, "diagonal")])
+def test_state_is_data_and_resume_is_bit_identical(restarts, covariance):
+    kw = {"population": 6, "generations": 120, "restarts": restarts, "covariance": covariance}
     whole: list[np.ndarray] = []
-    run(make(seed=4, population=6, generations=120, restarts=restarts), rastrigin, whole)
-    first = make(seed=4, population=6, generations=120, restarts=restarts)
+    run(make(seed=4, **kw), rastrigin, whole)
+    first = make(seed=4, **kw)
     head: list[np.ndarray] = []
     for _ in range(70):
         head.append(first.ask())
         first.tell(rastrigin(head[-1]))
     data = encode(first.state())  # refuses anything that is not plain data or arrays
-    again = make(seed=4, population=6, generations=120, restarts=restarts)
+    again = make(seed=4, **kw)
     again.load_state(decode(data))
     tail: list[np.ndarray] = []
     run(again, rastrigin, tail)

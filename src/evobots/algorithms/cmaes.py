@@ -12,6 +12,13 @@ again from a new random mean with ``population`` multiplied by ``population_fact
 and Hansen's IPOP-CMA-ES, 2005); the run's ``generations`` and stopping rules span all
 restarts.
 
+With ``covariance = "diagonal"`` the search keeps only the covariance's diagonal (Ros and
+Hansen's separable CMA-ES, 2008): sampling and updating cost O(n) a sample instead of
+O(n²) (and an O(n³) eigendecomposition), and its learning rates are n times larger, so it
+adapts in far fewer generations, at the price of ignoring correlations between genes. For
+hundreds of genes (a linear policy for Ant's 105 observations and 8 joints has 848) that is
+the only CMA-ES whose own cost stays below the episodes'.
+
 Why ``cmaes`` (CyberAgent's, Optuna's CMA sampler) rather than ``cma`` (pycma): its whole
 state is a few dozen numpy arrays and numbers, which a checkpoint stores as data and
 reads back exactly, and it draws from a ``numpy.random.RandomState`` that wraps our own
@@ -21,7 +28,7 @@ that only pickling saves.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 import cmaes
 import numpy as np
@@ -46,6 +53,8 @@ class CMAESSettings(OptimizerSettings):
     population_factor: float = Field(2.0, ge=1.0, le=10.0, allow_inf_nan=False)
     #: Samples drawn per genome before one outside the bounds is clipped into them.
     max_resampling: int = Field(100, ge=1, le=100_000)
+    #: "full" (CMA-ES) or "diagonal" (separable CMA-ES: for hundreds of genes).
+    covariance: Literal["full", "diagonal"] = "full"
 
 
 def real_bounds(space: GenomeSpace) -> tuple[np.ndarray, np.ndarray]:
@@ -72,13 +81,17 @@ class CMAES(Optimizer):
         self.span = np.where(self.hi > self.lo, self.hi - self.lo, 1.0)
         #: How many restarts have begun.
         self.restart = 0
-        self._cma: cmaes.CMA | None = None
+        self._cma: cmaes.CMA | cmaes.SepCMA | None = None
 
     # ------------------------------------------------------------------ the library's object
-    def _new_search(self, mean: np.ndarray) -> cmaes.CMA:
+    @property
+    def _library_class(self) -> type[cmaes.CMA] | type[cmaes.SepCMA]:
+        return cmaes.SepCMA if self.s.covariance == "diagonal" else cmaes.CMA
+
+    def _new_search(self, mean: np.ndarray) -> cmaes.CMA | cmaes.SepCMA:
         n = mean.size
         lam = int(round(self.s.population * self.s.population_factor ** self.restart))
-        cma = cmaes.CMA(mean=mean, sigma=self.s.sigma, bounds=np.tile([0.0, 1.0], (n, 1)),
+        cma = self._library_class(mean=mean, sigma=self.s.sigma, bounds=np.tile([0.0, 1.0], (n, 1)),
                         n_max_resampling=self.s.max_resampling, population_size=lam)
         cma._rng = np.random.RandomState(self.rng.bit_generator)  # our stream, not its own
         return cma
@@ -104,7 +117,8 @@ class CMAES(Optimizer):
             return
         state = dict(state)
         has_gauss, gauss = state.pop("_rng_gauss")
-        cma = cmaes.CMA.__new__(cmaes.CMA)
+        cls = self._library_class
+        cma = cls.__new__(cls)
         vars(cma).update(state)
         cma._rng = np.random.RandomState(self.rng.bit_generator)
         rs = cma._rng.get_state(legacy=False)
