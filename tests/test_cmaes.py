@@ -101,6 +101,25 @@ def test_the_diagonal_search_outpaces_the_full_one_on_many_genes_of_different_sc
     assert 10 * np.median(diag) > np.median(full), (diag, full)  # by a factor of ten
 
 
+def test_a_stalled_search_restarts_long_before_the_library_would_stop_it():
+    # A plateau that still tilts a little: the library's tests see the fitness moving and
+    # go on; its best rises by far less than the tolerance, so ``stall`` restarts it.
+    def plateau(x: np.ndarray) -> np.ndarray:
+        return -1000.0 - 1e-3 * np.sum(x**2, axis=1)
+
+    waits = make(seed=1, population=8, generations=60, restarts=5)
+    run(waits, plateau)
+    assert waits.restart == 0
+    for stall in (5, 10):
+        asked: list[np.ndarray] = []
+        opt = run(make(seed=1, population=8, generations=60, restarts=5, stall=stall,
+                       stall_tolerance=1e-3), plateau, asked)
+        sizes = [len(a) for a in asked]
+        first = sizes.index(16)  # the first generation of the second search
+        assert first == stall + 1  # generation 0 sets the mark; ``stall`` more without a rise
+        assert opt.restart >= 2
+
+
 def test_nan_and_inf_fitness_rank_last_and_first():
     opt = make(population=6, generations=3)
     asked = opt.ask()
@@ -111,10 +130,11 @@ def test_nan_and_inf_fitness_rank_last_and_first():
     opt.tell(sphere(opt.ask()))  # the search goes on
 
 
-@pytest.mark.parametrize(("restarts", "covariance"), [(0, "full"), (3, "full"),
-                                                     (3, "diagonal")])
-def test_state_is_data_and_resume_is_bit_identical(restarts, covariance):
-    kw = {"population": 6, "generations": 120, "restarts": restarts, "covariance": covariance}
+@pytest.mark.parametrize(("restarts", "covariance", "stall"), [
+    (0, "full", 0), (3, "full", 0), (3, "diagonal", 0), (6, "full", 8)])
+def test_state_is_data_and_resume_is_bit_identical(restarts, covariance, stall):
+    kw = {"population": 6, "generations": 120, "restarts": restarts, "covariance": covariance,
+          "stall": stall, "stall_tolerance": 0.05}
     whole: list[np.ndarray] = []
     run(make(seed=4, **kw), rastrigin, whole)
     first = make(seed=4, **kw)

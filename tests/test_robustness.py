@@ -77,6 +77,26 @@ def test_training_across_the_gap_draws_each_individuals_robot_from_its_key():
     assert np.array_equal(train.evaluate(genome[2:], keys[2:]).fitness, f[2:])
 
 
+def test_several_draws_a_walk_score_the_mean_of_as_many_robots():
+    sets = ["physics.seconds=1.0", "robustness.mode=train"]
+    one = environment_for(build_config("quadruped-sine", sets)[0])
+    three = environment_for(build_config("quadruped-sine", [*sets, "robustness.draws=3"])[0])
+    genome = one.space.sample(np.random.default_rng(5), 2)
+    keys = eval_keys(0, 1, 2)
+    each = np.stack([one._scored(one.simulate(genome, keys, draws=[d, d])).fitness
+                     for d in range(3)], axis=1)
+    res = three.evaluate(genome, keys)
+    assert np.allclose(res.fitness, each.mean(axis=1))
+    assert np.array_equal(each[:, 0], one.evaluate(genome, keys).fitness)  # draw 0: as before
+    assert len(set(each.ravel().round(9))) == 6  # six robots
+    assert res.info is not None and [d["draws"] for d in res.info] == each.round(6).tolist()
+    speeds = [[one._scored(one.simulate(genome[i:i + 1], keys[i:i + 1], draws=[d])).info[0][
+        "speed_cm_s"] for d in range(3)] for i in range(2)]
+    assert [d["speed_cm_s"] for d in res.info] == pytest.approx(np.mean(speeds, axis=1))
+    # A batch split anywhere scores each individual on the same robots.
+    assert np.array_equal(three.evaluate(genome[1:], keys[1:]).fitness, res.fitness[1:])
+
+
 @pytest.fixture(scope="module")
 def walker(tmp_path_factory):
     from evobots.cli import main
@@ -151,5 +171,5 @@ def test_the_reality_gap_sweep_tables_the_transfer_scores(tmp_path):
 
     heads, rows = quick_sweep_table("reality-gap", tmp_path / "sw")
     assert "Across the gap, P10 (mean)" in heads
-    assert [r[0] for r in rows] == ["test", "train"]
+    assert [r[0] for r in rows] == ["nominal", "gap", "gap-x4"]
     assert all(r[heads.index("Transfer (mean)")] not in ("-", "nan") for r in rows)

@@ -20,7 +20,9 @@ def eval_keys(seed: int, generation: int, n: int, start: int = 0) -> np.ndarray:
     return keys
 
 
-def rng_for(key: np.ndarray | tuple[int, int, int], stream: int = 0) -> np.random.Generator:
-    """The evaluation RNG of one individual; ``stream`` separates independent uses."""
+def rng_for(key: np.ndarray | tuple[int, int, int], stream: int = 0,
+            *sub: int) -> np.random.Generator:
+    """The evaluation RNG of one individual; ``stream`` separates independent uses, and
+    ``sub`` independent draws of one use (none: the use's first)."""
     k = [int(x) for x in key]
-    return np.random.default_rng(np.random.SeedSequence([*k, stream]))
+    return np.random.default_rng(np.random.SeedSequence([*k, stream, *map(int, sub)]))

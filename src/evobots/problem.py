@@ -65,6 +65,31 @@ class EvalResult:
             info.extend(p.info)
         return EvalResult(fit, info, measures)
 
+    def over_draws(self, k: int) -> EvalResult:
+        """One row per ``k`` consecutive rows (one individual's k independent draws of its
+        evaluation): the mean fitness and measures; its info is its first draw's with
+        every float field averaged, the labels of any draw, and ``draws``, each draw's
+        fitness."""
+        n = self.fitness.size // k
+        fit = self.fitness.reshape(n, k)
+        measures = (None if self.measures is None
+                    else self.measures.reshape(n, k, -1).mean(axis=1))
+        info: list[dict[str, Any]] | None = None
+        if self.info is not None:
+            info = []
+            for i in range(n):
+                rows = self.info[i * k:(i + 1) * k]
+                merged = dict(rows[0])
+                for key, value in rows[0].items():
+                    if isinstance(value, float):
+                        merged[key] = round(float(np.mean([r[key] for r in rows])), 6)
+                labels = [lb for r in rows for lb in r.get("labels") or ()]
+                if labels or "labels" in merged:
+                    merged["labels"] = list(dict.fromkeys(labels))
+                merged["draws"] = [round(float(f), 6) for f in fit[i]]
+                info.append(merged)
+        return EvalResult(fit.mean(axis=1), info, measures)
+
 
 def label_bits(info: list[dict[str, Any]] | None, names: Sequence[str], n: int) -> np.ndarray:
     """Each individual's labels (``info[i]["labels"]``) as bits of ``names`` (bit k:

@@ -10,7 +10,12 @@ With ``restarts`` > 0, a search that the library's own termination tests stop
 (``should_stop``: flat fitness, a tiny or diverging step, a degenerate covariance) starts
 again from a new random mean with ``population`` multiplied by ``population_factor`` (Auger
 and Hansen's IPOP-CMA-ES, 2005); the run's ``generations`` and stopping rules span all
-restarts.
+restarts. A restart is centred on another genome of the environment's generation 0 when it
+seeds one (anywhere in the bounds otherwise). ``stall`` > 0 also restarts a search whose best has not risen by ``stall_tolerance``
+(relative) in that many generations: the library's tests wait for a search to converge,
+which on a plateau of a noisy-free but deceptive fitness (a pendulum that never learns to
+swing up from below) takes far longer than the budget, while its best stopped moving long
+before (pycma's ``tolstagnation`` in spirit).
 
 With ``covariance = "diagonal"`` the search keeps only the covariance's diagonal (Ros and
 Hansen's separable CMA-ES, 2008): sampling and updating cost O(n) a sample instead of
@@ -53,6 +58,10 @@ class CMAESSettings(OptimizerSettings):
     population_factor: float = Field(2.0, ge=1.0, le=10.0, allow_inf_nan=False)
     #: Samples drawn per genome before one outside the bounds is clipped into them.
     max_resampling: int = Field(100, ge=1, le=100_000)
+    #: Also restart a search whose best has not risen by ``stall_tolerance`` (a fraction of
+    #: its magnitude, at least 1 of it) in this many generations (0: never).
+    stall: int = Field(0, ge=0, le=100_000_000)
+    stall_tolerance: float = Field(1e-3, ge=0.0, le=1.0, allow_inf_nan=False)
     #: "full" (CMA-ES) or "diagonal" (separable CMA-ES: for hundreds of genes).
     covariance: Literal["full", "diagonal"] = "full"
 
@@ -72,7 +81,8 @@ class CMAES(Optimizer):
 
     Settings = CMAESSettings
     s: CMAESSettings
-    state_fields = {"cma_state": as_is, "restart": int}
+    state_fields = {"cma_state": as_is, "restart": int, "search_mark": as_is,
+                    "search_stall": int}
 
     def __init__(self, space: GenomeSpace, settings: CMAESSettings, rng: np.random.Generator,
                  *, reevaluate: bool = False, initial: np.ndarray | None = None) -> None:
@@ -81,6 +91,10 @@ class CMAES(Optimizer):
         self.span = np.where(self.hi > self.lo, self.hi - self.lo, 1.0)
         #: How many restarts have begun.
         self.restart = 0
+        #: The current search's best when it last rose by the tolerance (None: no
+        #: generation yet), and the generations since.
+        self.search_mark: float | None = None
+        self.search_stall = 0
         self._cma: cmaes.CMA | cmaes.SepCMA | None = None
 
     # ------------------------------------------------------------------ the library's object
@@ -117,8 +131,7 @@ class CMAES(Optimizer):
             return
         state = dict(state)
         has_gauss, gauss = state.pop("_rng_gauss")
-        cls = self._library_class
-        cma = cls.__new__(cls)
+        cma = object.__new__(self._library_class)  # filled in from the data, not built
         vars(cma).update(state)
         cma._rng = np.random.RandomState(self.rng.bit_generator)
         rs = cma._rng.get_state(legacy=False)
@@ -132,9 +145,13 @@ class CMAES(Optimizer):
     # ------------------------------------------------------------------ ask / tell
     def _ask(self) -> np.ndarray:
         if self._cma is None:
+            # The first search is centred on the environment's generation 0 (its first
+            # genome: a linear policy's zero start); restart k on its genome k, a draw from
+            # the same distribution (a policy near zero, not a uniform one whose weights
+            # saturate every unit). Without one, anywhere in the bounds (IPOP's own rule).
             init = self.initial
-            mean = (self._unit(init[0]) if init is not None and len(init) and self.restart == 0
-                    else self.rng.random(self.lo.size))
+            mean = (self._unit(init[self.restart % len(init)])
+                    if init is not None and len(init) else self.rng.random(self.lo.size))
             self._cma = self._new_search(mean)
         cma = self._cma
         unit = np.stack([cma.ask() for _ in range(cma.population_size)])
@@ -144,9 +161,29 @@ class CMAES(Optimizer):
         assert self._cma is not None
         unit = self._unit(proposal["asked"])
         self._cma.tell(list(zip(unit, _loss(fitness).tolist(), strict=True)))
-        if self._cma.should_stop() and self.restart < self.s.restarts:
+        if self.restart < self.s.restarts and (self._cma.should_stop() or self._stalled(
+                fitness)):
             self.restart += 1
             self._cma = None  # the next ask starts the next, larger search
+            self.search_mark, self.search_stall = None, 0
+
+    def _stalled(self, fitness: np.ndarray) -> bool:
+        """Whether the search's best has not risen by the tolerance in ``stall``
+        generations (counting this one)."""
+        finite = fitness[np.isfinite(fitness)]
+        if not self.s.stall or not finite.size:
+            return False
+        best = float(finite.max())
+        mark = self.search_mark
+        if mark is None or best > mark + self.s.stall_tolerance * max(1.0, abs(mark)):
+            self.search_mark, self.search_stall = best, 0
+            return False
+        self.search_stall += 1
+        return self.search_stall >= self.s.stall
+
+    def load_state(self, state: dict[str, Any]) -> None:
+        # Checkpoints written before ``stall`` existed have no stall bookkeeping.
+        super().load_state({"search_mark": None, "search_stall": 0, **state})
 
     def _stop_reason(self) -> str | None:
         if self._cma is not None and self._cma.should_stop():

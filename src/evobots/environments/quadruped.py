@@ -232,6 +232,9 @@ class RobustnessSection(Section):
     #: The servos' dead band, a fraction of each joint's range (an AX-12's compliance
     #: margin of 1 of its 1,024 steps over 300 degrees, about 1% of a 90 degree joint).
     dead_band: float = Field(0.01, ge=0.0, le=0.5)
+    #: ``mode = "train"``: robots across the gap each walk is scored on, each drawn on its
+    #: own; the fitness is their mean (one draw lets a lucky robot crown a gait).
+    draws: int = Field(1, ge=1, le=1000)
     #: Robots across the gap the champion is scored on at the end (best.json's
     #: ``robustness``: its transfer score on the run's engine); 0: none.
     test_samples: int = Field(0, ge=0, le=100_000)
@@ -447,7 +450,9 @@ class Quadruped(PhysicsEnvironment):
     def _note(self, champion: Champion) -> str:
         note = super()._note(champion)
         if self.gap is not None:  # bred across the reality gap
-            note += f"; trained across the reality gap ({self.gap.describe()})"
+            draws = self.settings.robustness.draws
+            each = f", the mean of {draws} robots a walk" if draws > 1 else ""
+            note += f"; trained across the reality gap ({self.gap.describe()}{each})"
         morph = self.morphology
         if morph is not None:
             note += f"; its sensors: {morph.describe(self.plan_of(champion.genome))}"
@@ -559,13 +564,17 @@ class Quadruped(PhysicsEnvironment):
         return section.gap() if section is not None and section.mode == "train" else None
 
     def simulate(self, genomes: np.ndarray, keys: np.ndarray,
-                 controller: Controller | None = None, gap: Gap | None = None
-                 ) -> list[Trajectory]:
+                 controller: Controller | None = None, gap: Gap | None = None,
+                 draws: Sequence[int] | None = None) -> list[Trajectory]:
         """Trajectories of a batch; ``gap`` (default :attr:`gap`): each individual on its
-        own perturbed robot, through imperfect servos, drawn from its key."""
+        own perturbed robot, through imperfect servos, drawn from its key (and its row's
+        entry of ``draws``: which of the key's robots, 0 by default)."""
         genomes = np.atleast_2d(genomes)
         gap = gap if gap is not None else self.gap
-        rngs = [rng_for(k, GAP_STREAM) for k in keys] if gap is not None else []
+        which = [0] * len(keys) if draws is None else [int(d) for d in draws]
+        rngs = ([rng_for(k, GAP_STREAM, *([d] if d else [])) for k, d in zip(keys, which,
+                                                                             strict=True)]
+                 if gap is not None else [])
         # Robots of their own: each one's evolved sensors, or its perturbation of the gap.
         plans = ([self.plan_of(g) for g in genomes]
                  if self.morphology is not None and controller is None else None)
@@ -589,7 +598,16 @@ class Quadruped(PhysicsEnvironment):
         return self._scored(self.simulate(genomes, keys, gap=gap))
 
     def evaluate(self, genomes: np.ndarray, keys: np.ndarray) -> EvalResult:
-        return self._scored(self.simulate(genomes, keys))
+        section = self.settings.robustness
+        k = section.draws if self.gap is not None and section is not None else 1
+        if k == 1:
+            return self._scored(self.simulate(genomes, keys))
+        # Domain randomisation over k robots a walk: every genome on the k robots its key
+        # draws, all of them one batch.
+        n = len(genomes)
+        res = self._scored(self.simulate(np.repeat(genomes, k, 0), np.repeat(keys, k, 0),
+                                         draws=np.tile(np.arange(k), n).tolist()))
+        return res.over_draws(k)
 
     def evaluate_on(self, genome: np.ndarray, key: np.ndarray,
                     terrains: Sequence[Terrain]) -> EvalResult:

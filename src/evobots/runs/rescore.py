@@ -50,7 +50,8 @@ def robustness(run_dir: Path, *, samples: int = 50, engines: list[str] | None = 
             assert isinstance(env, Quadruped)
             env.require()
             try:
-                used = env.settings.robustness.model_dump(exclude={"mode", "test_samples"})
+                used = env.settings.robustness.model_dump(exclude={"mode", "test_samples",
+                                                                   "draws"})
                 results.append(engine_robustness(env, champ, samples))
             finally:
                 env.close()
