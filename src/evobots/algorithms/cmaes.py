@@ -10,12 +10,13 @@ With ``restarts`` > 0, a search that the library's own termination tests stop
 (``should_stop``: flat fitness, a tiny or diverging step, a degenerate covariance) starts
 again from a new random mean with ``population`` multiplied by ``population_factor`` (Auger
 and Hansen's IPOP-CMA-ES, 2005); the run's ``generations`` and stopping rules span all
-restarts. A restart is centred on another genome of the environment's generation 0 when it
-seeds one (anywhere in the bounds otherwise). ``stall`` > 0 also restarts a search whose best has not risen by ``stall_tolerance``
-(relative) in that many generations: the library's tests wait for a search to converge,
-which on a plateau of a noisy-free but deceptive fitness (a pendulum that never learns to
-swing up from below) takes far longer than the budget, while its best stopped moving long
-before (pycma's ``tolstagnation`` in spirit).
+restarts. A restart is centred on another genome of the environment's generation 0 when
+it seeds one (anywhere in the bounds otherwise). ``stall`` > 0 also restarts a search
+whose best has not risen by ``stall_tolerance`` (relative) in that many generations: the
+library's tests wait for a search to converge, which on a plateau of a noise-free but
+deceptive fitness (a pendulum that never learns to swing up from below) takes far longer
+than the budget, while its best stopped moving long before (pycma's ``tolstagnation`` in
+spirit).
 
 With ``covariance = "diagonal"`` the search keeps only the covariance's diagonal (Ros and
 Hansen's separable CMA-ES, 2008): sampling and updating cost O(n) a sample instead of
