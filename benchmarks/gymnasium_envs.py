@@ -24,7 +24,7 @@ process each, the sides interleaved seed by seed. The goal: ahead on both.
 The peer venv:
 
     python3 -m venv .venv-peers/evotorch
-    .venv-peers/evotorch/bin/pip install torch --index-url https://download.pytorch.org/whl/cpu
+    .venv-peers/evotorch/bin/pip install torch==2.13.0  # a CPU build: 2.13.0+cpu
     .venv-peers/evotorch/bin/pip install evotorch==0.6.1 "gymnasium[mujoco]" "mujoco>=4.1,<4.2"
 """
 
@@ -159,7 +159,9 @@ def main() -> int:
           "| steps |")
     print("|---|---|---:|---:|---:|")
     for env_id in args.envs:
-        for side in sorted({r["side"] for r in runs}):
+        # Each id's own sides: --covariance auto searches HalfCheetah in full and Ant in
+        # the diagonal.
+        for side in sorted({r["side"] for r in runs if r["env"] == env_id}):
             s = summary([r for r in runs if r["env"] == env_id and r["side"] == side])
             table[f"{env_id} / {side}"] = s
             print(f"| {env_id} | {side} | {s['median_test_return']:.1f} | "

@@ -28,6 +28,17 @@ def test_a_discrete_action_is_the_largest_output_and_cartpole_is_balanced(run_cl
     assert got["test_mean"] >= 475, got["test_returns"]
 
 
+def test_the_pendulum_preset_swings_up_and_holds_from_held_out_starts(run_cli, tmp_path):
+    # gym-pendulum as it ships (24 x 100 genomes of 6 spread starts, 2.9 million steps):
+    # about a minute. Its seed 0 is one of the four in seven seeds that reach above -200
+    # (docs/rl.md has the rate); a change that breaks learning, starts or scoring lands
+    # below it, near -700 (a policy that never swings up) or -1,200 (one that does nothing).
+    got = _run(run_cli, tmp_path / "p")
+    assert len(got["test_returns"]) == 50
+    assert got["test_mean"] > -200, got["test_returns"]
+    assert got["training_return"] > -200
+
+
 def test_the_same_history_with_one_and_two_workers(run_cli, tmp_path):
     sets = ("optimizer.generations=3", "gym.episodes=2", "gym.test_episodes=2",
             "gym.starts=generation")
@@ -49,6 +60,33 @@ def test_common_starts_score_a_generation_from_the_same_resets():
         assert len(set(seeds[0])) == 3  # a genome's episodes start apart either way
         later = np.array(env.episode_seeds(eval_keys(0, 5, 3), 3)).reshape(3, 3)
         assert not set(later.ravel()) & set(seeds.ravel())
+
+
+def test_spread_starts_cover_the_circle_and_both_spins_and_are_the_runs_own():
+    import math
+
+    import gymnasium as gym
+
+    from evobots.config import build_config
+    from evobots.keys import eval_keys
+    from evobots.problem import environment_for
+
+    env = environment_for(build_config("gym-pendulum", ["gym.starts=spread"], 0)[0])
+    probe = gym.make("Pendulum-v1")
+
+    for run_seed in range(10):
+        picks = env.spread_seeds(run_seed, 6)
+        first = [probe.reset(seed=s)[0] for s in picks]
+        a = sorted(math.degrees(math.atan2(o[1], o[0])) % 360 for o in first)
+        # Six starts a sixth of the circle apart leave 60 degree gaps; six random ones
+        # leave gaps of 130 to 240 degrees in seven of these ten runs.
+        assert max(np.diff([*a, a[0] + 360])) <= 125, a
+        # Pendulum starts spinning at up to 1 rad/s either way: both ends are met.
+        spins = [float(o[2]) for o in first]
+        assert min(spins) <= -0.75 and max(spins) >= 0.75, spins
+        keys = eval_keys(run_seed, 7, 2)
+        assert env.episode_seeds(keys, 6) == picks * 2  # every genome of the run, alike
+    assert env.spread_seeds(0, 6) != env.spread_seeds(1, 6)
 
 
 def test_observations_are_normalised_by_a_frozen_random_action_probe():
