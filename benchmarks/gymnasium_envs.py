@@ -4,7 +4,9 @@ HalfCheetah-v5 and Ant-v5, at an equal number of environment steps.
 * evobots: ``[environment] kind = "gymnasium"`` with the id, a linear policy (zero start,
   weights in [-1, 1]) on observations normalised by a frozen random-action probe (its
   steps counted), one episode per genome started from its own key, CMA-ES with population
-  16 and sigma 0.1 of the weights' range, ``Experiment.step`` until the steps (the probe's
+  16 and sigma 0.3 / sqrt(genes) of the weights' range (:data:`RADIUS`), the separable
+  search for policies above :data:`DIAGONAL_ABOVE` genes, ``Experiment.step`` until the
+  steps (the probe's
   and every episode's) reach the budget. Its result is its champion, the best genome seen.
 * EvoTorch 0.6.1 (``benchmarks/_evotorch_runner.py`` in the peer's venv): ``GymNE`` with
   ``Linear(obs_length, act_length)``, its online observation normalisation, one episode
@@ -55,6 +57,15 @@ TEST_SEEDS = [10_000 + i for i in range(10)]
 #: has 848: full CMA-ES's own sampling then outweighs the episodes), the full one below.
 DIAGONAL_ABOVE = 300
 
+#: The default ``--sigma``: the initial step, as a fraction of the weights' range, is RADIUS /
+#: sqrt(genes), so a generation's samples lie at the same distance from the mean (0.6 in
+#: weight space) whatever the policy's width. One step for every width was either too
+#: small for HalfCheetah's 108 weights or too large for Ant's 848: at 0.1 every Ant sample
+#: drives all eight joints to their stops and falls (held-out median -64 against 808 at
+#: 0.01, a trial of 5 seeds), and at 0.03 HalfCheetah reaches 1,077 to 1,768 where 0.1
+#: settled near 990. 0.3 / sqrt(n) is 0.029 for the one and 0.010 for the other.
+RADIUS = 0.3
+
 
 def _config(env_id: str, seed: int, popsize: int, covariance: str, sigma: float) -> Any:
     return validate({
@@ -68,12 +79,15 @@ def _config(env_id: str, seed: int, popsize: int, covariance: str, sigma: float)
 
 
 def evobots_run(env_id: str, seed: int, steps: int, popsize: int, test: int,
-                covariance: str = "auto", sigma: float = 0.1) -> dict[str, Any]:
+                covariance: str = "auto", sigma: float | None = None) -> dict[str, Any]:
+    """One evobots run; ``sigma`` None is :data:`RADIUS` / sqrt(genes)."""
+    probe = Experiment.assemble(_config(env_id, seed, popsize, "full", 0.1))
+    genes = probe.environment.encoding.space.real_bounds()[0].size
+    probe.environment.close()
     if covariance == "auto":
-        probe = Experiment.assemble(_config(env_id, seed, popsize, "full", sigma))
-        genes = probe.environment.encoding.space.real_bounds()[0].size
-        probe.environment.close()
         covariance = "diagonal" if genes > DIAGONAL_ABOVE else "full"
+    if sigma is None:
+        sigma = RADIUS / genes ** 0.5
     t0, c0 = time.perf_counter(), time.process_time()
     exp = Experiment.assemble(_config(env_id, seed, popsize, covariance, sigma))
     env = exp.environment
@@ -98,7 +112,7 @@ def evobots_run(env_id: str, seed: int, steps: int, popsize: int, test: int,
     returns, _ = env.rollout(policy, seeds)  # type: ignore[attr-defined]
     env.close()
     side = "evobots CMA-ES" if covariance == "full" else "evobots sep-CMA-ES"
-    return {"side": side, "env": env_id, "seed": seed, "steps": used,
+    return {"side": side, "env": env_id, "seed": seed, "sigma": sigma, "steps": used,
             "generations": generations, "wall_s": round(wall, 3), "cpu_s": round(cpu, 3),
             "test_returns": [float(r) for r in returns], "test_mean": float(np.mean(returns))}
 
@@ -131,7 +145,9 @@ def main() -> int:
     ap.add_argument("--covariance", choices=["full", "diagonal", "auto"], default="auto",
                     help="evobots' CMA-ES: full, diagonal (separable), or auto: diagonal "
                          "above 300 genes (Ant's 848), full below (HalfCheetah's 108)")
-    ap.add_argument("--sigma", type=float, default=0.1, help="evobots' initial step")
+    ap.add_argument("--sigma", type=float, default=None,
+                    help="evobots' initial step, a fraction of the weights' range "
+                         "(default: 0.3 / sqrt(genes))")
     ap.add_argument("--peer-python", type=Path, default=PEER_PYTHON)
     ap.add_argument("--json", type=Path, help="write every run and the summary here")
     args = ap.parse_args()
