@@ -4,10 +4,10 @@ HalfCheetah-v5 and Ant-v5, at an equal number of environment steps.
 * evobots: ``[environment] kind = "gymnasium"`` with the id, a linear policy (zero start,
   weights in [-1, 1]) on observations normalised by a frozen random-action probe (its
   steps counted), one episode per genome started from its own key, CMA-ES with population
-  16 and sigma 0.3 / sqrt(genes) of the weights' range (:data:`RADIUS`), the separable
-  search for policies above :data:`DIAGONAL_ABOVE` genes, ``Experiment.step`` until the
-  steps (the probe's
-  and every episode's) reach the budget. Its result is its champion, the best genome seen.
+  16 and sigma 0.1 (HalfCheetah) or 0.01 (Ant) of the weights' range (:data:`SIGMA`), the
+  separable search for policies above :data:`DIAGONAL_ABOVE` genes, ``Experiment.step``
+  until the steps (the probe's and every episode's) reach the budget. Its result is its
+  champion, the best genome seen.
 * EvoTorch 0.6.1 (``benchmarks/_evotorch_runner.py`` in the peer's venv): ``GymNE`` with
   ``Linear(obs_length, act_length)``, its online observation normalisation, one episode
   per solution, ``PGPE`` (ClipUp, symmetric, a center step size tuned for this budget in
@@ -57,14 +57,15 @@ TEST_SEEDS = [10_000 + i for i in range(10)]
 #: has 848: full CMA-ES's own sampling then outweighs the episodes), the full one below.
 DIAGONAL_ABOVE = 300
 
-#: The default ``--sigma``: the initial step, as a fraction of the weights' range, is RADIUS /
-#: sqrt(genes), so a generation's samples lie at the same distance from the mean (0.6 in
-#: weight space) whatever the policy's width. One step for every width was either too
-#: small for HalfCheetah's 108 weights or too large for Ant's 848: at 0.1 every Ant sample
-#: drives all eight joints to their stops and falls (held-out median -64 against 808 at
-#: 0.01, a trial of 5 seeds), and at 0.03 HalfCheetah reaches 1,077 to 1,768 where 0.1
-#: settled near 990. 0.3 / sqrt(n) is 0.029 for the one and 0.010 for the other.
-RADIUS = 0.3
+#: The default ``--sigma`` per id (a fraction of the weights' range), each the better of
+#: two in a 5-seed trial on this budget, as the peer's step size was tuned (see its
+#: runner). No one step served both: at 0.1 every Ant sample drives its eight joints hard
+#: enough to fall within a few hundred steps (held-out median -64, against 808 at 0.01),
+#: and on HalfCheetah 0.1 settles every seed near 1,000 (979 to 1,303) where 0.03 and
+#: 0.029 scattered from 27 to 1,768 (medians 1,077 of 5 seeds and 242 of 4); a rule of
+#: one sample radius for every width (0.3 / sqrt(genes)) was the second of those. Other
+#: ids: 0.1.
+SIGMA = {"HalfCheetah-v5": 0.1, "Ant-v5": 0.01}
 
 
 def _config(env_id: str, seed: int, popsize: int, covariance: str, sigma: float) -> Any:
@@ -80,14 +81,14 @@ def _config(env_id: str, seed: int, popsize: int, covariance: str, sigma: float)
 
 def evobots_run(env_id: str, seed: int, steps: int, popsize: int, test: int,
                 covariance: str = "auto", sigma: float | None = None) -> dict[str, Any]:
-    """One evobots run; ``sigma`` None is :data:`RADIUS` / sqrt(genes)."""
+    """One evobots run; ``sigma`` None is the id's in :data:`SIGMA`."""
     probe = Experiment.assemble(_config(env_id, seed, popsize, "full", 0.1))
     genes = probe.environment.encoding.space.real_bounds()[0].size
     probe.environment.close()
     if covariance == "auto":
         covariance = "diagonal" if genes > DIAGONAL_ABOVE else "full"
     if sigma is None:
-        sigma = RADIUS / genes ** 0.5
+        sigma = SIGMA.get(env_id, 0.1)
     t0, c0 = time.perf_counter(), time.process_time()
     exp = Experiment.assemble(_config(env_id, seed, popsize, covariance, sigma))
     env = exp.environment
@@ -147,7 +148,7 @@ def main() -> int:
                          "above 300 genes (Ant's 848), full below (HalfCheetah's 108)")
     ap.add_argument("--sigma", type=float, default=None,
                     help="evobots' initial step, a fraction of the weights' range "
-                         "(default: 0.3 / sqrt(genes))")
+                         "(default: 0.1 for HalfCheetah-v5, 0.01 for Ant-v5)")
     ap.add_argument("--peer-python", type=Path, default=PEER_PYTHON)
     ap.add_argument("--json", type=Path, help="write every run and the summary here")
     args = ap.parse_args()
