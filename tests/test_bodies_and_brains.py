@@ -164,7 +164,6 @@ def test_a_co_evolved_run_writes_its_body_and_its_brain(tmp_path):
     (["physics.mode=compat"], "a brain drives position servos"),
     (["controller.kind=sine"], "controller.kind = 'sine'"),
     # Its inputs are its joint's own readings: a choice of sensors would be ignored.
-    (["controller.sensors=false"], "controller.sensors = false: this graph always reads"),
     (["controller.sensors=['touch']"], "(angle, speed, parent_angle, parent_speed, touch"),
 ])
 def test_a_brain_refuses_what_it_cannot_drive_in_one_line(run_cli, tmp_path, sets, says):

@@ -204,13 +204,13 @@ class CGPEncoding(Encoding):
         self.table = settings.table()
         self.reads = bool(settings.sensors) or io.fixed_inputs
         self.n_inputs = io.n_inputs if self.reads else settings.inputs
-        if io.fixed_inputs and "sensors" in settings.model_fields_set and (
-                settings.sensors is not True):
+        if io.fixed_inputs and isinstance(settings.sensors, list):
             # The inputs are the problem's own (a brain's per-joint readings, fitness
-            # cases): a graph that ignored them, or some of them, would be another problem.
-            shown = "false" if settings.sensors is False else repr(settings.sensors)
-            raise UserError(f"controller.sensors = {shown}: this graph always reads its "
-                            f"fixed inputs ({', '.join(io.inputs)}); leave the key out")
+            # cases): a graph that read some of them would be another problem. A plain
+            # true or false is no choice (a run's written config.toml holds the default).
+            raise UserError(f"controller.sensors = {settings.sensors!r}: this graph always "
+                            f"reads its fixed inputs ({', '.join(io.inputs)}); leave the "
+                            "key out")
         if isinstance(settings.sensors, list) and not io.fixed_inputs and not getattr(
                 io, "selected", False):
             raise UserError(f"controller.sensors = {settings.sensors!r}: this environment "
