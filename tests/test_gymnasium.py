@@ -30,7 +30,7 @@ def test_a_discrete_action_is_the_largest_output_and_cartpole_is_balanced(run_cl
 
 def test_the_pendulum_preset_swings_up_and_holds_from_held_out_starts(run_cli, tmp_path):
     # gym-pendulum as it ships (24 x 100 genomes of 6 spread starts, 2.9 million steps):
-    # about a minute. Its seed 0 is one of the four in seven seeds that reach above -200
+    # about a minute. Its seed 0 is one of the five in eight seeds that reach above -200
     # (docs/rl.md has the rate); a change that breaks learning, starts or scoring lands
     # below it, near -700 (a policy that never swings up) or -1,200 (one that does nothing).
     got = _run(run_cli, tmp_path / "p")
