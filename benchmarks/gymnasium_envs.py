@@ -82,10 +82,10 @@ def _config(env_id: str, seed: int, popsize: int, covariance: str, sigma: float)
 def evobots_run(env_id: str, seed: int, steps: int, popsize: int, test: int,
                 covariance: str = "auto", sigma: float | None = None) -> dict[str, Any]:
     """One evobots run; ``sigma`` None is the id's in :data:`SIGMA`."""
-    probe = Experiment.assemble(_config(env_id, seed, popsize, "full", 0.1))
-    genes = probe.environment.encoding.space.real_bounds()[0].size
-    probe.environment.close()
-    if covariance == "auto":
+    if covariance == "auto":  # the policy's width decides: assemble once to count it
+        probe = Experiment.assemble(_config(env_id, seed, popsize, "full", 0.1))
+        genes = probe.environment.encoding.space.real_bounds()[0].size
+        probe.environment.close()
         covariance = "diagonal" if genes > DIAGONAL_ABOVE else "full"
     if sigma is None:
         sigma = SIGMA.get(env_id, 0.1)

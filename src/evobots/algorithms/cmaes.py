@@ -106,8 +106,9 @@ class CMAES(Optimizer):
     def _new_search(self, mean: np.ndarray) -> cmaes.CMA | cmaes.SepCMA:
         n = mean.size
         lam = int(round(self.s.population * self.s.population_factor ** self.restart))
-        cma = self._library_class(mean=mean, sigma=self.s.sigma, bounds=np.tile([0.0, 1.0], (n, 1)),
-                        n_max_resampling=self.s.max_resampling, population_size=lam)
+        cma = self._library_class(mean=mean, sigma=self.s.sigma,
+                                  bounds=np.tile([0.0, 1.0], (n, 1)),
+                                  n_max_resampling=self.s.max_resampling, population_size=lam)
         cma._rng = np.random.RandomState(self.rng.bit_generator)  # our stream, not its own
         return cma
 

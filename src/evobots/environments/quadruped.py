@@ -571,10 +571,13 @@ class Quadruped(PhysicsEnvironment):
         entry of ``draws``: which of the key's robots, 0 by default)."""
         genomes = np.atleast_2d(genomes)
         gap = gap if gap is not None else self.gap
-        which = [0] * len(keys) if draws is None else [int(d) for d in draws]
-        rngs = ([rng_for(k, GAP_STREAM, *([d] if d else [])) for k, d in zip(keys, which,
-                                                                             strict=True)]
-                 if gap is not None else [])
+        rngs: list[np.random.Generator] = []
+        if gap is not None:
+            # A key's first robot keeps the stream it always had; robot d > 0 is its
+            # sub-stream d.
+            which = [0] * len(keys) if draws is None else [int(d) for d in draws]
+            rngs = [rng_for(k, GAP_STREAM, *([d] if d else []))
+                    for k, d in zip(keys, which, strict=True)]
         # Robots of their own: each one's evolved sensors, or its perturbation of the gap.
         plans = ([self.plan_of(g) for g in genomes]
                  if self.morphology is not None and controller is None else None)
