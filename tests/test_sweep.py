@@ -252,3 +252,44 @@ def test_failed_runs_get_their_note_and_count_in_no_average(sweep_file, tmp_path
     low = json.loads((out / "LowBits02" / "best.json").read_text())["fitness"]
     assert float(rows[0]["Average Best Fitness"]) == low and rows[0]["Note"].endswith(
         "1 failed")
+
+
+def test_fitness_png_gives_each_cell_one_colour_and_its_seeds_share_it():
+    from evobots.runs.sweep_tables import PALETTE, curve_styles
+
+    # A [grid] sweep (no [axes]): every cell its own colour, headed as in [columns].
+    sweep = load_sweep("thesis-sensor-morphology")
+    styles = curve_styles(sweep, sweep.cells())
+    assert set(styles.values()) == {("Sensors evolve False", PALETTE[0]),
+                                    ("Sensors evolve True", PALETTE[1])}
+    assert styles["True-01"] == styles["True-05"] != styles["False-01"]
+    # Ten cells of two axes: ten colours, one per (legs, reward) pair.
+    sweep = load_sweep("thesis-symmetry")
+    styles = curve_styles(sweep, sweep.cells())
+    assert len(set(styles.values())) == 10 == len({c for _, c in styles.values()})
+    assert styles["trot-w0.5-01"] == styles["trot-w0.5-03"] != styles["trot-w0-01"]
+    assert styles["trot-w0.5-01"][0] == "Legs trot, Symmetry reward 0.5"
+    # A [zip] axis's paired values name one cell together.
+    sweep = load_sweep("creature-table1")
+    styles = curve_styles(sweep, sweep.cells())
+    assert len(set(styles.values())) == 8
+    assert styles["pop20-mut0.2-xo0.7-01"][0] == \
+        "Crossover Rate 0.7, Population Size 20, Mutation Rate 0.2"
+    # A lone axis without a heading is its values.
+    sweep = load_sweep("thesis-node-functions")
+    assert {label for label, _ in curve_styles(sweep, sweep.cells()).values()} == \
+        set(sweep.spec.axes["functions"])
+
+
+def test_fitness_png_colours_the_first_axis_when_the_cells_outnumber_the_colours(tmp_path):
+    from evobots.runs.sweep_tables import PALETTE, curve_styles
+
+    path = tmp_path / "wide.toml"
+    bits = ", ".join(str(8 + i) for i in range(len(PALETTE)))
+    path.write_text(SWEEP.replace("{rate}Bits", "{rate}Bits{bits}-")
+                    + f'\n[grid]\n"onemax.bits" = [{bits}]\n')
+    sweep = load_sweep(str(path))
+    cells = sweep.cells()
+    assert len({c.group for c in cells}) == 2 * len(PALETTE)
+    styles = curve_styles(sweep, cells)
+    assert set(styles.values()) == {("Low", PALETTE[0]), ("High", PALETTE[1])}

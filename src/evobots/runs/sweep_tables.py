@@ -13,6 +13,7 @@ import csv
 import io
 import itertools
 import math
+import textwrap
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -283,7 +284,8 @@ def plot_against(sweep: Sweep, plot: PlotSpec, groups: list[Group], out: Path) -
                     capsize=3, label=label)
     ax.set_xlabel(key_field(plot.x).replace("_", " "))
     ax.set_ylabel("average best fitness (95% CI)")
-    ax.set_title(plot.title or sweep.spec.description or sweep.label, fontsize=9)
+    ax.set_title(textwrap.fill(plot.title or sweep.spec.description or sweep.label, 90),
+                 fontsize=8)
     ax.grid(alpha=0.25)
     if plot.lines:
         ax.legend(fontsize=7)
@@ -320,23 +322,24 @@ def plot_sweep(sweep: Sweep, out: Path, cells: list[Cell],
     fig = Figure(figsize=(8, 4.5), dpi=110)
     ax = fig.subplots()
     first = next(iter(sweep.spec.axes), None)
-    colours = _colours()
-    by_label: dict[str, str] = {}
     if summaries is None:
         summaries = [read_run_summary(out / c.name, out) for c in cells]
+    styles = curve_styles(sweep, cells)
+    drawn: set[str] = set()
     for c, summary in zip(cells, summaries, strict=True):
         if not summary.history_readable:
             continue  # a run that failed before its first generation has no curve to draw
         rows = summary.history
-        label = c.labels[first] if first else sweep.label
-        new = label not in by_label
-        colour = by_label.setdefault(label, next(colours))
-        dotted = sweep.spec.baseline is not None and label == sweep.spec.baseline
+        label, colour = styles[c.name]
+        new = label not in drawn
+        drawn.add(label)
+        dotted = (sweep.spec.baseline is not None and first is not None
+                  and c.labels.get(first) == sweep.spec.baseline)
         ax.plot([r["generation"] for r in rows], [r["best"] for r in rows], color=colour,
                 lw=1.2, ls=":" if dotted else "-", label=label if new else None)
     ax.set_xlabel("generation")
     ax.set_ylabel("max fitness")
-    ax.set_title(sweep.spec.description or sweep.label, fontsize=9)
+    ax.set_title(textwrap.fill(sweep.spec.description or sweep.label, 110), fontsize=8)
     ax.grid(alpha=0.25)
     ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
@@ -345,7 +348,34 @@ def plot_sweep(sweep: Sweep, out: Path, cells: list[Cell],
     return path
 
 
+def curve_styles(sweep: Sweep, cells: list[Cell]) -> dict[str, tuple[str, str]]:
+    """Each run's legend entry and colour in fitness.png: its cell (every axis's value,
+    headed as in ``[columns]``) while the cells fit the palette, else the first axis's
+    value alone, so the seeds of one cell share a colour and no two cells do."""
+    titles = {key_field(k): t for t, k in sweep.spec.columns.items()}
+    axes = sweep.axes()
+    # The first axis's label names (a [zip] axis has one per key).
+    first = {k for labels, _ in axes[0][1] for k in labels} if axes else set()
+    every = len({c.group for c in cells}) <= len(PALETTE)
+    colours = _colours()
+    by_label: dict[str, str] = {}
+    out: dict[str, tuple[str, str]] = {}
+    for c in cells:
+        shown = {k: v for k, v in c.labels.items() if every or k in first}
+        # A lone axis without a [columns] heading is its values ("Low", "SineCos").
+        label = ", ".join(f"{titles[k]} {v}" if k in titles else
+                          (v if len(shown) == 1 else f"{k} {v}")
+                          for k, v in shown.items()) or sweep.label
+        if label not in by_label:
+            by_label[label] = next(colours)
+        out[c.name] = (label, by_label[label])
+    return out
+
+
+PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
+           "#7f7f7f", "#bcbd22", "#17becf")
+
+
 def _colours() -> Iterator[str]:
-    return itertools.cycle(["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b",
-                            "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"])
+    return itertools.cycle(PALETTE)
 
