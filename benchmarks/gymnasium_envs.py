@@ -21,6 +21,7 @@ process each, the sides interleaved seed by seed. The goal: ahead on both.
     python benchmarks/gymnasium_envs.py                 # 5 seeds, 320,000 steps a run
     python benchmarks/gymnasium_envs.py --quick         # smoke run, about a minute
     python benchmarks/gymnasium_envs.py --no-peer       # evobots only
+    python benchmarks/gymnasium_envs.py --first-seed 5  # seeds 5..9: a confirmation
     python benchmarks/gymnasium_envs.py --json out.json
 
 The peer venv:
@@ -114,7 +115,8 @@ def evobots_run(env_id: str, seed: int, steps: int, popsize: int, test: int,
     env.close()
     side = "evobots CMA-ES" if covariance == "full" else "evobots sep-CMA-ES"
     return {"side": side, "env": env_id, "seed": seed, "sigma": sigma, "steps": used,
-            "generations": generations, "wall_s": round(wall, 3), "cpu_s": round(cpu, 3),
+            "popsize": popsize, "generations": generations, "wall_s": round(wall, 3),
+            "cpu_s": round(cpu, 3),
             "test_returns": [float(r) for r in returns], "test_mean": float(np.mean(returns))}
 
 
@@ -137,9 +139,13 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--envs", nargs="+", default=["HalfCheetah-v5", "Ant-v5"])
     ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--first-seed", type=int, default=0,
+                    help="run seeds FIRST..FIRST+SEEDS-1 (a confirmation on seeds no "
+                         "setting was chosen on)")
     # 20 of PGPE's generations of 16 episodes of 1,000 steps.
     ap.add_argument("--steps", type=int, default=320_000, help="environment steps a run")
-    ap.add_argument("--popsize", type=int, default=16)
+    ap.add_argument("--popsize", type=int, default=16, help="evobots' population")
+    ap.add_argument("--peer-popsize", type=int, default=16, help="PGPE's population")
     ap.add_argument("--test", type=int, default=10, help="held-out episodes (at most 10)")
     ap.add_argument("--quick", action="store_true", help="1 seed, 20,000 steps, 2 episodes")
     ap.add_argument("--no-peer", action="store_true", help="evobots only")
@@ -161,12 +167,12 @@ def main() -> int:
         return 2
     runs: list[dict[str, Any]] = []
     for env_id in args.envs:
-        for seed in range(args.seeds):
+        for seed in range(args.first_seed, args.first_seed + args.seeds):
             runs.append(evobots_run(env_id, seed, args.steps, args.popsize, args.test,
                                     args.covariance, args.sigma))
             if peer:
                 runs.append(peer_run(args.peer_python, env_id, seed, args.steps,
-                                     args.popsize, args.test))
+                                     args.peer_popsize, args.test))
             for r in runs[-2 if peer else -1:]:
                 print(f"{r['env']:<15} {r['side']:<15} seed {r['seed']}: held-out "
                       f"{r['test_mean']:9.1f}  {r['steps']:>8} steps  {r['wall_s']:7.1f} s",
