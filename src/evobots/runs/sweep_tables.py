@@ -341,7 +341,11 @@ def plot_sweep(sweep: Sweep, out: Path, cells: list[Cell],
     ax.set_ylabel("max fitness")
     ax.set_title(textwrap.fill(sweep.spec.description or sweep.label, 110), fontsize=8)
     ax.grid(alpha=0.25)
-    ax.legend(fontsize=7, loc="lower right")
+    if len(drawn) > 4:  # many cells: the legend beside the curves, not over them
+        fig.set_size_inches(10.5, 4.5)
+        ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    else:
+        ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     path = out / "fitness.png"
     fig.savefig(path)
